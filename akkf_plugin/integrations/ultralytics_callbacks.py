@@ -1,0 +1,100 @@
+"""Ultralytics tracking callbacks, extended for this package's trackers.
+
+``ultralytics.trackers.track.register_tracker`` registers the module functions ``on_predict_start`` and
+``on_predict_postprocess_end`` by looking them up in that module each call. :func:`patch` replaces both names with
+the wrappers below (keeping the originals on the module as ``_akkf_original_*``); for the stock trackers the wrappers
+change nothing.
+
+- :func:`on_predict_start`: resolves a bare config name (``tracker="akkf.yaml"``) to the packaged file unless a file
+  of that name exists (as given, or in the working directory), then runs the original.
+- :func:`on_predict_postprocess_end`: for this package's trackers, builds each frame's ``Results`` from the tracker
+  rows itself, because the original indexes detections by the last column and a coasted row (``det_idx = -1``) has
+  no detection. Coasted boxes get an all-zero mask and zero keypoints, and ``result.coasted`` (bool array, one per
+  box) tells them apart.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..configs import packaged_config
+
+__all__ = ("on_predict_postprocess_end", "on_predict_start", "patch", "resolve_tracker")
+
+
+def resolve_tracker(tracker: str) -> str:
+    """Path of a tracker YAML: a file that exists as given wins, then a packaged config of that name, else unchanged."""
+    if Path(tracker).is_file():
+        return tracker
+    packaged = packaged_config(tracker)
+    return str(packaged) if packaged is not None else tracker
+
+
+def _module():
+    import ultralytics.trackers.track as track
+
+    return track
+
+
+def on_predict_start(predictor, persist: bool = False) -> None:
+    """Resolve packaged tracker config names, then initialize the trackers as Ultralytics does."""
+    if predictor.args.mode == "track" and isinstance(predictor.args.tracker, str):
+        predictor.args.tracker = resolve_tracker(predictor.args.tracker)
+    _module()._akkf_original_on_predict_start(predictor, persist=persist)
+
+
+def on_predict_postprocess_end(predictor, persist: bool = False) -> None:
+    """Update the trackers with this frame's detections and replace ``predictor.results`` by the tracked boxes."""
+    if predictor.args.mode != "track" or not getattr(predictor.trackers[0], "marks_coasted", False):
+        _module()._akkf_original_on_predict_postprocess_end(predictor, persist=persist)
+        return
+    is_obb = predictor.args.task == "obb"
+    is_stream = predictor.dataset.mode == "stream"
+    for i, result in enumerate(predictor.results):
+        slot = i if is_stream else 0
+        tracker = predictor.trackers[slot]
+        if not persist and predictor.vid_path[slot] != result.path:
+            tracker.reset()
+            predictor.vid_path[slot] = result.path
+        src = result.obb if is_obb else result.boxes
+        tracks = tracker.update(src.cpu().numpy(), result.orig_img, feats=getattr(result, "feats", None))
+        predictor.results[i] = tracked_results(result, tracks, is_obb, src.data.device)
+
+
+def tracked_results(result, tracks: np.ndarray, is_obb: bool, device) -> object:
+    """A ``Results`` holding the tracker rows ``tracks`` (M, 8) (or (M, 9) for OBB), with masks/keypoints carried over.
+
+    Rows with ``det_idx = -1`` are coasted: predicted boxes with no detection, so no mask or keypoints.
+    """
+    idx = tracks[:, -1].astype(int) if len(tracks) else np.zeros(0, int)
+    coasted = idx < 0
+    new = result.new()
+    new.update(**{"obb" if is_obb else "boxes": torch.as_tensor(tracks[:, :-1], device=device)})
+    found = torch.as_tensor(np.flatnonzero(~coasted), device=device)
+    det_idx = torch.as_tensor(idx[~coasted], device=device)
+    if result.masks is not None:
+        data = result.masks.data
+        masks = data.new_zeros((len(idx), *data.shape[1:]))
+        masks[found] = data[det_idx]
+        new.update(masks=masks)
+    if result.keypoints is not None:
+        data = result.keypoints.data
+        kpts = data.new_zeros((len(idx), *data.shape[1:]))
+        kpts[found] = data[det_idx]
+        new.update(keypoints=kpts)
+    if getattr(result, "feats", None) is not None:
+        new.feats = result.feats
+    new.coasted = coasted
+    return new
+
+
+def patch(track_module) -> None:
+    """Install the two wrappers in ``ultralytics.trackers.track``; repeating it is harmless."""
+    if getattr(track_module, "_akkf_original_on_predict_start", None) is None:
+        track_module._akkf_original_on_predict_start = track_module.on_predict_start
+        track_module._akkf_original_on_predict_postprocess_end = track_module.on_predict_postprocess_end
+    track_module.on_predict_start = on_predict_start
+    track_module.on_predict_postprocess_end = on_predict_postprocess_end

@@ -1,0 +1,120 @@
+"""AKKF and the TFPS / predictive-coasting hooks as Ultralytics trackers.
+
+- :class:`AKKF`: Ultralytics' BoT-SORT with the :class:`~akkf_plugin.kalman.AKKFKalmanFilter` in every step,
+  including the batched prediction, plus the hooks.
+- :class:`BoTSORTHooks`, :class:`ByteTrackHooks`: the stock trackers and stock filters, plus the hooks, so the
+  paper's baselines and ablation rows are configs.
+
+Output rows are Ultralytics' ``[x1, y1, x2, y2, track_id, score, cls, det_idx]`` (float32); a coasted track has
+``det_idx = -1`` and its predicted box.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from ultralytics.trackers.basetrack import TrackState
+from ultralytics.trackers.bot_sort import BOTSORT
+from ultralytics.trackers.byte_tracker import BYTETracker
+from ultralytics.utils import LOGGER
+
+from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
+from ..kalman import AKKFKalmanFilter
+
+__all__ = ("AKKF", "BoTSORTHooks", "ByteTrackHooks")
+
+
+def _as_mapping(args: Any) -> dict:
+    """The key/value pairs of an Ultralytics ``IterableSimpleNamespace`` (or any namespace / mapping)."""
+    return dict(args) if isinstance(args, dict) else dict(vars(args))
+
+
+class PipelineHooks:
+    """Mixin for Ultralytics' BYTETracker family: config validation, input sanitizing, TFPS and coasting.
+
+    Class attribute ``config_class`` names the validated dataclass of the tracker's YAML keys.
+    """
+
+    config_class: type = ByteTrackHooksConfig
+    marks_coasted = True  # tells akkf_plugin's Ultralytics callbacks that det_idx = -1 rows are coasted boxes
+
+    def __init__(self, args: Any) -> None:
+        self.config = self.config_class.from_mapping(_as_mapping(args), source=f"{type(self).__name__} config")
+        super().__init__(args)
+
+    def _split_detections(self, results: Any):
+        """Split as the stock tracker does, and also drop rows whose box or score is NaN/inf, with a warning.
+
+        The stock split already drops non-positive sizes; dropped rows never reach a track or the filter state.
+        """
+        high, low, mask_high, mask_low = super()._split_detections(results)
+        boxes = results.xywhr if hasattr(results, "xywhr") else results.xywh
+        finite = np.isfinite(boxes).all(axis=1) & np.isfinite(results.conf)
+        if finite.all():
+            return high, low, mask_high, mask_low
+        LOGGER.warning(
+            f"{type(self).__name__}: dropped {int((~finite).sum())} detection(s) with NaN/inf coordinates or score "
+            f"at rows {np.flatnonzero(~finite).tolist()}"
+        )
+        mask_high, mask_low = mask_high & finite, mask_low & finite
+        return results[mask_high], results[mask_low], mask_high, mask_low
+
+    def _format_output(self) -> np.ndarray:
+        """Output rows for this frame.
+
+        TFPS (Sec. 3.2.1) on: only confirmed (activated) tracks. Off: also tracks born this frame, as the original
+        BoT-SORT code did. Coasting (Sec. 3.2.2): lost tracks whose last association is at most ``coast_frames``
+        frames ago are output with their predicted box (their state was predicted this frame and not updated) and
+        ``det_idx = -1``.
+        """
+        tfps, coast = self.config.tfps, self.config.coast_frames
+        rows = [t.result for t in self.tracked_stracks if t.is_activated or (not tfps and t.start_frame == self.frame_id)]
+        if coast:
+            for t in self.lost_stracks:
+                if t.state == TrackState.Lost and self.frame_id - t.end_frame <= coast:
+                    rows.append([*t.result[:-1], -1])
+        return np.asarray(rows, dtype=np.float32).reshape(-1, 8 if not rows else len(rows[0]))
+
+
+class ByteTrackHooks(PipelineHooks, BYTETracker):
+    """Ultralytics ByteTrack (stock XYAH filter) with TFPS and predictive coasting."""
+
+    config_class = ByteTrackHooksConfig
+
+
+class BoTSORTHooks(PipelineHooks, BOTSORT):
+    """Ultralytics BoT-SORT (stock XYWH filter) with TFPS and predictive coasting."""
+
+    config_class = BoTSORTHooksConfig
+
+
+class AKKF(PipelineHooks, BOTSORT):
+    """BoT-SORT with the Adaptive Kinematic Kalman Filter, TFPS and predictive coasting (the paper's pipeline).
+
+    Each tracker instance owns its filter, built from its config; both the per-track steps (through
+    ``track.kalman_filter``) and the batched prediction (:meth:`multi_predict`) use it. Ultralytics'
+    ``BOTrack.multi_predict`` would use the class-level ``BOTrack.shared_kalman`` instead, which is why this
+    class overrides :meth:`multi_predict`.
+    """
+
+    config_class = AKKFConfig
+
+    def get_kalmanfilter(self) -> AKKFKalmanFilter:
+        """A new AKKF filter with this tracker's parameters."""
+        return AKKFKalmanFilter(**vars(self.config.filter_params()))
+
+    def multi_predict(self, tracks: list) -> None:
+        """Predict all tracks with this tracker's filter, one vectorized call with a per-track ``F_k``.
+
+        As Ultralytics' BoT-SORT, the scale velocity of tracks that are not in the Tracked state is zeroed first.
+        """
+        if not tracks:
+            return
+        mean = np.asarray([t.mean for t in tracks])
+        cov = np.asarray([t.covariance for t in tracks])
+        untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
+        mean[untracked, 6:8] = 0.0
+        mean, cov = self.kalman_filter.multi_predict(mean, cov)
+        for t, m, c in zip(tracks, mean, cov):
+            t.mean, t.covariance = m, c

@@ -1,0 +1,195 @@
+"""The Adaptive Kinematic Kalman Filter (AKKF): the one implementation of the AKKF mathematics in this package.
+
+State ``x = [xc, yc, w, h, vx, vy, vw, vh]`` (box centre, size and their velocities, pixels and pixels/frame),
+measurement ``z = [xc, yc, w, h]``, frame interval ``dt = 1``. The filter is stateless: tracks own their
+``(mean, covariance)`` and pass them in, as in Ultralytics' ``KalmanFilterXYWH`` (a drop-in replacement) and
+BoxMOT's BoT-SORT. Noise model of BoT-SORT: standard deviations proportional to the box size with weights
+1/20 (position) and 1/160 (velocity).
+
+Relative to the constant-velocity filter, two terms depend on the state (paper Sec. 3.1):
+
+- the transition ``F_k = F(x_{k-1})``: its velocity-retention diagonal ``r = diag(F)[4:8]`` is reduced by AAMD
+  (``vx, vy``) and PAVB (``vw, vh``); ``F_k`` is used for the mean and the covariance, ``P = F P F^T + Q``;
+- the measurement noise ``R_k = rho_k R`` (DMNE), ``rho`` from the measured and predicted aspect ratios.
+
+With ``aamd = pavb = dmne = False`` it is the constant-velocity BoT-SORT filter.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import FilterParams
+
+__all__ = ("AKKFKalmanFilter",)
+
+NDIM = 4  # measured box: xc, yc, w, h
+STD_WEIGHT_POSITION = 1.0 / 20
+STD_WEIGHT_VELOCITY = 1.0 / 160
+CHI2INV95 = {1: 3.8415, 2: 5.9915, 3: 7.8147, 4: 9.4877}  # 0.95 quantile of chi^2 with N degrees of freedom
+
+
+class AKKFKalmanFilter:
+    """Kalman filter for ``[xc, yc, w, h]`` boxes with state-dependent transition (AAMD, PAVB) and noise (DMNE).
+
+    Args:
+        aamd (bool): Area-adaptive motion damping of the position velocity (Sec. 3.1.1).
+        pavb (bool): Perspective-aware braking of the scale velocity (Sec. 3.1.2).
+        dmne (bool): Dynamic measurement noise from aspect-ratio consistency (Sec. 3.1.3).
+        alpha (float): AAMD maximum damping, in [0, 1].
+        beta (float): AAMD saturation area in px^2, > 0.
+        gamma (float): PAVB braking strength in px, >= 0.
+        kappa (float): DMNE sensitivity, >= 0.
+        eps (float): PAVB floor on w and h in px, > 0.
+
+    Examples:
+        >>> kf = AKKFKalmanFilter(alpha=0.1, beta=100.0)
+        >>> mean, cov = kf.initiate(np.array([50.0, 40.0, 10.0, 9.0]))
+        >>> mean, cov = kf.predict(mean, cov)
+        >>> mean, cov = kf.update(mean, cov, np.array([51.0, 40.5, 10.0, 9.0]))
+    """
+
+    def __init__(self, **params) -> None:
+        self.params = FilterParams(**params)
+        p = self.params
+        self.aamd, self.pavb, self.dmne = p.aamd, p.pavb, p.dmne
+        self.alpha, self.beta, self.gamma, self.kappa, self.eps = p.alpha, p.beta, p.gamma, p.kappa, p.eps
+        self._motion_mat = np.eye(2 * NDIM)
+        self._motion_mat[:NDIM, NDIM:] = np.eye(NDIM)  # position += velocity * dt, dt = 1
+        self._update_mat = np.eye(NDIM, 2 * NDIM)
+        self._std_weight_position = STD_WEIGHT_POSITION
+        self._std_weight_velocity = STD_WEIGHT_VELOCITY
+
+    def __repr__(self) -> str:
+        return f"AKKFKalmanFilter({self.params})"
+
+    # ----------------------------------------------------------------------------------------------------------
+    # State-dependent terms: the only places where AKKF differs from the constant-velocity filter.
+    # ----------------------------------------------------------------------------------------------------------
+    def retention(self, mean: np.ndarray) -> np.ndarray:
+        """Velocity-retention terms ``diag(F_k)[4:8]`` for previous states ``mean`` of shape (N, 8); returns (N, 4).
+
+        AAMD (Sec. 3.1.1): ``D_xy = alpha * A / (A + beta)``, ``A = max(1, w*h)``; ``F[4,4] = F[5,5] = 1 - D_xy``.
+        Since ``alpha`` is in [0, 1] and ``A / (A + beta)`` in (0, 1), the retention stays in [0, 1].
+
+        PAVB (Sec. 3.1.2): ``D_w = gamma / max(w, eps)``, ``D_h = gamma / max(h, eps)``;
+        ``F[6,6] = 1 - D_w``, ``F[7,7] = 1 - D_h``, clipped to [0, 1] (``gamma / eps`` may exceed 1). The paper
+        motivates PAVB by shrinking boxes (``v_w, v_h < 0``) but defines it as a retention term that "reduces
+        excessive scale variation"; we brake both signs, which keeps ``F_k`` a function of the box size only (not
+        of the velocity's sign), so the same ``F_k`` serves mean and covariance and growth drift is braked too.
+        """
+        r = np.ones((mean.shape[0], NDIM))
+        w, h = mean[:, 2], mean[:, 3]
+        if self.aamd:
+            area = np.maximum(1.0, w * h)
+            r[:, :2] = (1.0 - self.alpha * area / (area + self.beta))[:, None]
+        if self.pavb:
+            r[:, 2] = 1.0 - self.gamma / np.maximum(w, self.eps)
+            r[:, 3] = 1.0 - self.gamma / np.maximum(h, self.eps)
+            np.clip(r[:, 2:], 0.0, 1.0, out=r[:, 2:])
+        return r
+
+    def noise_scale(self, mean: np.ndarray, measurement: np.ndarray) -> float:
+        """DMNE anomaly factor ``rho = 1 + kappa * (|a_meas - a_pred| / a_pred)^2``, ``a = w / h`` (Sec. 3.1.3).
+
+        ``mean`` is the predicted state (8,), ``measurement`` the box ``(xc, yc, w, h)``. Returns 1 when DMNE is off.
+        """
+        if not self.dmne:
+            return 1.0
+        a_pred = mean[2] / mean[3]
+        a_meas = measurement[2] / measurement[3]
+        return 1.0 + self.kappa * ((a_meas - a_pred) / a_pred) ** 2
+
+    # ----------------------------------------------------------------------------------------------------------
+    # Standard Kalman steps with the state-dependent terms plugged in.
+    # ----------------------------------------------------------------------------------------------------------
+    def initiate(self, measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Start a track from one box ``(xc, yc, w, h)``; returns mean (8,) with zero velocity and covariance (8, 8)."""
+        measurement = np.asarray(measurement, dtype=np.float64)
+        mean = np.r_[measurement, np.zeros_like(measurement)]
+        wh = np.r_[measurement[2:4], measurement[2:4]]
+        std = np.r_[2 * self._std_weight_position * wh, 10 * self._std_weight_velocity * wh]
+        return mean, np.diag(np.square(std))
+
+    def _process_noise(self, mean: np.ndarray) -> np.ndarray:
+        """Diagonal of the process noise ``Q`` for states (N, 8); returns (N, 8)."""
+        wh = np.concatenate([mean[:, 2:4], mean[:, 2:4]], axis=1)
+        return np.square(np.concatenate([self._std_weight_position * wh, self._std_weight_velocity * wh], axis=1))
+
+    def multi_predict(self, mean: np.ndarray, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predict N tracks at once, each with its own ``F_k``: mean (N, 8), covariance (N, 8, 8) -> same shapes.
+
+        ``x = F_k x``, ``P = F_k P F_k^T + Q_k`` with ``F_k = [[I, I], [0, diag(r_k)]]`` (``r_k`` from
+        :meth:`retention` of the previous state). Exploiting that structure avoids (N, 8, 8) matrix products:
+        ``F P`` adds the velocity rows to the position rows and scales the velocity rows by ``r``.
+        """
+        mean = np.asarray(mean, dtype=np.float64)
+        covariance = np.asarray(covariance, dtype=np.float64)
+        q = self._process_noise(mean)
+        r = self.retention(mean)
+        pos, vel = mean[:, :NDIM], mean[:, NDIM:]
+        new_mean = np.concatenate([pos + vel, vel * r], axis=1)
+        # Left multiplication F P: rows 0..3 += rows 4..7, rows 4..7 *= r.
+        fp = np.concatenate([covariance[:, :NDIM] + covariance[:, NDIM:], covariance[:, NDIM:] * r[:, :, None]], axis=1)
+        # Right multiplication (F P) F^T: the same on the columns.
+        fpf = np.concatenate([fp[:, :, :NDIM] + fp[:, :, NDIM:], fp[:, :, NDIM:] * r[:, None, :]], axis=2)
+        idx = np.arange(2 * NDIM)
+        fpf[:, idx, idx] += q
+        return new_mean, fpf
+
+    def predict(self, mean: np.ndarray, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Predict one track: mean (8,), covariance (8, 8) -> same shapes. See :meth:`multi_predict`."""
+        m, c = self.multi_predict(np.asarray(mean)[None], np.asarray(covariance)[None])
+        return m[0], c[0]
+
+    def project(
+        self, mean: np.ndarray, covariance: np.ndarray, confidence: float | None = None, rho: float = 1.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Project a state into measurement space: returns ``H x`` (4,) and ``S = H P H^T + rho R`` (4, 4).
+
+        ``R = diag((w/20)^2, (h/20)^2, (w/20)^2, (h/20)^2)`` of the state's size; ``confidence`` scales it by
+        ``max(1 - confidence, 0.05)`` (NSA-Kalman, as Ultralytics); ``rho`` is the DMNE factor.
+        """
+        w, h = mean[2] * self._std_weight_position, mean[3] * self._std_weight_position
+        r = np.array([w * w, h * h, w * w, h * h]) * rho
+        if confidence is not None:
+            r *= max(1.0 - float(confidence), 0.05)
+        s = covariance[:NDIM, :NDIM].copy()
+        s[range(NDIM), range(NDIM)] += r
+        return mean[:NDIM].copy(), s
+
+    def update(
+        self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: float | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Correct a predicted state with a box ``(xc, yc, w, h)``; returns the posterior mean (8,), covariance (8, 8).
+
+        ``K = P H^T S^-1``, ``x = x + K (z - H x)``, ``P = P - K S K^T`` with ``S = H P H^T + rho R`` (DMNE).
+        Because ``P H^T = P[:, :4]``, one solve ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and ``K S K^T = P[:, :4] X``.
+        """
+        measurement = np.asarray(measurement, dtype=np.float64)
+        projected, s = self.project(mean, covariance, confidence, self.noise_scale(mean, measurement))
+        gain_t = np.linalg.solve(s, covariance[:NDIM])  # (4, 8) = K^T
+        new_mean = mean + (measurement - projected) @ gain_t
+        new_cov = covariance - covariance[:, :NDIM] @ gain_t
+        return new_mean, 0.5 * (new_cov + new_cov.T)  # symmetrize: removes round-off asymmetry
+
+    def gating_distance(
+        self,
+        mean: np.ndarray,
+        covariance: np.ndarray,
+        measurements: np.ndarray,
+        only_position: bool = False,
+        metric: str = "maha",
+    ) -> np.ndarray:
+        """Squared Mahalanobis (``"maha"``) or squared Euclidean (``"gaussian"``) distance of (M, 4) boxes; (M,)."""
+        projected, s = self.project(mean, covariance)
+        measurements = np.asarray(measurements, dtype=np.float64)
+        if only_position:
+            projected, s, measurements = projected[:2], s[:2, :2], measurements[:, :2]
+        d = measurements - projected
+        if metric == "gaussian":
+            return np.sum(d * d, axis=1)
+        if metric == "maha":
+            z = np.linalg.solve(np.linalg.cholesky(s), d.T)
+            return np.sum(z * z, axis=0)
+        raise ValueError(f"invalid gating metric {metric!r}; expected 'maha' or 'gaussian'")

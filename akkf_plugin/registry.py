@@ -1,0 +1,49 @@
+"""Registration of the AKKF trackers with Ultralytics (and BoxMOT, see ``integrations/boxmot_*``).
+
+Ultralytics has no plugin API: its trackers live in ``ultralytics.trackers.track.TRACKER_MAP`` and the tracking
+callbacks are module functions that ``register_tracker`` looks up by name each time. We patch exactly three names in
+that module, each idempotently and each documented in ``integrations/ultralytics_callbacks.py``:
+
+- ``TRACKER_MAP``: adds the tracker types of :data:`ULTRALYTICS_TRACKERS`;
+- ``on_predict_start``: resolves bare names such as ``akkf.yaml`` to the packaged configs;
+- ``on_predict_postprocess_end``: for this package's trackers, handles coasted rows (no detection behind them).
+"""
+
+from __future__ import annotations
+
+from types import ModuleType
+
+__all__ = ("ULTRALYTICS_TRACKERS", "register", "register_boxmot", "register_ultralytics")
+
+# tracker_type in the YAML -> class in akkf_plugin.integrations.ultralytics_trackers
+ULTRALYTICS_TRACKERS = {"akkf": "AKKF", "botsort_hooks": "BoTSORTHooks", "bytetrack_hooks": "ByteTrackHooks"}
+
+
+def register_ultralytics(track_module: ModuleType | None = None) -> None:
+    """Add this package's trackers to Ultralytics' ``TRACKER_MAP`` and install its callbacks; safe to repeat."""
+    if track_module is None:
+        import ultralytics.trackers.track as track_module
+    from .integrations import ultralytics_callbacks, ultralytics_trackers
+
+    if not isinstance(getattr(track_module, "TRACKER_MAP", None), dict):
+        raise RuntimeError(
+            "ultralytics.trackers.track.TRACKER_MAP is missing or not a dict in this Ultralytics version; "
+            "akkf_plugin supports the layout of ultralytics 8.4"
+        )
+    for tracker_type, cls_name in ULTRALYTICS_TRACKERS.items():
+        track_module.TRACKER_MAP[tracker_type] = getattr(ultralytics_trackers, cls_name)
+    ultralytics_callbacks.patch(track_module)
+
+
+def register_boxmot(registry_module: ModuleType | None = None) -> None:
+    """Register the ``akkf`` tracker with BoxMOT's tables; safe to repeat."""
+    from .integrations import boxmot_registration
+
+    boxmot_registration.register(registry_module)
+
+
+def register() -> None:
+    """Register now with every supported library already imported, and arrange it for those imported later."""
+    import _akkf_plugin_startup
+
+    _akkf_plugin_startup.install(strict=True)

@@ -1,0 +1,59 @@
+"""Run any Ultralytics tracker config (this package's or the stock ones) on detection arrays, without a model.
+
+Used by the benchmarks, the evaluation tools and the tests: the tracker sees exactly what ``model.track()`` gives it
+(an Ultralytics ``Boxes`` of the frame's detections).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Iterable, Iterator
+
+import numpy as np
+
+__all__ = ("build_tracker", "load_tracker_config", "run_tracker", "to_boxes")
+
+
+def load_tracker_config(tracker: str | Path, **overrides: Any):
+    """Parse a tracker YAML (a path, or a packaged / Ultralytics config name) into Ultralytics' namespace."""
+    from ultralytics.utils import YAML, IterableSimpleNamespace
+    from ultralytics.utils.checks import check_yaml
+
+    from .integrations.ultralytics_callbacks import resolve_tracker
+
+    cfg = YAML.load(check_yaml(resolve_tracker(str(tracker))))
+    cfg.update(overrides)
+    return IterableSimpleNamespace(**cfg)
+
+
+def build_tracker(tracker: str | Path, **overrides: Any):
+    """Build the tracker a config names (``akkf.yaml``, ``botsort.yaml``, a path...), with optional key overrides."""
+    import ultralytics.trackers.track as track
+
+    from .registry import register_ultralytics
+
+    register_ultralytics(track)
+    cfg = load_tracker_config(tracker, **overrides)
+    if cfg.tracker_type not in track.TRACKER_MAP:
+        raise ValueError(f"unknown tracker_type '{cfg.tracker_type}' in {tracker}; known: {sorted(track.TRACKER_MAP)}")
+    return track.TRACKER_MAP[cfg.tracker_type](args=cfg)
+
+
+def to_boxes(dets: np.ndarray, orig_shape: tuple[int, int] = (512, 640)):
+    """Ultralytics ``Boxes`` from an (N, 6) array ``x1, y1, x2, y2, conf, cls`` (pixels)."""
+    from ultralytics.engine.results import Boxes
+
+    dets = np.asarray(dets, dtype=np.float32)
+    if dets.ndim != 2 or dets.shape[1] != 6:
+        raise ValueError(f"detections must have shape (N, 6) as x1, y1, x2, y2, conf, cls; got {dets.shape}")
+    return Boxes(dets, orig_shape)
+
+
+def run_tracker(
+    tracker: Any, frames: Iterable[np.ndarray], orig_shape: tuple[int, int] = (512, 640), images: Iterable | None = None
+) -> Iterator[np.ndarray]:
+    """Feed one (N, 6) detection array per frame to ``tracker.update``; yields its (M, 8) output rows per frame."""
+    images = iter(images) if images is not None else None
+    for dets in frames:
+        img = next(images) if images is not None else None
+        yield tracker.update(to_boxes(dets, orig_shape), img)

@@ -1,0 +1,17 @@
+# Ablation baseline: stock BoT-SORT (stock filter) + TFPS, no coasting (paper Table 3, first row).
+# akkf-plugin tracker config. Every key is validated when the tracker is built; see README 'Config keys'.
+
+tracker_type: botsort_hooks # Tracker backend registered in Ultralytics' TRACKER_MAP
+track_high_thresh: 0.25 # First-association detection score threshold
+track_low_thresh: 0.1 # Second (low-score) association threshold
+new_track_thresh: 0.25 # Minimum score to start a new track
+track_buffer: 30 # Frames a lost track is kept for re-identification
+match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
+fuse_score: True # Fuse detection score into the IoU cost
+tfps: True # Transient false-positive suppression: output confirmed tracks only
+coast_frames: 0 # tau_coast: frames a missed track is still output, predicted
+gmc_method: sparseOptFlow # Camera motion compensation
+proximity_thresh: 0.5 # Min IoU for a ReID match to be considered
+appearance_thresh: 0.8 # Min appearance similarity for a ReID match
+with_reid: False # Use appearance features (detector features with model: auto)
+model: auto # ReID model path, or 'auto' for the detector's own features
