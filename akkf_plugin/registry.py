@@ -30,9 +30,13 @@ def register_ultralytics(track_module: ModuleType | None = None) -> None:
             "ultralytics.trackers.track.TRACKER_MAP is missing or not a dict in this Ultralytics version; "
             "akkf_plugin supports the layout of ultralytics 8.4"
         )
+    ultralytics_callbacks.patch(track_module)
+    if not all(hasattr(ultralytics_trackers, name) for name in ULTRALYTICS_TRACKERS.values()):
+        # Importing ultralytics_trackers imports Ultralytics' tracker package, which can fire the start-up hook
+        # before the classes exist; that module calls this function again once they do.
+        return
     for tracker_type, cls_name in ULTRALYTICS_TRACKERS.items():
         track_module.TRACKER_MAP[tracker_type] = getattr(ultralytics_trackers, cls_name)
-    ultralytics_callbacks.patch(track_module)
 
 
 def register_boxmot(registry_module: ModuleType | None = None) -> None:

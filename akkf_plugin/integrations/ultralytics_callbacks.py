@@ -41,9 +41,15 @@ def _module():
 
 def on_predict_start(predictor, persist: bool = False) -> None:
     """Resolve packaged tracker config names, then initialize the trackers as Ultralytics does."""
-    if predictor.args.mode == "track" and isinstance(predictor.args.tracker, str):
-        predictor.args.tracker = resolve_tracker(predictor.args.tracker)
-    _module()._akkf_original_on_predict_start(predictor, persist=persist)
+    name = predictor.args.tracker
+    if predictor.args.mode == "track" and isinstance(name, str):
+        # Only for the original's lookup: Ultralytics rebuilds the predictor (and its trackers) whenever the
+        # `tracker` argument changes between calls, so the user's value is restored afterwards.
+        predictor.args.tracker = resolve_tracker(name)
+    try:
+        _module()._akkf_original_on_predict_start(predictor, persist=persist)
+    finally:
+        predictor.args.tracker = name
 
 
 def on_predict_postprocess_end(predictor, persist: bool = False) -> None:

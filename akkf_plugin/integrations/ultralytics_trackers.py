@@ -118,3 +118,10 @@ class AKKF(PipelineHooks, BOTSORT):
         mean, cov = self.kalman_filter.multi_predict(mean, cov)
         for t, m, c in zip(tracks, mean, cov):
             t.mean, t.covariance = m, c
+
+
+# Importing this module can be what loads Ultralytics' tracker module (and fires the start-up hook) before the classes
+# above exist; registering here completes that registration.
+from ..registry import register_ultralytics  # noqa: E402
+
+register_ultralytics()

@@ -1,0 +1,45 @@
+"""The detector interface every adapter follows, so a detector can stand anywhere a model does.
+
+A detector is called on one frame and returns its detections as an ``(N, 6)`` float32 array
+``x1, y1, x2, y2, conf, cls`` in pixels of that frame (class indices into ``names``).
+"""
+
+from __future__ import annotations
+
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+__all__ = ("Detector", "as_bgr", "empty_detections")
+
+
+@runtime_checkable
+class Detector(Protocol):
+    """What :func:`akkf_plugin.detectors.tracking.track` and the ``akkf`` commands need from a detector.
+
+    Attributes:
+        names: Class index -> class name, as in Ultralytics ``Results.names``.
+    """
+
+    names: dict[int, str]
+
+    def __call__(self, frame: np.ndarray) -> np.ndarray:
+        """Detect in one frame: (H, W, 3) uint8 BGR or (H, W) grey -> (N, 6) ``x1, y1, x2, y2, conf, cls``."""
+        ...
+
+
+def empty_detections() -> np.ndarray:
+    """A (0, 6) float32 detection array."""
+    return np.zeros((0, 6), np.float32)
+
+
+def as_bgr(frame: np.ndarray) -> np.ndarray:
+    """A frame as (H, W, 3) uint8 BGR: grey (H, W) or (H, W, 1) is repeated over three channels."""
+    frame = np.asarray(frame)
+    if frame.ndim == 2:
+        frame = frame[..., None]
+    if frame.ndim != 3 or frame.shape[2] not in (1, 3):
+        raise ValueError(f"a frame must be (H, W), (H, W, 1) or (H, W, 3); got shape {frame.shape}")
+    if frame.dtype != np.uint8:
+        raise ValueError(f"a frame must be uint8; got {frame.dtype}")
+    return np.repeat(frame, 3, axis=2) if frame.shape[2] == 1 else frame

@@ -1,0 +1,106 @@
+"""Config validation and the shipped YAML files."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+import yaml
+
+from akkf_plugin import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig, ConfigError, FilterParams
+from akkf_plugin.configs import CONFIG_DIR, packaged_configs
+from akkf_plugin.registry import ULTRALYTICS_TRACKERS
+
+CLASSES = {"akkf": AKKFConfig, "botsort_hooks": BoTSORTHooksConfig, "bytetrack_hooks": ByteTrackHooksConfig}
+
+
+def _ultralytics_yaml_keys(name):
+    from ultralytics.utils import ROOT
+
+    return set(yaml.safe_load((ROOT / "cfg" / "trackers" / name).read_text()))
+
+
+@pytest.mark.parametrize("path", sorted(CONFIG_DIR.glob("*.yaml")), ids=lambda p: p.name)
+def test_shipped_yaml_keys_equal_config_fields(path):
+    cfg = yaml.safe_load(path.read_text())
+    cls = CLASSES[cfg["tracker_type"]]
+    assert list(cfg) == list(cls.keys())
+    cls.from_mapping(cfg, source=path.name)  # valid as shipped
+
+
+def test_akkf_yaml_has_every_botsort_key_and_the_akkf_keys():
+    keys = set(yaml.safe_load((CONFIG_DIR / "akkf.yaml").read_text()))
+    assert _ultralytics_yaml_keys("botsort.yaml") <= keys
+    assert {"aamd", "pavb", "dmne", "alpha", "beta", "gamma", "kappa", "eps", "tfps", "coast_frames"} <= keys
+    assert _ultralytics_yaml_keys("bytetrack.yaml") <= set(ByteTrackHooksConfig.keys())
+
+
+def test_akkf_yaml_defaults_equal_filter_defaults():
+    cfg = yaml.safe_load((CONFIG_DIR / "akkf.yaml").read_text())
+    for f in dataclasses.fields(FilterParams):
+        assert cfg[f.name] == f.default, f.name
+    assert cfg["coast_frames"] == 1 and cfg["tfps"] is True
+
+
+def test_ablation_configs_shipped():
+    names = set(packaged_configs())
+    assert {"akkf.yaml", "akkf_aamd.yaml", "akkf_pavb.yaml", "akkf_dmne.yaml", "akkf_all.yaml"} <= names
+    assert {"botsort_tfps.yaml", "botsort_original.yaml", "bytetrack_tfps_coast.yaml"} <= names
+    load = lambda n: yaml.safe_load((CONFIG_DIR / n).read_text())  # noqa: E731
+    assert (load("akkf_aamd.yaml")["aamd"], load("akkf_aamd.yaml")["pavb"], load("akkf_aamd.yaml")["dmne"]) == (
+        True, False, False)
+    assert load("botsort_tfps.yaml")["tracker_type"] == "botsort_hooks" and load("botsort_tfps.yaml")["tfps"]
+    assert load("botsort_original.yaml")["tfps"] is False
+    assert all(load(n)["coast_frames"] == 0 for n in ("akkf_all.yaml", "botsort_tfps.yaml", "akkf_dmne.yaml"))
+
+
+def test_registered_types_have_config_classes():
+    assert set(ULTRALYTICS_TRACKERS) == set(CLASSES)
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "message"),
+    [
+        ("coast_frames", -1, r"coast_frames.*int in \[0, inf\)"),
+        ("coast_frames", 1.5, "coast_frames"),
+        ("alpha", 1.2, r"alpha.*float in \[0, 1\]"),
+        ("alpha", -0.1, "alpha"),
+        ("beta", 0.0, r"beta.*\(0, inf\)"),
+        ("eps", -2.0, "eps"),
+        ("gamma", -1.0, "gamma"),
+        ("kappa", float("nan"), "kappa"),
+        ("aamd", "yes", "aamd.*bool"),
+        ("tfps", 1, "tfps.*bool"),
+        ("track_buffer", 10.5, "track_buffer"),
+        ("match_thresh", 2.0, "match_thresh"),
+        ("gmc_method", "flow", "gmc_method.*one of"),
+    ],
+)
+def test_bad_values_name_key_and_range(key, value, message):
+    with pytest.raises(ConfigError, match=message):
+        AKKFConfig.from_mapping({key: value})
+
+
+def test_unknown_key_suggests_the_right_one():
+    with pytest.raises(ConfigError, match=r"unknown key 'coast_frame'.*did you mean 'coast_frames'"):
+        AKKFConfig.from_mapping({"coast_frame": 1})
+
+
+def test_cross_key_constraints():
+    with pytest.raises(ConfigError, match="coast_frames.*track_buffer"):
+        AKKFConfig.from_mapping({"coast_frames": 40, "track_buffer": 30})
+    with pytest.raises(ConfigError, match="track_low_thresh"):
+        AKKFConfig.from_mapping({"track_low_thresh": 0.5, "track_high_thresh": 0.3})
+
+
+def test_ints_accepted_for_floats_and_runtime_keys_ignored():
+    cfg = AKKFConfig.from_mapping({"beta": 100, "device": "cpu", "gmc_method": None})
+    assert isinstance(cfg.beta, float) and cfg.gmc_method is None
+
+
+@pytest.mark.parametrize("name", ["akkf.yaml", "botsort_tfps.yaml", "bytetrack_tfps_coast.yaml"])
+def test_tracker_construction_validates(make_tracker, name):
+    with pytest.raises(ConfigError, match="coast_frames"):
+        make_tracker(name, coast_frames=-3)
+    with pytest.raises(ConfigError, match="unknown key 'alhpa'"):
+        make_tracker(name, alhpa=0.1)

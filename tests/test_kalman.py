@@ -1,0 +1,168 @@
+"""AKKF filter: reference equality with Ultralytics' KalmanFilterXYWH, hand-computed terms, covariance invariants."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from ultralytics.trackers.utils.kalman_filter import KalmanFilterXYWH
+
+from akkf_plugin import AKKFKalmanFilter, ConfigError
+
+OFF = dict(aamd=False, pavb=False, dmne=False)
+
+
+def random_states(rng, n):
+    """Random plausible (mean, covariance) pairs: boxes 2..60 px, velocities of a few px/frame, SPD covariance."""
+    mean = np.c_[rng.uniform(0, 640, n), rng.uniform(0, 512, n), rng.uniform(2, 60, (n, 2)), rng.normal(0, 3, (n, 4))]
+    a = rng.normal(size=(n, 8, 8))
+    cov = a @ a.transpose(0, 2, 1) + 0.5 * np.eye(8)
+    return mean, cov
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_components_off_equals_ultralytics_filter(seed):
+    rng = np.random.default_rng(seed)
+    ours, ref = AKKFKalmanFilter(**OFF), KalmanFilterXYWH()
+    mean, cov = random_states(rng, 40)
+    z = mean[:, :4] + rng.normal(0, 1, (40, 4))
+    np.testing.assert_allclose(ours.multi_predict(mean, cov)[0], ref.multi_predict(mean, cov)[0], atol=1e-9)
+    np.testing.assert_allclose(ours.multi_predict(mean, cov)[1], ref.multi_predict(mean, cov)[1], atol=1e-9)
+    for i in range(40):
+        for a, b in zip(ours.initiate(z[i]), ref.initiate(z[i])):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        for a, b in zip(ours.predict(mean[i], cov[i]), ref.predict(mean[i], cov[i])):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        for a, b in zip(ours.project(mean[i], cov[i], 0.7), ref.project(mean[i], cov[i], 0.7)):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        for a, b in zip(ours.update(mean[i], cov[i], z[i]), ref.update(mean[i], cov[i], z[i])):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        np.testing.assert_allclose(
+            ours.gating_distance(mean[i], cov[i], z), ref.gating_distance(mean[i], cov[i], z), rtol=1e-9
+        )
+
+
+def test_long_sequence_matches_reference():
+    """Predict/update cycles, with misses, stay identical to the reference over many steps."""
+    rng = np.random.default_rng(7)
+    ours, ref = AKKFKalmanFilter(**OFF), KalmanFilterXYWH()
+    m1, c1 = ours.initiate(np.array([100.0, 80.0, 10.0, 9.0]))
+    m2, c2 = ref.initiate(np.array([100.0, 80.0, 10.0, 9.0]))
+    for k in range(300):
+        m1, c1 = ours.predict(m1, c1)
+        m2, c2 = ref.predict(m2, c2)
+        if k % 7:
+            z = np.array([100 + 3 * k, 80 - k, 10, 9]) + rng.normal(0, 0.5, 4)
+            m1, c1 = ours.update(m1, c1, z)
+            m2, c2 = ref.update(m2, c2, z)
+    np.testing.assert_allclose(m1, m2, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(c1, c2, rtol=1e-9, atol=1e-9)
+
+
+def test_aamd_hand_computed():
+    kf = AKKFKalmanFilter(aamd=True, pavb=False, dmne=False, alpha=0.2, beta=100.0)
+    mean = np.array([[50.0, 50.0, 10.0, 10.0, 4.0, -2.0, 1.0, 1.0], [0, 0, 0.5, 0.5, 1, 1, 0, 0]])
+    r = kf.retention(mean)
+    # A = 100 -> D = 0.2 * 100 / 200 = 0.1 -> retention 0.9; tiny box: A = max(1, 0.25) = 1 -> D = 0.2/101
+    np.testing.assert_allclose(r[0], [0.9, 0.9, 1.0, 1.0])
+    np.testing.assert_allclose(r[1, :2], 1 - 0.2 / 101)
+    new_mean, _ = kf.multi_predict(mean[:1], np.eye(8)[None])
+    # position uses the previous velocity (x + vx), velocity is damped
+    np.testing.assert_allclose(new_mean[0], [54, 48, 11, 11, 3.6, -1.8, 1, 1])
+
+
+def test_pavb_hand_computed_and_both_signs_braked():
+    kf = AKKFKalmanFilter(aamd=False, pavb=True, dmne=False, gamma=0.5, eps=2.0)
+    mean = np.array([[0, 0, 10.0, 4.0, 0, 0, -1.0, 2.0], [0, 0, 1.0, 0.2, 0, 0, 1.0, -1.0]])
+    r = kf.retention(mean)
+    # D_w = 0.5/10 = 0.05, D_h = 0.5/4 = 0.125; second: max(w, eps) = 2 -> D = 0.25 for both
+    np.testing.assert_allclose(r[0], [1, 1, 0.95, 0.875])
+    np.testing.assert_allclose(r[1], [1, 1, 0.75, 0.75])
+    new_mean, _ = kf.multi_predict(mean, np.tile(np.eye(8), (2, 1, 1)))
+    np.testing.assert_allclose(new_mean[:, 6:], [[-0.95, 1.75], [0.75, -0.75]])  # shrinking and growing both braked
+
+
+def test_pavb_retention_clipped_to_unit_interval():
+    kf = AKKFKalmanFilter(aamd=True, pavb=True, dmne=False, alpha=1.0, beta=1e-6, gamma=5.0, eps=1.0)
+    r = kf.retention(np.array([[0, 0, 2.0, 1e4, 0, 0, 0, 0]]))
+    assert np.all((r >= 0) & (r <= 1))
+    assert r[0, 2] == 0.0  # gamma / w = 2.5 > 1 -> clipped
+
+
+def test_dmne_hand_computed():
+    kf = AKKFKalmanFilter(aamd=False, pavb=False, dmne=True, kappa=4.0)
+    mean = np.array([10, 10, 10.0, 10.0, 0, 0, 0, 0])
+    z = np.array([10, 10, 15.0, 10.0])  # a_meas = 1.5, a_pred = 1 -> rho = 1 + 4 * 0.25 = 2
+    assert kf.noise_scale(mean, z) == pytest.approx(2.0)
+    cov = np.diag(np.full(8, 0.3))
+    _, s = kf.project(mean, cov, rho=2.0)
+    _, s_ref = KalmanFilterXYWH().project(mean, cov)
+    np.testing.assert_allclose(s - cov[:4, :4], 2 * (s_ref - cov[:4, :4]))  # S = HPH^T + rho R
+    # the update trusts the anomalous measurement less than the plain filter does
+    m_dmne, _ = kf.update(mean, cov, z)
+    m_plain, _ = AKKFKalmanFilter(**OFF).update(mean, cov, z)
+    assert 10 < m_dmne[2] < m_plain[2]
+    # consistent aspect ratio: rho = 1, identical to the plain filter
+    z_ok = np.array([11, 9, 12.0, 12.0])
+    np.testing.assert_allclose(kf.update(mean, cov, z_ok)[0], AKKFKalmanFilter(**OFF).update(mean, cov, z_ok)[0])
+
+
+def test_transition_used_for_mean_and_covariance():
+    """P' = F P F^T + Q with the same state-dependent F as the mean."""
+    kf = AKKFKalmanFilter(alpha=0.3, beta=50.0, gamma=1.0, eps=1.0, dmne=False)
+    rng = np.random.default_rng(3)
+    mean, cov = random_states(rng, 6)
+    new_mean, new_cov = kf.multi_predict(mean, cov)
+    for i in range(6):
+        f = np.eye(8)
+        f[:4, 4:] = np.eye(4)
+        f[range(4, 8), range(4, 8)] = kf.retention(mean[i : i + 1])[0]
+        q = np.diag(kf._process_noise(mean[i : i + 1])[0])
+        np.testing.assert_allclose(new_mean[i], f @ mean[i], atol=1e-9)
+        np.testing.assert_allclose(new_cov[i], f @ cov[i] @ f.T + q, atol=1e-9)
+
+
+def test_batched_equals_single():
+    kf = AKKFKalmanFilter(alpha=0.3, beta=50.0, gamma=1.0)
+    mean, cov = random_states(np.random.default_rng(11), 9)
+    bm, bc = kf.multi_predict(mean, cov)
+    for i in range(9):
+        m, c = kf.predict(mean[i], cov[i])
+        np.testing.assert_allclose(bm[i], m, atol=1e-12)
+        np.testing.assert_allclose(bc[i], c, atol=1e-12)
+
+
+@settings(max_examples=20, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    alpha=st.floats(0, 1),
+    beta=st.floats(0.1, 1e4),
+    gamma=st.floats(0, 10),
+    eps=st.floats(0.1, 10),
+)
+def test_covariance_stays_symmetric_psd_while_coasting(seed, alpha, beta, gamma, eps):
+    """10,000 predictions with no measurement keep P symmetric positive semi-definite and finite."""
+    rng = np.random.default_rng(seed)
+    kf = AKKFKalmanFilter(alpha=alpha, beta=beta, gamma=gamma, eps=eps)
+    m0 = np.array([rng.uniform(0, 640), rng.uniform(0, 512), rng.uniform(2, 40), rng.uniform(2, 40)])
+    mean, cov = kf.initiate(m0)
+    mean[4:] = rng.normal(0, 2, 4)
+    means, covs = np.tile(mean, (3, 1)), np.tile(cov, (3, 1, 1))
+    for _ in range(10_000):
+        means, covs = kf.multi_predict(means, covs)
+        means[:, 2:4] = np.maximum(means[:, 2:4], 1e-3)  # a box keeps a positive size, as tracks' boxes do
+    assert np.all(np.isfinite(covs))
+    np.testing.assert_allclose(covs, covs.transpose(0, 2, 1), rtol=1e-9, atol=1e-9 * np.abs(covs).max())
+    assert np.linalg.eigvalsh(covs).min() >= -1e-9 * np.abs(covs).max()
+
+
+def test_bad_parameters_rejected():
+    with pytest.raises(ConfigError, match="alpha"):
+        AKKFKalmanFilter(alpha=1.5)
+    with pytest.raises(ConfigError, match="beta"):
+        AKKFKalmanFilter(beta=0.0)
+    with pytest.raises(ConfigError, match="eps"):
+        AKKFKalmanFilter(eps=-1.0)
+    with pytest.raises(TypeError):
+        AKKFKalmanFilter(alpah=0.1)

@@ -1,0 +1,188 @@
+"""End to end through the real entry points: ``model.track()`` and the ``yolo`` command."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+from conftest import box
+from ultralytics import YOLO
+
+from akkf_plugin import AKKF, AKKFKalmanFilter
+
+H, W = 256, 320
+PATTERN = "11111011100111"  # '0' = the detector misses the target in that frame
+
+
+def frames(n=len(PATTERN)):
+    """A static camera: the same textured background every frame, so BoT-SORT's GMC estimates no motion."""
+    background = np.random.default_rng(0).integers(0, 40, (H, W, 3), dtype=np.uint8)
+    return [background.copy() for _ in range(n)]
+
+
+def scripted_boxes(k):
+    """Two targets per frame (one missed per PATTERN), as an Ultralytics (N, 6) boxes tensor."""
+    rows = [box(60 + 4 * k, 80, 30, 24, 0.9, 0)] if PATTERN[k] == "1" else []
+    rows.append(box(250 - 3 * k, 180, 26, 30, 0.8, 0))
+    return torch.tensor(rows, dtype=torch.float32)
+
+
+def inject(model, masks=False):
+    """A user callback, run before the tracker's, that replaces the random-weight detections by scripted ones."""
+    state = {"k": 0}
+
+    def _inject(predictor):
+        for r in predictor.results:
+            b = scripted_boxes(state["k"])
+            r.update(boxes=b)
+            if masks:
+                m = torch.zeros((len(b), *r.orig_shape))
+                for i, (x1, y1, x2, y2) in enumerate(b[:, :4].int().tolist()):
+                    m[i, y1:y2, x1:x2] = 1
+                r.update(masks=m)
+        state["k"] += 1
+
+    model.add_callback("on_predict_postprocess_end", _inject)
+
+
+def test_model_track_uses_akkf_and_returns_ids():
+    model = YOLO("yolo26n.yaml")
+    inject(model)
+    results = [model.track(f, tracker="akkf.yaml", persist=True, verbose=False, imgsz=320)[0] for f in frames()]
+    tracker = model.predictor.trackers[0]
+    assert isinstance(tracker, AKKF) and isinstance(tracker.kalman_filter, AKKFKalmanFilter)
+    assert results[0].boxes.is_track and sorted(results[0].boxes.id.int().tolist()) == [1, 2]
+    # frame 6 (index 5): target 1 missed -> coasted, still output with its ID, marked in Results.coasted
+    r = results[5]
+    ids = r.boxes.id.int().tolist()
+    assert sorted(ids) == [1, 2]
+    assert r.coasted.tolist() == [i == 1 for i in ids]
+    assert not results[4].coasted.any()
+    # frames 10-11 (indices 9, 10): two misses with coast_frames = 1 -> coasted once, then not output
+    assert 1 in results[9].boxes.id.int().tolist() and results[9].coasted.any()
+    assert results[10].boxes.id.int().tolist() == [2]
+    assert 1 in results[11].boxes.id.int().tolist()  # re-found, same ID
+
+
+def test_segmentation_coasted_box_has_empty_mask():
+    model = YOLO("yolo26n-seg.yaml")
+    inject(model, masks=True)
+    results = [model.track(f, tracker="akkf.yaml", persist=True, verbose=False, imgsz=320)[0] for f in frames(7)]
+    r = results[5]
+    assert r.masks is not None and len(r.masks) == len(r.boxes) == 2
+    coasted = r.coasted
+    assert coasted.sum() == 1
+    assert r.masks.data[torch.as_tensor(coasted)].sum() == 0
+    assert r.masks.data[torch.as_tensor(~coasted)].sum() > 0
+    r.plot()  # a Results with a coasted row still renders
+
+
+def test_stock_trackers_unchanged():
+    model = YOLO("yolo26n.yaml")
+    inject(model)
+    for f in frames(6):
+        r = model.track(f, tracker="botsort.yaml", persist=True, verbose=False, imgsz=320)[0]
+    assert type(model.predictor.trackers[0]).__name__ == "BOTSORT"
+    assert not hasattr(r, "coasted")  # the stock callback built this result
+
+
+def test_bad_config_fails_at_build_naming_the_key(tmp_path):
+    cfg = tmp_path / "bad.yaml"
+    cfg.write_text((Path(__import__("akkf_plugin").configs.CONFIG_DIR) / "akkf.yaml").read_text() + "alpha: 3\n")
+    with pytest.raises(ValueError, match="alpha"):
+        YOLO("yolo26n.yaml").track(frames(1)[0], tracker=str(cfg), verbose=False, imgsz=320)
+
+
+def _env(**extra):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AKKF_")}
+    env.update(YOLO_OFFLINE="1", **extra)
+    return env
+
+
+def _yolo():
+    exe = Path(sys.executable).with_name("yolo")
+    return [str(exe)] if exe.exists() else [sys.executable, "-c", "from ultralytics.cfg import entrypoint; entrypoint()"]
+
+
+@pytest.fixture
+def image_dir(tmp_path):
+    src = tmp_path / "images"
+    src.mkdir()
+    for i, f in enumerate(frames(4)):
+        cv2.imwrite(str(src / f"{i:04d}.png"), f)
+    return src
+
+
+@pytest.mark.slow
+def test_yolo_cli_finds_packaged_config_without_import(tmp_path, image_dir):
+    """`yolo track tracker=akkf.yaml` in a fresh interpreter, from a directory without that file."""
+    work = tmp_path / "cwd"
+    work.mkdir()
+    # low thresholds so the random-weight model yields tracks whose IDs reach the label files
+    cfg = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / "akkf.yaml").read_text()
+    low = cfg.replace("track_high_thresh: 0.25", "track_high_thresh: 0.0").replace(
+        "new_track_thresh: 0.25", "new_track_thresh: 0.0").replace("track_low_thresh: 0.1", "track_low_thresh: 0.0")
+    (work / "akkf_low.yaml").write_text(low)
+    common = ["track", "model=yolo26n.yaml", f"source={image_dir}", "imgsz=160", "conf=0.0", "save=False"]
+    run = subprocess.run(
+        [*_yolo(), *common, "tracker=akkf.yaml", f"project={work / 'runs'}", "name=a"],
+        cwd=work, env=_env(), capture_output=True, text=True, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    run = subprocess.run(
+        [*_yolo(), *common, "tracker=akkf_low.yaml", "save_txt=True", f"project={work / 'runs'}", "name=b"],
+        cwd=work, env=_env(), capture_output=True, text=True, timeout=300,
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    labels = sorted((work / "runs" / "b" / "labels").glob("*.txt"))
+    assert labels, run.stdout[-2000:] + run.stderr[-2000:]
+    assert all(len(line.split()) == 6 for line in labels[-1].read_text().splitlines())  # cls xywh id
+    # a config error from our validation proves our tracker class was built by the plain `yolo` command
+    (work / "akkf_bad.yaml").write_text(cfg.replace("coast_frames: 1", "coast_frames: -2"))
+    run = subprocess.run(
+        [*_yolo(), *common, "tracker=akkf_bad.yaml"], cwd=work, env=_env(), capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode != 0 and "coast_frames" in run.stderr + run.stdout
+
+
+def test_startup_hook_registers_lazily_and_can_be_switched_off():
+    probe = (
+        "import sys; assert 'torch' not in sys.modules and 'numpy' not in sys.modules and "
+        "'ultralytics' not in sys.modules and 'akkf_plugin' not in sys.modules;"
+        "hooked = '_akkf_plugin_startup' in sys.modules;"
+        "from ultralytics.trackers.track import TRACKER_MAP; print(hooked, 'akkf' in TRACKER_MAP)"
+    )
+    on = subprocess.run([sys.executable, "-c", probe], env=_env(), capture_output=True, text=True, timeout=120)
+    assert on.stdout.split() == ["True", "True"], on.stderr
+    off = subprocess.run(
+        [sys.executable, "-c", probe], env=_env(AKKF_PLUGIN_AUTOLOAD="0"), capture_output=True, text=True, timeout=120
+    )
+    assert off.stdout.split() == ["True", "False"], off.stderr  # module imported (tiny), hook not installed
+
+
+def test_import_registers_and_twice_is_harmless():
+    import ultralytics.trackers.track as track
+
+    import akkf_plugin
+
+    akkf_plugin.register()
+    akkf_plugin.register_ultralytics()
+    assert track.TRACKER_MAP["akkf"] is AKKF
+    assert track.on_predict_start.__module__ == "akkf_plugin.integrations.ultralytics_callbacks"
+    assert track._akkf_original_on_predict_start.__module__ == "ultralytics.trackers.track"
+
+
+def test_local_file_wins_over_packaged(tmp_path, monkeypatch):
+    from akkf_plugin.integrations.ultralytics_callbacks import resolve_tracker
+
+    monkeypatch.chdir(tmp_path)
+    assert Path(resolve_tracker("akkf.yaml")).parent.name == "trackers_cfg"
+    (tmp_path / "akkf.yaml").write_text("tracker_type: akkf\n")
+    assert resolve_tracker("akkf.yaml") == "akkf.yaml"
+    assert resolve_tracker("botsort.yaml") == "botsort.yaml"  # stock names are left to Ultralytics
