@@ -13,7 +13,8 @@ import sys
 # module imported by the user -> function in akkf_plugin.registry called with the executed module
 TARGETS = {
     "ultralytics.trackers.track": "register_ultralytics",
-    "boxmot.trackers.registry": "register_boxmot",
+    "boxmot.trackers.registry": "register_boxmot",  # the tracker tables (create_tracker, click --tracker choices)
+    "boxmot.engine.cli": "register_boxmot",  # the root `boxmot --help` text, built before the registry is imported
 }
 DISABLE_VALUES = ("0", "false", "no", "off")
 

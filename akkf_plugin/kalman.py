@@ -142,21 +142,28 @@ class AKKFKalmanFilter:
         m, c = self.multi_predict(np.asarray(mean)[None], np.asarray(covariance)[None])
         return m[0], c[0]
 
+    def _innovation(
+        self, mean: np.ndarray, covariance: np.ndarray, confidence: float | None, rho: float
+    ) -> np.ndarray:
+        """``S = H P H^T + rho R`` (4, 4); ``R = diag((w/20)^2, (h/20)^2, (w/20)^2, (h/20)^2)`` of the state's size.
+
+        ``confidence`` scales ``R`` by ``max(1 - confidence, 0.05)`` (NSA-Kalman, as Ultralytics does).
+        """
+        w, h = mean[2] * self._std_weight_position, mean[3] * self._std_weight_position
+        if confidence is not None:
+            rho = rho * max(1.0 - float(confidence), 0.05)
+        s = covariance[:NDIM, :NDIM].copy()
+        s.ravel()[:: NDIM + 1] += np.array([w * w, h * h, w * w, h * h]) * rho  # add R on the diagonal
+        return s
+
     def project(
         self, mean: np.ndarray, covariance: np.ndarray, confidence: float | None = None, rho: float = 1.0
     ) -> tuple[np.ndarray, np.ndarray]:
         """Project a state into measurement space: returns ``H x`` (4,) and ``S = H P H^T + rho R`` (4, 4).
 
-        ``R = diag((w/20)^2, (h/20)^2, (w/20)^2, (h/20)^2)`` of the state's size; ``confidence`` scales it by
-        ``max(1 - confidence, 0.05)`` (NSA-Kalman, as Ultralytics); ``rho`` is the DMNE factor.
+        ``rho`` is the DMNE factor (1: the plain filter); ``confidence`` as in :meth:`_innovation`.
         """
-        w, h = mean[2] * self._std_weight_position, mean[3] * self._std_weight_position
-        r = np.array([w * w, h * h, w * w, h * h]) * rho
-        if confidence is not None:
-            r *= max(1.0 - float(confidence), 0.05)
-        s = covariance[:NDIM, :NDIM].copy()
-        s[range(NDIM), range(NDIM)] += r
-        return mean[:NDIM].copy(), s
+        return mean[:NDIM].copy(), self._innovation(mean, covariance, confidence, rho)
 
     def update(
         self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: float | None = None
@@ -167,11 +174,9 @@ class AKKFKalmanFilter:
         Because ``P H^T = P[:, :4]``, one solve ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and ``K S K^T = P[:, :4] X``.
         """
         measurement = np.asarray(measurement, dtype=np.float64)
-        projected, s = self.project(mean, covariance, confidence, self.noise_scale(mean, measurement))
+        s = self._innovation(mean, covariance, confidence, self.noise_scale(mean, measurement))
         gain_t = np.linalg.solve(s, covariance[:NDIM])  # (4, 8) = K^T
-        new_mean = mean + (measurement - projected) @ gain_t
-        new_cov = covariance - covariance[:, :NDIM] @ gain_t
-        return new_mean, 0.5 * (new_cov + new_cov.T)  # symmetrize: removes round-off asymmetry
+        return mean + (measurement - mean[:NDIM]) @ gain_t, covariance - covariance[:, :NDIM] @ gain_t
 
     def gating_distance(
         self,

@@ -40,7 +40,11 @@ def register_ultralytics(track_module: ModuleType | None = None) -> None:
 
 
 def register_boxmot(registry_module: ModuleType | None = None) -> None:
-    """Register the ``akkf`` tracker with BoxMOT's tables; safe to repeat."""
+    """Register the ``akkf`` tracker with BoxMOT's tables; safe to repeat.
+
+    ``registry_module`` is ``boxmot.trackers.registry`` or ``boxmot.engine.cli`` (whichever the start-up hook saw
+    executing), or None to import the registry; see ``integrations/boxmot_registration.py`` for what is patched.
+    """
     from .integrations import boxmot_registration
 
     boxmot_registration.register(registry_module)

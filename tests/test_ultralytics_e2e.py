@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -186,3 +187,19 @@ def test_local_file_wins_over_packaged(tmp_path, monkeypatch):
     (tmp_path / "akkf.yaml").write_text("tracker_type: akkf\n")
     assert resolve_tracker("akkf.yaml") == "akkf.yaml"
     assert resolve_tracker("botsort.yaml") == "botsort.yaml"  # stock names are left to Ultralytics
+
+
+def test_with_reid_uses_detector_features(tmp_path):
+    cfg = tmp_path / "akkf_reid.yaml"
+    text = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / "akkf.yaml").read_text()
+    for key in ("track_high_thresh", "track_low_thresh", "new_track_thresh"):  # random weights: low scores
+        text = re.sub(rf"{key}: [0-9.]+", f"{key}: 0.0", text)
+    cfg.write_text(text.replace("with_reid: False", "with_reid: True"))
+    model = YOLO("yolo11n.yaml")  # a non-end-to-end Detect head, whose input features are reused
+    for f in frames(3):
+        model.track(f, tracker=str(cfg), persist=True, verbose=False, imgsz=320, conf=0.0001)
+    tracker = model.predictor.trackers[0]
+    assert isinstance(tracker, AKKF) and tracker.encoder is not None
+    assert model.predictor._feats is not None
+    tracks = tracker.tracked_stracks + tracker.lost_stracks
+    assert tracks and all(t.smooth_feat is not None for t in tracks)

@@ -1,6 +1,6 @@
 """The detector interface every adapter follows, so a detector can stand anywhere a model does.
 
-A detector is called on one frame and returns its detections as an ``(N, 6)`` float32 array
+A detector is called on one frame (and optionally a score threshold) and returns its detections as an ``(N, 6)`` float32 array
 ``x1, y1, x2, y2, conf, cls`` in pixels of that frame (class indices into ``names``).
 """
 
@@ -23,8 +23,11 @@ class Detector(Protocol):
 
     names: dict[int, str]
 
-    def __call__(self, frame: np.ndarray) -> np.ndarray:
-        """Detect in one frame: (H, W, 3) uint8 BGR or (H, W) grey -> (N, 6) ``x1, y1, x2, y2, conf, cls``."""
+    def __call__(self, frame: np.ndarray, conf: float | None = None) -> np.ndarray:
+        """Detect in one frame: (H, W, 3) uint8 BGR or (H, W) grey -> (N, 6) ``x1, y1, x2, y2, conf, cls``.
+
+        ``conf`` is the score threshold (keep scores ``>= conf``); None: the detector's own default.
+        """
         ...
 
 

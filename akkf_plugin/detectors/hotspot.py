@@ -6,7 +6,7 @@ Steps per frame (OpenCV and NumPy only, no weights):
 2. local background suppression by a white top-hat, ``T = I - open(I, K)`` with a square ``kernel`` larger than any
    target: structures wider than the kernel (sky gradient, clouds, buildings) vanish, small warm blobs remain
    (a black top-hat ``close(I, K) - I`` for dark targets);
-3. adaptive threshold from robust statistics of ``T``: ``mu = median(T)``, ``sigma = 1.4826 * MAD(T)``;
+3. adaptive threshold from robust statistics of ``T``: ``mu = median(T)``, ``sigma = P84(T) - median(T)``;
 4. hysteresis with connected components: pixels ``T > mu + k_grow * sigma`` form the components (their bounding
    box is the detection box); a component is kept only if its peak exceeds ``mu + k_seed * sigma`` and its area and
    sides are in range;
@@ -24,7 +24,6 @@ from dataclasses import dataclass, field, fields
 
 import cv2
 import numpy as np
-from scipy import ndimage
 
 from .base import empty_detections
 
@@ -39,16 +38,16 @@ class HotSpotParams:
 
     kernel: int = 21  # top-hat structuring element side; must exceed the largest target (~14 px)
     blur: float = 1.0  # Gaussian pre-smoothing sigma (0: none)
-    k_seed: float = 5.0  # a component's peak must exceed mu + k_seed * sigma
-    k_grow: float = 2.5  # component pixels exceed mu + k_grow * sigma
+    k_seed: float = 7.0  # a component's peak must exceed mu + k_seed * sigma
+    k_grow: float = 3.0  # component pixels exceed mu + k_grow * sigma
     min_area: int = 8  # smallest component (pixels); drops single-pixel noise and tiny sparkles
     max_area: int = 900  # largest component (pixels)
     max_side: int = 48  # largest box side (pixels)
-    snr_mid: float = 9.0  # local contrast (in sigmas) that gets conf 0.5
-    snr_width: float = 2.5  # logistic width of the confidence (in sigmas)
+    snr_mid: float = 10.0  # local contrast (in sigmas) that gets conf 0.5
+    snr_width: float = 2.0  # logistic width of the confidence (in sigmas)
     polarity: str = "bright"  # 'bright' (hot targets), 'dark' (cold) or 'both'
     max_detections: int = 300  # keep at most this many, highest confidence first
-    stats_stride: int = 4  # median/MAD are computed on every stride-th pixel in each direction (speed)
+    stats_stride: int = 4  # median and percentile are computed on every stride-th pixel in each direction (speed)
 
     def __post_init__(self) -> None:
         if self.kernel < 3 or self.kernel % 2 == 0:
@@ -69,11 +68,11 @@ class HotSpotDetector:
 
     Example:
         >>> import numpy as np
-        >>> frame = np.full((64, 64), 80, np.uint8)
-        >>> frame[30:36, 20:28] = 140  # one warm 8x6 blob
+        >>> frame = np.random.default_rng(0).normal(80, 2, (64, 96)).clip(0, 255).astype(np.uint8)
+        >>> frame[30:36, 20:30] += 40  # one warm 10x6 blob
         >>> det = HotSpotDetector()(frame)
-        >>> det[:, :4].astype(int).tolist()
-        [[20, 30, 28, 36]]
+        >>> len(det), bool(det[0, 0] <= 20 < 30 <= det[0, 2] + 1)
+        (1, True)
     """
 
     params: HotSpotParams = field(default_factory=HotSpotParams)
@@ -88,8 +87,11 @@ class HotSpotDetector:
             raise ValueError(f"unknown hot-spot parameter(s) {unknown}; known: {sorted(known)}")
         return cls(HotSpotParams(**kwargs))
 
-    def __call__(self, frame: np.ndarray) -> np.ndarray:
-        """Detect hot spots in one frame ((H, W, 3) BGR or (H, W) grey, uint8) -> (N, 6) float32."""
+    def __call__(self, frame: np.ndarray, conf: float | None = None) -> np.ndarray:
+        """Detect hot spots in one frame ((H, W, 3) BGR or (H, W) grey, uint8) -> (N, 6) float32.
+
+        ``conf``: also drop detections scored below it (the hysteresis already bounds the lowest score).
+        """
         gray = _to_gray(frame)
         p = self.params
         if p.blur > 0:
@@ -102,6 +104,8 @@ class HotSpotDetector:
             maps.append(cv2.morphologyEx(gray, cv2.MORPH_BLACKHAT, kernel))
         dets = [self._detect(t) for t in maps]
         out = np.concatenate(dets) if len(dets) > 1 else dets[0]
+        if conf is not None:
+            out = out[out[:, 4] >= conf]
         if len(out) > p.max_detections:
             out = out[np.argsort(-out[:, 4], kind="stable")[: p.max_detections]]
         return out
@@ -110,22 +114,24 @@ class HotSpotDetector:
         """Hysteresis components of one background-suppressed (H, W) float32 map -> (N, 6) float32."""
         p = self.params
         sample = tophat[:: p.stats_stride, :: p.stats_stride]
-        mu = float(np.median(sample))
-        # sigma = 1.4826 * MAD: the standard deviation of Gaussian noise, unaffected by the few target pixels
-        sigma = max(1.4826 * float(np.median(np.abs(sample - mu))), 1e-3)
+        # mu = median, sigma = 84.13th percentile - median: one Gaussian standard deviation of the upper side, where
+        # the top-hat residual of noise is heavier-tailed than below the median (an opening cuts noise peaks);
+        # both are unaffected by the few target pixels
+        mu, upper = np.percentile(sample, (50.0, 84.13))
+        mu, sigma = float(mu), max(float(upper - mu), 1e-3)
         grow = (tophat > mu + p.k_grow * sigma).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(grow, connectivity=8)
         if n <= 1:
             return empty_detections()
-        x, y, w, h, area = (stats[1:, i] for i in range(5))
+        # peak of each component over its seed pixels only (few), which is all the hysteresis test needs
+        ys, xs = np.nonzero(tophat > mu + p.k_seed * sigma)
+        peak = np.full(n, -np.inf)
+        np.maximum.at(peak, labels[ys, xs], tophat[ys, xs])
+        x, y, w, h, area = (stats[:, i] for i in range(5))
         ok = (area >= p.min_area) & (area <= p.max_area) & (w <= p.max_side) & (h <= p.max_side)
-        cand = np.flatnonzero(ok) + 1  # component labels (0 is the background)
-        if not len(cand):
-            return empty_detections()
-        peak = np.asarray(ndimage.maximum(tophat, labels, cand), np.float64)
-        snr = (peak - mu) / sigma
-        keep = snr > p.k_seed
-        cand, snr = cand[keep] - 1, snr[keep]
+        ok[0] = False  # label 0 is the background
+        cand = np.flatnonzero(ok & np.isfinite(peak))
+        snr = (peak[cand] - mu) / sigma
         conf = 1.0 / (1.0 + np.exp(-(snr - p.snr_mid) / p.snr_width))
         boxes = np.stack([x[cand], y[cand], x[cand] + w[cand], y[cand] + h[cand]], 1)
         return np.column_stack([boxes, conf, np.zeros(len(cand))]).astype(np.float32)

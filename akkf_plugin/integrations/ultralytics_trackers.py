@@ -43,14 +43,45 @@ class PipelineHooks:
         self.config = self.config_class.from_mapping(_as_mapping(args), source=f"{type(self).__name__} config")
         super().__init__(args)
 
+    @classmethod
+    def setup_predictor(cls, predictor: Any) -> None:
+        """Set up ReID features for ``with_reid: True``, as Ultralytics does for its own BoT-SORT.
+
+        Ultralytics' ``on_predict_start`` only wires ReID for tracker types it knows by name; it calls this hook
+        after building the trackers. With ``model: auto`` the input of the YOLO ``Detect`` head is captured and
+        used as the appearance feature; a detector without such a head (end-to-end, RT-DETR, ...) falls back to
+        a classification model as the encoder, exactly as the stock tracker does.
+        """
+        args = predictor.trackers[0].args
+        if not getattr(args, "with_reid", False) or getattr(args, "model", "auto") != "auto":
+            return
+        import torch
+        from ultralytics.nn.modules.head import Detect
+        from ultralytics.trackers.utils.reid import build_encoder
+
+        net = predictor.model.model
+        head = getattr(net, "model", [None])[-1] if isinstance(net, torch.nn.Module) else None
+        if isinstance(head, Detect) and not head.end2end:
+
+            def capture_features(module, inputs):
+                predictor._feats = list(inputs[0]) if predictor.args.mode == "track" else None
+
+            predictor._hook = head.register_forward_pre_hook(capture_features)
+            return
+        fallback = "yolo26n-cls.pt"
+        LOGGER.info(f"{cls.__name__}: this detector has no reusable Detect features; ReID encoder: {fallback}")
+        for tracker in predictor.trackers:
+            tracker.args.model = fallback
+            tracker.encoder = build_encoder(True, fallback, getattr(args, "device", None))
+
     def _split_detections(self, results: Any):
         """Split as the stock tracker does, and also drop rows whose box or score is NaN/inf, with a warning.
 
         The stock split already drops non-positive sizes; dropped rows never reach a track or the filter state.
         """
         high, low, mask_high, mask_low = super()._split_detections(results)
-        boxes = results.xywhr if hasattr(results, "xywhr") else results.xywh
-        finite = np.isfinite(boxes).all(axis=1) & np.isfinite(results.conf)
+        data = np.asarray(results.data)  # Boxes / OBB rows: coordinates, (track id,) score, class
+        finite = np.isfinite(data).all(axis=1)
         if finite.all():
             return high, low, mask_high, mask_low
         LOGGER.warning(

@@ -1,0 +1,43 @@
+"""``akkf ablate DATA_DIR``: the paper's ablations (Table 3, coasting sweep, TFPS on/off) with plots."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ("add_parser", "run")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``ablate`` subcommand."""
+    p = subparsers.add_parser(
+        "ablate", help="ablations: AAMD/PAVB/DMNE combos, coasting sweep, TFPS on/off, FPS-HOTA chart",
+        description="Run all 8 AAMD/PAVB/DMNE combinations on BoT-SORT + TFPS without coasting (paper Table 3), "
+                    "the coasting sweep tau = 0..5 for the stock filter and AKKF, TFPS on/off, and a comparison "
+                    "with stock trackers; print tables, write JSON/CSV and PNG plots.")
+    p.add_argument("data_dir", type=Path, help="folder with one sub-folder per sequence")
+    p.add_argument("--out", type=Path, default=Path("runs/akkf_ablate"), help="output folder (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
+    p.add_argument("--compare", nargs="+", default=None,
+                   help="trackers of the FPS-HOTA comparison (default: akkf.yaml and stock Ultralytics/BoxMOT)")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the ablation groups, print and write them, draw the plots; returns the exit code."""
+    from ..eval.ablation import COMPARISON, run_ablation
+    from ..eval.plots import plot_bubble, plot_coasting
+    from ..eval.report import format_table, write_results
+
+    groups = run_ablation(args.data_dir, workers=args.workers, progress=not args.no_progress,
+                          comparison=tuple(args.compare or COMPARISON))
+    for group, results in groups.items():
+        print(f"\n## {group}\n")
+        print(format_table(results))
+        write_results(results, args.out, stem=f"ablate_{group}")
+    plot_coasting(groups["coasting"], args.out / "hota_vs_coasting.png")
+    plot_bubble(groups["comparison"], args.out / "fps_hota_bubble.png")
+    print(f"\nwrote tables (JSON/CSV) and plots to {args.out}")
+    return 0

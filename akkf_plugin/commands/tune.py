@@ -1,0 +1,48 @@
+"""``akkf tune DATA_DIR``: seeded random search of alpha, beta, gamma, kappa, eps and coast_frames for HOTA."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+__all__ = ("add_parser", "run")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``tune`` subcommand."""
+    p = subparsers.add_parser(
+        "tune", help="random-search AKKF parameters maximizing HOTA on (train) scenes",
+        description="Seeded random search (trial 0 = the base config unchanged) over alpha, beta, gamma, kappa, "
+                    "eps and coast_frames; every trial runs on the same detections of DATA_DIR. Use train scenes.")
+    p.add_argument("data_dir", type=Path, help="folder with one sub-folder per sequence (train scenes)")
+    p.add_argument("--base", default="akkf.yaml", help="tracker config the trials override (default: %(default)s)")
+    p.add_argument("--trials", type=int, default=30, help="number of trials incl. the base (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0, help="search seed (default: %(default)s)")
+    p.add_argument("--top", type=int, default=10, help="rows to print (default: %(default)s)")
+    p.add_argument("--out", type=Path, default=Path("runs/akkf_tune"), help="output folder (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
+    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the search, print the best trials, write ``tune.json``; returns the exit code."""
+    from ..eval.tune import SEARCH_SPACE, tune
+
+    rows = tune(args.data_dir, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress)
+    keys = list(SEARCH_SPACE)
+    print("| trial | " + " | ".join(keys) + " | HOTA | HOTA0 | MOTA | IDF1 |")
+    print("|---|" + "---:|" * (len(keys) + 4))
+    for r in rows[: args.top]:
+        vals = [f"{r['overrides'][k]:g}" if k in r["overrides"] else "base" for k in keys]
+        metrics = [f"{100 * r[k]:.2f}" for k in ("HOTA", "HOTA0", "MOTA", "IDF1")]
+        print(f"| {r['trial']} | " + " | ".join(vals + metrics) + " |")
+    best = rows[0]
+    print(f"best: trial {best['trial']} {best['overrides'] or '(base config)'} HOTA {100 * best['HOTA']:.2f}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "tune.json"
+    path.write_text(json.dumps({"base": args.base, "seed": args.seed, "trials": rows}, indent=1))
+    print(f"wrote {path}")
+    return 0

@@ -1,0 +1,178 @@
+"""Run tracker configs on the det.txt detections of MOTChallenge sequences and score them with TrackEval.
+
+``DATA_DIR`` holds one folder per sequence (``<seq>/seqinfo.ini``, ``<seq>/gt/gt.txt``, ``<seq>/det/det.txt``, as
+written by :mod:`akkf_plugin.eval.scenes`). Every tracker sees the same detections. Each (tracker, sequence) pair is
+one job; jobs run in ``workers`` spawned processes (``concurrent.futures``), each job builds a fresh tracker and is
+deterministic, and results are collected in job order, so a parallel run equals a serial one.
+"""
+
+from __future__ import annotations
+
+import configparser
+import pickle
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any, Iterable
+
+import numpy as np
+
+from .metrics import score
+from .trackers import make_tracker
+
+__all__ = ("Sequence", "TrackerSetting", "evaluate", "find_sequences", "load_sequence", "run_sequence")
+
+
+@dataclass(frozen=True)
+class TrackerSetting:
+    """One tracker to evaluate: a display ``label``, a tracker ``name`` and its key ``overrides``.
+
+    ``overrides`` is a tuple of ``(key, value)`` pairs so the setting is hashable and picklable.
+    """
+
+    label: str
+    name: str
+    overrides: tuple[tuple[str, Any], ...] = ()
+
+    @classmethod
+    def of(cls, name: str, label: str | None = None, **overrides: Any) -> TrackerSetting:
+        """A setting from a name and keyword overrides; the label defaults to the name."""
+        return cls(label or name, name, tuple(sorted(overrides.items())))
+
+
+@dataclass
+class Sequence:
+    """One loaded sequence.
+
+    Attributes:
+        name: Folder name.
+        gt: (K, 9) rows ``frame, id, x, y, w, h, 1, 1, 1`` (1-based, top-left px).
+        frames: ``n_frames`` arrays, (N, 6) ``x1, y1, x2, y2, conf, cls`` per frame (cls 0).
+        width: Frame width (px).
+        height: Frame height (px).
+    """
+
+    name: str
+    gt: np.ndarray
+    frames: list[np.ndarray] = field(repr=False)
+    width: int = 640
+    height: int = 512
+
+
+def find_sequences(data_dir: str | Path) -> list[Path]:
+    """Sequence folders of ``data_dir`` (those with ``det/det.txt``), sorted by name."""
+    seqs = sorted(p for p in Path(data_dir).iterdir() if (p / "det" / "det.txt").is_file())
+    if not seqs:
+        raise FileNotFoundError(f"no sequences (<seq>/det/det.txt) in {data_dir}")
+    return seqs
+
+
+def _read_rows(path: Path, cols: int) -> np.ndarray:
+    a = np.loadtxt(path, delimiter=",", ndmin=2) if path.stat().st_size else np.zeros((0, cols))
+    return a.reshape(-1, a.shape[1] if a.size else cols)
+
+
+def load_sequence(seq_dir: str | Path) -> Sequence:
+    """Read a MOTChallenge sequence folder; missing ``gt/gt.txt`` gives an empty ground truth."""
+    seq_dir = Path(seq_dir)
+    ini = configparser.ConfigParser()
+    ini.read(seq_dir / "seqinfo.ini")
+    info = ini["Sequence"] if ini.has_section("Sequence") else {}
+    dets = _read_rows(seq_dir / "det" / "det.txt", 10)
+    gt_path = seq_dir / "gt" / "gt.txt"
+    gt = _read_rows(gt_path, 9) if gt_path.is_file() else np.zeros((0, 9))
+    n = int(info.get("seqLength", max(dets[:, 0].max(initial=0), gt[:, 0].max(initial=0))))
+    xyxy = np.column_stack([dets[:, 2:4], dets[:, 2:4] + dets[:, 4:6], dets[:, 6], np.zeros(len(dets))])
+    frame_of = dets[:, 0].astype(int)
+    frames = [xyxy[frame_of == f] for f in range(1, n + 1)]
+    return Sequence(seq_dir.name, gt, frames, int(info.get("imWidth", 640)), int(info.get("imHeight", 512)))
+
+
+def _state_kib(obj: Any) -> float | None:
+    """Size of the tracker's pickled state in KiB, a proxy for its memory; None if it cannot be pickled."""
+    try:
+        return len(pickle.dumps(obj)) / 1024
+    except (pickle.PicklingError, TypeError, AttributeError):
+        return None
+
+
+def run_sequence(setting: TrackerSetting, seq: Sequence) -> dict[str, Any]:
+    """Run one tracker on one sequence.
+
+    Returns:
+        ``res``: (M, 7) rows ``frame, id, x, y, w, h, conf`` (1-based frames, top-left px, coasted boxes included);
+        ``update_s``: (n_frames,) seconds spent in the tracker's update per frame; ``state_kib``: the pickled size
+        of the tracker after the last frame (None if not picklable).
+    """
+    tracker = make_tracker(setting.name, dict(setting.overrides), (seq.height, seq.width))
+    rows, times = [], np.zeros(len(seq.frames))
+    for i, dets in enumerate(seq.frames):
+        prepared = tracker.prepare(dets)
+        t0 = time.perf_counter()
+        out = tracker.update(prepared)
+        times[i] = time.perf_counter() - t0
+        if len(out):
+            xywh = np.column_stack([out[:, :2], out[:, 2:4] - out[:, :2]])
+            rows.append(np.column_stack([np.full(len(out), i + 1), out[:, 4], xywh, out[:, 5]]))
+    res = np.vstack(rows) if rows else np.zeros((0, 7))
+    return {"res": res, "update_s": times, "state_kib": _state_kib(tracker.tracker)}
+
+
+def _job(setting: TrackerSetting, seq_dir: str) -> dict[str, Any]:
+    """Worker entry point: load one sequence and run one tracker on it."""
+    return run_sequence(setting, load_sequence(seq_dir))
+
+
+def _run_jobs(jobs: list[tuple[TrackerSetting, str]], workers: int, progress: bool) -> list[dict[str, Any]]:
+    """Run all jobs, serially (``workers <= 1``) or in spawned processes; results in job order."""
+    from tqdm.auto import tqdm
+
+    bar = tqdm(total=len(jobs), desc="tracking", unit="seq", disable=not progress)
+    if workers <= 1:
+        out = []
+        for job in jobs:
+            out.append(_job(*job))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(_job, *job) for job in jobs]
+            for f in futures:
+                f.add_done_callback(lambda _: bar.update())
+            out = [f.result() for f in futures]
+    bar.close()
+    return out
+
+
+def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: int = 2,
+             progress: bool = True) -> dict[str, dict[str, Any]]:
+    """Run every tracker setting on every sequence of ``data_dir`` and score it.
+
+    Returns:
+        ``{label: {HOTA, HOTA0, DetA, AssA, MOTA, IDF1, IDSW, FP, FN, fps, ms_per_frame, state_kib, name,
+        overrides, per_sequence, tracks}}`` where ``fps`` is frames divided by the total time in tracker updates,
+        ``state_kib`` the mean pickled tracker size, ``per_sequence`` the per-sequence metrics, and ``tracks`` the
+        ``{sequence: (M, 7) array}`` tracker output (not written to JSON).
+    """
+    settings = list(settings)
+    labels = [s.label for s in settings]
+    if len(set(labels)) != len(labels):
+        raise ValueError(f"tracker labels must be unique; got {labels}")
+    seq_dirs = find_sequences(data_dir)
+    gt = {p.name: load_sequence(p).gt for p in seq_dirs}
+    jobs = [(s, str(p)) for s in settings for p in seq_dirs]
+    outs = iter(_run_jobs(jobs, workers, progress))
+    results = {}
+    for s in settings:
+        runs = {p.name: next(outs) for p in seq_dirs}
+        tracks = {k: v["res"] for k, v in runs.items()}
+        total_s = sum(float(v["update_s"].sum()) for v in runs.values())
+        n_frames = sum(len(v["update_s"]) for v in runs.values())
+        sizes = [v["state_kib"] for v in runs.values() if v["state_kib"] is not None]
+        metrics = score(gt, tracks)
+        results[s.label] = {**metrics, "name": s.name, "overrides": dict(s.overrides),
+                            "fps": n_frames / total_s if total_s > 0 else float("inf"),
+                            "ms_per_frame": 1000 * total_s / max(n_frames, 1),
+                            "state_kib": float(np.mean(sizes)) if sizes else None, "tracks": tracks}
+    return results

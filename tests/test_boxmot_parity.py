@@ -1,0 +1,166 @@
+"""Same behaviour on both sides: BoxMOT ``akkf`` against Ultralytics ``akkf.yaml``, and against BoxMOT ``botsort``.
+
+1. On identical detections with equivalent settings (docs/boxmot.md, "Equivalent settings"), the BoxMOT and the
+   Ultralytics AKKF produce the same tracks frame by frame: same boxes (float32 round-off), same scores, classes and
+   detection indices, same IDs up to the offset of the first ID (BoxMOT 0, Ultralytics 1).
+2. With the AKKF terms and coasting off, BoxMOT ``akkf`` is BoxMOT ``botsort``: also with embeddings and CMC on,
+   which shows those options keep BoxMOT's meaning.
+3. The documented differences (score exactly at ``track_high_thresh``; invalid rows) are pinned, so a change in either
+   library shows up here.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+pytest.importorskip("ultralytics", reason="the Ultralytics side is compared")
+torch = pytest.importorskip("torch")
+os.environ.setdefault("YOLO_OFFLINE", "1")
+
+from boxmot.structures import Boxes, Detections  # noqa: E402
+from boxmot.trackers import TrackerSpec, create_tracker  # noqa: E402
+from boxmot.trackers.config import load_tracker_defaults  # noqa: E402
+
+from akkf_plugin.runner import build_tracker, run_tracker  # noqa: E402
+
+
+def boxmot_tracker(name: str = "akkf", **options):
+    return create_tracker(TrackerSpec(name, options=tuple(sorted({"use_cmc": False, **options}.items()))))
+
+
+def scene(seed: int, n: int = 12, frames: int = 60) -> list[np.ndarray]:
+    """Seeded (N, 6) detections: moving, slowly growing targets; 10 % misses; scores across both association stages;
+    one-frame false positives; crossing paths (targets are placed at random)."""
+    rng = np.random.default_rng(seed)
+    pos, vel = rng.uniform(50, 550, (n, 2)), rng.uniform(-3, 3, (n, 2))
+    size = rng.uniform(6, 30, (n, 2))
+    out = []
+    for f in range(frames):
+        rows = []
+        for i in range(n):
+            if rng.random() < 0.1:
+                continue
+            c, s = pos[i] + vel[i] * f, size[i] * (1 + 0.005 * f)
+            j = rng.normal(0, 0.5, 4)
+            rows.append([c[0] - s[0] / 2 + j[0], c[1] - s[1] / 2 + j[1], c[0] + s[0] / 2 + j[2],
+                         c[1] + s[1] / 2 + j[3], rng.uniform(0.05, 0.95), 0])
+        if rng.random() < 0.2:
+            c = rng.uniform(50, 550, 2)
+            rows.append([*c, *(c + 8), rng.uniform(0.3, 0.9), 0])
+        out.append(np.asarray(rows, dtype=np.float64).reshape(-1, 6))
+    return out
+
+
+def by_id(rows: np.ndarray, id_offset: int = 0) -> np.ndarray:
+    rows = np.asarray(rows, dtype=np.float64).reshape(-1, 8).copy()
+    rows[:, 4] -= id_offset
+    return rows[np.argsort(rows[:, 4], kind="stable")]
+
+
+SETTINGS = [
+    {},  # the shipped defaults of both YAML files
+    {"tfps": False, "coast_frames": 3},
+    {"aamd": False, "pavb": False, "dmne": False, "coast_frames": 0},
+    {"alpha": 0.3, "beta": 50.0, "gamma": 1.0, "kappa": 4.0, "track_buffer": 10, "match_thresh": 0.6},
+]
+
+
+@pytest.mark.parametrize("settings", SETTINGS, ids=lambda s: ",".join(f"{k}={v}" for k, v in s.items()) or "defaults")
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_boxmot_akkf_tracks_equal_ultralytics_akkf(settings, seed):
+    frames = scene(seed)
+    ultralytics = build_tracker("akkf.yaml", gmc_method="none", **settings)
+    boxmot = boxmot_tracker(**settings)
+    rows = 0
+    for k, (ul_out, dets) in enumerate(zip(run_tracker(ultralytics, frames), frames)):
+        bx_out = boxmot.update(dets)
+        a, b = by_id(ul_out, id_offset=1), by_id(bx_out)
+        assert a.shape == b.shape, f"frame {k + 1}: {len(a)} Ultralytics rows, {len(b)} BoxMOT rows"
+        np.testing.assert_array_equal(a[:, 4:], np.float32(b[:, 4:]), err_msg=f"frame {k + 1}")
+        np.testing.assert_allclose(a[:, :4], b[:, :4], atol=1e-3, err_msg=f"frame {k + 1}")
+        rows += len(b)
+    assert rows > 100  # the scene produced tracks to compare
+
+
+def test_the_comparison_would_see_a_different_filter():
+    """Guard for the test above: a different AKKF setting on one side changes the tracks."""
+    frames = scene(0)
+    ultralytics = build_tracker("akkf.yaml", gmc_method="none", alpha=0.5, beta=10.0)
+    boxmot = boxmot_tracker()
+    differs = False
+    for ul_out, dets in zip(run_tracker(ultralytics, frames), frames):
+        a, b = by_id(ul_out, id_offset=1), by_id(boxmot.update(dets))
+        differs |= a.shape != b.shape or not np.allclose(a[:, :4], b[:, :4], atol=1e-3)
+    assert differs
+
+
+def textured_frames(frames: int, shift=(2, 1)) -> list[np.ndarray]:
+    """uint8 BGR images of a random texture translated by ``shift`` pixels per frame (for CMC)."""
+    rng = np.random.default_rng(7)
+    base = (rng.random((560, 700, 3)) * 255).astype(np.uint8)
+    base = np.repeat(np.repeat(base[::8, ::8], 8, axis=0), 8, axis=1)[:480, :640]
+    return [np.ascontiguousarray(np.roll(base, (f * shift[1], f * shift[0]), axis=(0, 1))) for f in range(frames)]
+
+
+def with_embeddings(dets: np.ndarray, k: int) -> Detections:
+    """BoxMOT ``Detections`` with a fixed 16-D embedding per target row (seeded by the row's position)."""
+    rng = np.random.default_rng(np.round(dets[:, 0] / 50).astype(int) % 97 + 1)
+    emb = rng.random((len(dets), 16)).astype(np.float32)
+    return Detections(
+        geometry=Boxes(torch.as_tensor(dets[:, :4], dtype=torch.float32)),
+        scores=torch.as_tensor(dets[:, 4], dtype=torch.float32),
+        class_ids=torch.as_tensor(dets[:, 5], dtype=torch.int64),
+        sample_id=f"s{k}",
+        embeddings=torch.as_tensor(emb),
+    )
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"use_embeddings": False},
+        {"use_embeddings": True, "appearance_thresh": 0.4},
+        {"use_embeddings": False, "use_cmc": True, "cmc_method": "sof"},
+    ],
+    ids=["plain", "embeddings", "cmc"],
+)
+def test_akkf_with_terms_off_is_boxmot_botsort(options):
+    """aamd = pavb = dmne = False, coast_frames = 0: the same tracks as BoxMOT's botsort with the same options."""
+    akkf_defaults, botsort_defaults = load_tracker_defaults("akkf"), load_tracker_defaults("botsort")
+    shared = {**{k: v for k, v in akkf_defaults.items() if k in botsort_defaults}, "use_cmc": False, **options}
+    akkf = boxmot_tracker(aamd=False, pavb=False, dmne=False, coast_frames=0, **shared)
+    botsort = boxmot_tracker("botsort", **shared)
+    frames = scene(3, frames=40)
+    images = textured_frames(len(frames)) if options.get("use_cmc") else [None] * len(frames)
+    for k, (dets, img) in enumerate(zip(frames, images)):
+        inputs = with_embeddings(dets, k) if options["use_embeddings"] else dets
+        a, b = akkf.update(inputs, img), botsort.update(inputs, img)
+        if options["use_embeddings"]:
+            a = np.column_stack([a.geometry.values, a.track_ids, a.scores, a.class_ids, a.detection_indices])
+            b = np.column_stack([b.geometry.values, b.track_ids, b.scores, b.class_ids, b.detection_indices])
+        a, b = by_id(a), by_id(b)
+        assert a.shape == b.shape, f"frame {k + 1}"
+        np.testing.assert_array_equal(a[:, 4:], b[:, 4:], err_msg=f"frame {k + 1}")
+        np.testing.assert_allclose(a[:, :4], b[:, :4], atol=1e-3, err_msg=f"frame {k + 1}")
+
+
+def test_documented_difference_score_exactly_at_track_high_thresh():
+    """Ultralytics: score >= track_high_thresh is high (may start a track); BoxMOT: only score > track_high_thresh."""
+    dets = np.array([[100.0, 100.0, 120.0, 130.0, 0.25, 0.0]])
+    ultralytics = build_tracker("akkf.yaml", gmc_method="none")
+    boxmot = boxmot_tracker()
+    assert len(next(run_tracker(ultralytics, [dets]))) == 1
+    assert len(boxmot.update(dets)) == 0
+
+
+def test_documented_difference_invalid_rows():
+    """Ultralytics AKKF drops NaN / non-positive-size rows with a warning; BoxMOT rejects the frame (ValueError)."""
+    dets = np.array([[100.0, 100.0, 120.0, 130.0, 0.9, 0.0], [50.0, 50.0, 50.0, 70.0, 0.9, 0.0]])
+    ultralytics = build_tracker("akkf.yaml", gmc_method="none")
+    assert len(next(run_tracker(ultralytics, [dets]))) == 1
+    with pytest.raises(ValueError, match="x2 > x1"):
+        boxmot_tracker().update(dets)

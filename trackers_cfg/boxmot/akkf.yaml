@@ -1,0 +1,138 @@
+# AKKF for BoxMOT 25: BoxMOT's BoT-SORT + the AKKF filter (AAMD, PAVB, DMNE) + TFPS + predictive coasting.
+# BoxMOT's combined schema: every key has a runtime `default` and a `boxmot tune` search `range` or `options`;
+# `activates` children are only searched while their parent is true. The AKKF keys' defaults equal
+# akkf_plugin.config.FilterParams / ByteTrackHooksConfig (tests/test_boxmot_config.py keeps them in sync).
+# Shared BoT-SORT keys default to the Ultralytics akkf.yaml values; see docs/boxmot.md for the mapping.
+
+track_high_thresh:
+  type: uniform
+  default: 0.25
+  range: [0.2, 0.7]
+
+track_low_thresh:
+  type: uniform
+  default: 0.1
+  range: [0.05, 0.2]
+
+new_track_thresh:
+  type: uniform
+  default: 0.25
+  range: [0.1, 0.8]
+
+track_buffer:
+  type: randint
+  default: 30
+  range: [10, 81]
+
+match_thresh:
+  type: uniform
+  default: 0.8
+  range: [0.1, 0.9]
+
+asso_func:
+  type: choice
+  default: iou
+  options: [iou, giou, diou, ciou, hmiou, centroid]
+
+use_cmc:
+  type: choice
+  default: True
+  options: [False, True]
+  activates:
+    cmc_method:
+      type: choice
+      default: sof
+      options: [sof, ecc]
+
+frame_rate:
+  type: choice
+  default: 30
+  options: [25, 30]
+
+fuse_first_associate:  # Ultralytics' fuse_score (BoxMOT always fuses in the unconfirmed stage)
+  type: choice
+  default: True
+  options: [False, True]
+
+use_embeddings:  # Ultralytics' with_reid
+  type: choice
+  default: False
+  options: [False, True]
+  activates:
+    proximity_thresh:
+      type: uniform
+      default: 0.5
+      range: [0.25, 0.75]
+    appearance_thresh:  # max embedding distance; 0.4 = Ultralytics' appearance_thresh 0.8 gate (docs/boxmot.md)
+      type: uniform
+      default: 0.4
+      range: [0.1, 0.8]
+    unconfirmed_emb_scale:
+      type: uniform
+      default: 2.0
+      range: [1.0, 4.0]
+
+second_match_thresh:  # fixed 0.5 in Ultralytics
+  type: uniform
+  default: 0.5
+  range: [0.1, 0.9]
+
+unconfirmed_match_thresh:  # fixed 0.7 in Ultralytics
+  type: uniform
+  default: 0.7
+  range: [0.1, 0.9]
+
+removed_stracks_buffer:
+  type: randint
+  default: 100
+  range: [50, 501]
+
+# AKKF filter (paper Sec. 3.1)
+aamd:  # area-adaptive motion damping: F[4,4] = F[5,5] = 1 - alpha * A / (A + beta)
+  type: choice
+  default: True
+  options: [False, True]
+  activates:
+    alpha:
+      type: uniform
+      default: 0.05
+      range: [0.0, 0.5]
+    beta:
+      type: loguniform
+      default: 100.0
+      range: [10.0, 10000.0]
+
+pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F[7,7] with h
+  type: choice
+  default: True
+  options: [False, True]
+  activates:
+    gamma:
+      type: uniform
+      default: 0.5
+      range: [0.0, 2.0]
+    eps:
+      type: loguniform
+      default: 1.0
+      range: [0.25, 4.0]
+
+dmne:  # dynamic measurement noise: R <- rho R, rho = 1 + kappa * (|a_m - a_p| / a_p)^2, a = w / h
+  type: choice
+  default: True
+  options: [False, True]
+  activates:
+    kappa:
+      type: uniform
+      default: 1.0
+      range: [0.0, 5.0]
+
+# Pipeline hooks (paper Sec. 3.2)
+tfps:  # transient false-positive suppression: output confirmed tracks only
+  type: choice
+  default: True
+  options: [False, True]
+
+coast_frames:  # tau_coast: frames a missed track is still output with its predicted box (det_ind = -1)
+  type: randint
+  default: 1
+  range: [0, 6]
