@@ -11,6 +11,8 @@ import math
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, Mapping
 
+from .association import MATCH_METRICS
+
 __all__ = (
     "AKKFConfig",
     "BoTSORTHooksConfig",
@@ -127,6 +129,7 @@ class FilterParams(_Validated):
     """Parameters of the Adaptive Kinematic Kalman Filter (paper Sec. 3.1). Defaults: see the README's sweep."""
 
     aamd: bool = _key(True, bool, doc="Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)")
+    aamd_mode: str = _key("always", str, choices=("always", "unobserved"), doc="AAMD on every prediction, or lost only")
     pavb: bool = _key(True, bool, doc="Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h")
     dmne: bool = _key(True, bool, doc="Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h")
     alpha: float = _key(0.05, float, 0.0, 1.0, doc="AAMD maximum damping strength")
@@ -149,6 +152,10 @@ class ByteTrackHooksConfig(_Validated):
     fuse_score: bool = _key(True, bool, doc="Fuse detection score into the IoU cost")
     tfps: bool = _key(True, bool, doc="Transient false-positive suppression: output confirmed tracks only")
     coast_frames: int = _key(1, int, 0, None, doc="tau_coast: frames a missed track is still output, predicted")
+    match_metric: str = _key("iou", str, choices=MATCH_METRICS, doc="Association cost: iou, centre or maha gate")
+    iou_buffer: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer b (box grown by b*w, b*h per side)")
+    iou_buffer_lost: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")
+    gate_thresh: float = _key(1.0, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)")
 
     def _check_relations(self) -> None:
         if self.track_low_thresh > self.track_high_thresh:

@@ -66,8 +66,11 @@ class AKKFKalmanFilter:
     # ----------------------------------------------------------------------------------------------------------
     # State-dependent terms: the only places where AKKF differs from the constant-velocity filter.
     # ----------------------------------------------------------------------------------------------------------
-    def retention(self, mean: np.ndarray) -> np.ndarray:
+    def retention(self, mean: np.ndarray, unobserved: np.ndarray | None = None) -> np.ndarray:
         """Velocity-retention terms ``diag(F_k)[4:8]`` for previous states ``mean`` of shape (N, 8); returns (N, 4).
+
+        ``unobserved`` (N,) bool marks tracks that were not associated in the previous frame; with
+        ``aamd_mode = "unobserved"`` AAMD damps only those (the paper's AAMD, ``"always"``, damps every prediction).
 
         AAMD (Sec. 3.1.1): ``D_xy = alpha * A / (A + beta)``, ``A = max(1, w*h)``; ``F[4,4] = F[5,5] = 1 - D_xy``.
         Since ``alpha`` is in [0, 1] and ``A / (A + beta)`` in (0, 1), the retention stays in [0, 1].
@@ -82,7 +85,10 @@ class AKKFKalmanFilter:
         w, h = mean[:, 2], mean[:, 3]
         if self.aamd:
             area = np.maximum(1.0, w * h)
-            r[:, :2] = (1.0 - self.alpha * area / (area + self.beta))[:, None]
+            damping = self.alpha * area / (area + self.beta)
+            if self.params.aamd_mode == "unobserved":
+                damping = damping * (np.zeros(len(mean), bool) if unobserved is None else unobserved)
+            r[:, :2] = (1.0 - damping)[:, None]
         if self.pavb:
             r[:, 2] = 1.0 - self.gamma / np.maximum(w, self.eps)
             r[:, 3] = 1.0 - self.gamma / np.maximum(h, self.eps)
@@ -116,7 +122,9 @@ class AKKFKalmanFilter:
         wh = np.concatenate([mean[:, 2:4], mean[:, 2:4]], axis=1)
         return np.square(np.concatenate([self._std_weight_position * wh, self._std_weight_velocity * wh], axis=1))
 
-    def multi_predict(self, mean: np.ndarray, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def multi_predict(
+        self, mean: np.ndarray, covariance: np.ndarray, unobserved: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Predict N tracks at once, each with its own ``F_k``: mean (N, 8), covariance (N, 8, 8) -> same shapes.
 
         ``x = F_k x``, ``P = F_k P F_k^T + Q_k`` with ``F_k = [[I, I], [0, diag(r_k)]]`` (``r_k`` from
@@ -126,7 +134,7 @@ class AKKFKalmanFilter:
         mean = np.asarray(mean, dtype=np.float64)
         covariance = np.asarray(covariance, dtype=np.float64)
         q = self._process_noise(mean)
-        r = self.retention(mean)
+        r = self.retention(mean, unobserved)
         pos, vel = mean[:, :NDIM], mean[:, NDIM:]
         new_mean = np.concatenate([pos + vel, vel * r], axis=1)
         # Left multiplication F P: rows 0..3 += rows 4..7, rows 4..7 *= r.

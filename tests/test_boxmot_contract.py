@@ -234,3 +234,33 @@ def test_requirements_follow_botsort_options(options):
     akkf, botsort = make(**options), make("botsort", **options)
     assert akkf.requirements == botsort.requirements
     assert type(akkf.cmc) is type(botsort.cmc)
+
+
+def test_filter_with_terms_off_equals_boxmot_xywh_filter():
+    """Noise model check: BoxMOT's KalmanFilterXYWH (std weights 1/20, 1/160) is AKKF with AAMD/PAVB/DMNE off."""
+    from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
+
+    rng = np.random.default_rng(0)
+    stock, akkf = KalmanFilterXYWH(ndim=4), BoxMOTAKKFFilter(aamd=False, pavb=False, dmne=False)
+    z = np.column_stack([rng.uniform(0, 600, (6, 2)), rng.uniform(4, 60, (6, 2))])
+    states = [akkf.initiate(row) for row in z]
+    for (m, c), row in zip(states, z):
+        ms, cs = stock.initiate(row)
+        np.testing.assert_allclose(m, ms, rtol=1e-12)
+        np.testing.assert_allclose(c, cs, rtol=1e-12)
+    mean, cov = np.array([s[0] for s in states]), np.array([s[1] for s in states])
+    mean[:, 4:] = rng.normal(0, 2, (6, 4))
+    for _ in range(3):
+        pm, pc = akkf.multi_predict(mean, cov)
+        sm, sc = stock.multi_predict(mean.copy(), cov.copy())
+        np.testing.assert_allclose(pm, sm, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(pc, sc, rtol=1e-9, atol=1e-9)
+        meas = pm[:, :4] + rng.normal(0, 1, (6, 4))
+        updated = [akkf.update(m, c, zz) for m, c, zz in zip(pm, pc, meas)]
+        for (um, uc), m, c, zz in zip(updated, pm, pc, meas):
+            sm1, sc1 = stock.update(m, c, zz)
+            np.testing.assert_allclose(um, sm1, rtol=1e-9, atol=1e-9)
+            np.testing.assert_allclose(uc, sc1, rtol=1e-7, atol=1e-9)
+        mean, cov = np.array([u[0] for u in updated]), np.array([u[1] for u in updated])
+    with pytest.raises(ValueError, match="dt"):
+        akkf.multi_predict(mean, cov, dt=0.5)

@@ -52,6 +52,8 @@ def test_ablation_configs_shipped():
     assert load("botsort_tfps.yaml")["tracker_type"] == "botsort_hooks" and load("botsort_tfps.yaml")["tfps"]
     assert load("botsort_original.yaml")["tfps"] is False
     assert all(load(n)["coast_frames"] == 0 for n in ("akkf_all.yaml", "botsort_tfps.yaml", "akkf_dmne.yaml"))
+    paper = load("akkf_paper.yaml")
+    assert (paper["match_metric"], paper["iou_buffer"], paper["coast_frames"], paper["aamd_mode"]) == ("iou", 0.0, 1, "always")
 
 
 def test_registered_types_have_config_classes():

@@ -95,7 +95,7 @@ def test_akkf_filter_does_the_batched_prediction(make_tracker, monkeypatch):
     tracker = make_tracker("akkf.yaml", alpha=0.5, beta=1.0, pavb=False, dmne=False)
     calls = []
     original = tracker.kalman_filter.multi_predict
-    tracker.kalman_filter.multi_predict = lambda m, c: calls.append(len(m)) or original(m, c)
+    tracker.kalman_filter.multi_predict = lambda m, c, **kw: calls.append(len(m)) or original(m, c, **kw)
     outs = list(run_tracker(tracker, scripted("111111")))
     assert calls == [1, 1, 1, 1, 1]  # one batched call per frame after the first, with the one track
     assert isinstance(tracker.tracked_stracks[0].kalman_filter, AKKFKalmanFilter)

@@ -1,5 +1,5 @@
-# Ablation: BoT-SORT + TFPS + AAMD only, no coasting (paper Table 3).
-# akkf-plugin tracker config. Every key is validated when the tracker is built; see README 'Config keys'.
+# Ablation (paper Table 3): BoT-SORT + TFPS + AAMD only, no coasting.
+# akkf-plugin tracker config; every key is validated when the tracker is built (README).
 
 tracker_type: akkf # Tracker backend registered in Ultralytics' TRACKER_MAP
 track_high_thresh: 0.25 # First-association detection score threshold
@@ -10,12 +10,17 @@ match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
 fuse_score: True # Fuse detection score into the IoU cost
 tfps: True # Transient false-positive suppression: output confirmed tracks only
 coast_frames: 0 # tau_coast: frames a missed track is still output, predicted
+match_metric: iou # Association cost: iou, centre or maha gate
+iou_buffer: 0.0 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
+iou_buffer_lost: 0.0 # Buffered-IoU buffer for lost tracks (recovery)
+gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)
 gmc_method: sparseOptFlow # Camera motion compensation
 proximity_thresh: 0.5 # Min IoU for a ReID match to be considered
 appearance_thresh: 0.8 # Min appearance similarity for a ReID match
 with_reid: False # Use appearance features (detector features with model: auto)
 model: auto # ReID model path, or 'auto' for the detector's own features
 aamd: True # Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)
+aamd_mode: always # AAMD on every prediction, or lost only
 pavb: False # Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h
 dmne: False # Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h
 alpha: 0.05 # AAMD maximum damping strength

@@ -1,5 +1,5 @@
-# The original BoT-SORT output: newly born tracks shown in their birth frame, no coasting.
-# akkf-plugin tracker config. Every key is validated when the tracker is built; see README 'Config keys'.
+# Original BoT-SORT output: born tracks shown in their birth frame, no coasting.
+# akkf-plugin tracker config; every key is validated when the tracker is built (README).
 
 tracker_type: botsort_hooks # Tracker backend registered in Ultralytics' TRACKER_MAP
 track_high_thresh: 0.25 # First-association detection score threshold
@@ -10,6 +10,10 @@ match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
 fuse_score: True # Fuse detection score into the IoU cost
 tfps: False # Transient false-positive suppression: output confirmed tracks only
 coast_frames: 0 # tau_coast: frames a missed track is still output, predicted
+match_metric: iou # Association cost: iou, centre or maha gate
+iou_buffer: 0.0 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
+iou_buffer_lost: 0.0 # Buffered-IoU buffer for lost tracks (recovery)
+gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)
 gmc_method: sparseOptFlow # Camera motion compensation
 proximity_thresh: 0.5 # Min IoU for a ReID match to be considered
 appearance_thresh: 0.8 # Min appearance similarity for a ReID match

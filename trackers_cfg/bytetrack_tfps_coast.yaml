@@ -1,5 +1,5 @@
-# Stock ByteTrack (stock filter) + TFPS + predictive coasting (1 frame).
-# akkf-plugin tracker config. Every key is validated when the tracker is built; see README 'Config keys'.
+# Stock ByteTrack and filter + TFPS + coasting 1.
+# akkf-plugin tracker config; every key is validated when the tracker is built (README).
 
 tracker_type: bytetrack_hooks # Tracker backend registered in Ultralytics' TRACKER_MAP
 track_high_thresh: 0.25 # First-association detection score threshold
@@ -10,3 +10,7 @@ match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
 fuse_score: True # Fuse detection score into the IoU cost
 tfps: True # Transient false-positive suppression: output confirmed tracks only
 coast_frames: 1 # tau_coast: frames a missed track is still output, predicted
+match_metric: iou # Association cost: iou, centre or maha gate
+iou_buffer: 0.0 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
+iou_buffer_lost: 0.0 # Buffered-IoU buffer for lost tracks (recovery)
+gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)

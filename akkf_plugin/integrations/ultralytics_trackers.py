@@ -17,8 +17,10 @@ import numpy as np
 from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT
 from ultralytics.trackers.byte_tracker import BYTETracker
+from ultralytics.trackers.utils import matching
 from ultralytics.utils import LOGGER
 
+from ..association import match_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter
 
@@ -91,6 +93,54 @@ class PipelineHooks:
         mask_high, mask_low = mask_high & finite, mask_low & finite
         return results[mask_high], results[mask_low], mask_high, mask_low
 
+    # ----------------------------------------------------------------------------------------------------------
+    # Association (issue: 10-pixel targets). With match_metric "iou" and no buffers the stock stages run unchanged.
+    # Stages using the configured cost: first (tracked + lost), second (low-score), unconfirmed. Duplicate removal
+    # between tracked and lost pools keeps plain IoU: it is about overlapping boxes, not about matching.
+    # ----------------------------------------------------------------------------------------------------------
+    @property
+    def _plain_iou(self) -> bool:
+        c = self.config
+        return c.match_metric == "iou" and c.iou_buffer == 0 and c.iou_buffer_lost == 0
+
+    def _cost(self, tracks: list, detections: list) -> np.ndarray:
+        """Cost matrix (N, M) in [0, 1] of the configured metric; lost tracks use ``iou_buffer_lost``."""
+        c = self.config
+        if not tracks or not detections:
+            return np.zeros((len(tracks), len(detections)))
+        t_xywh = np.asarray([t.xywh for t in tracks], dtype=np.float64)
+        d_xywh = np.asarray([d.xywh for d in detections], dtype=np.float64)
+        lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
+        buffer = np.where(lost, c.iou_buffer_lost, c.iou_buffer)
+        cov = np.asarray([t.covariance for t in tracks]) if c.match_metric == "maha" else None
+        return match_cost(c.match_metric, t_xywh, d_xywh, buffer, c.gate_thresh, cov)
+
+    def get_dists(self, tracks: list, detections: list) -> np.ndarray:
+        """First and unconfirmed association costs: the configured metric, then score fusion and ReID as stock."""
+        if self._plain_iou:
+            return super().get_dists(tracks, detections)
+        dists = self._cost(tracks, detections)
+        far = dists > (1 - getattr(self, "proximity_thresh", 0.0))
+        if self.args.fuse_score:
+            dists = matching.fuse_score(dists, detections)
+        if getattr(self.args, "with_reid", False) and getattr(self, "encoder", None) is not None:
+            emb = matching.embedding_distance(tracks, detections) / 2.0
+            emb[emb > (1 - self.appearance_thresh)] = 1.0
+            emb[far] = 1.0
+            dists = np.minimum(dists, emb)
+        return dists
+
+    def _second_association(self, strack_pool, u_track, detections_second, activated, refind, lost) -> None:
+        """Low-score stage (ByteTrack's second association) with the configured metric; threshold 0.5 as stock."""
+        if self._plain_iou:
+            return super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
+        remaining = [strack_pool[i] for i in u_track if strack_pool[i].state == TrackState.Tracked]
+        matches, unmatched, _ = matching.linear_assignment(self._cost(remaining, detections_second), thresh=0.5)
+        self._apply_matches(matches, remaining, detections_second, activated, refind)
+        for i in unmatched:
+            remaining[i].mark_lost()
+            lost.append(remaining[i])
+
     def _format_output(self) -> np.ndarray:
         """Output rows for this frame.
 
@@ -146,7 +196,7 @@ class AKKF(PipelineHooks, BOTSORT):
         cov = np.asarray([t.covariance for t in tracks])
         untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
         mean[untracked, 6:8] = 0.0
-        mean, cov = self.kalman_filter.multi_predict(mean, cov)
+        mean, cov = self.kalman_filter.multi_predict(mean, cov, unobserved=untracked)
         for t, m, c in zip(tracks, mean, cov):
             t.mean, t.covariance = m, c
 

@@ -1,0 +1,110 @@
+"""Association costs that work for 10-pixel targets: buffered IoU and scale-aware gates (beyond the paper).
+
+At 10x9 px a one- or two-pixel prediction error, or one missed frame, drops plain IoU to zero. Two remedies, both
+vectorized over all (track, detection) pairs:
+
+- buffered IoU (C-BIoU, Yang et al., WACV 2023): each box is enlarged by ``b`` times its own width and height on
+  every side before the overlap is computed, ``[x1 - b w, y1 - b h, x2 + b w, y2 + b h]``; ``b`` may differ per
+  track (a larger buffer for lost tracks);
+- a scale-aware gate that can match boxes which do not overlap at all, judged relative to size and uncertainty:
+  ``centre``: ``c = d / (g * s)`` with ``d`` the centre distance and ``s = sqrt(w h)`` of the track's box;
+  ``maha``: ``c = d^T S^-1 d / g`` with ``S = P_xy + R_xy`` the filter's position-innovation covariance.
+  The gate cost is combined with the (buffered) IoU cost as ``min(1 - BIoU, c)`` and clipped to [0, 1], so a pair
+  is matched when either its overlap or its size-normalized distance is good enough.
+
+All costs are in [0, 1] like Ultralytics' ``iou_distance``, so ``match_thresh``, ``fuse_score`` and BoT-SORT's
+ReID proximity mask keep their meaning.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ("MATCH_METRICS", "buffered_iou", "centre_gate_cost", "mahalanobis_gate_cost", "match_cost")
+
+MATCH_METRICS = ("iou", "centre", "maha")
+STD_WEIGHT_POSITION = 1.0 / 20  # BoT-SORT's measurement noise: std = w / 20, h / 20
+
+
+def _xyxy(xywh: np.ndarray, buffer: np.ndarray | float = 0.0) -> np.ndarray:
+    """(N, 4) centre boxes ``xc, yc, w, h`` -> (N, 4) corners, enlarged by ``buffer`` (scalar or (N,)) per side."""
+    half = xywh[:, 2:4] * (0.5 + np.reshape(buffer, (-1, 1)))
+    return np.concatenate([xywh[:, :2] - half, xywh[:, :2] + half], axis=1)
+
+
+def buffered_iou(
+    tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndarray | float = 0.0, det_buffer: float | None = None
+) -> np.ndarray:
+    """IoU of buffered boxes, (N, M), for (N, 4) and (M, 4) centre boxes ``xc, yc, w, h``.
+
+    Args:
+        tracks_xywh: Track boxes (N, 4).
+        dets_xywh: Detection boxes (M, 4).
+        buffer: Buffer fraction ``b`` of the track boxes, scalar or (N,) (0: plain IoU).
+        det_buffer: Buffer of the detections; defaults to the same as the tracks (C-BIoU buffers both).
+    """
+    tracks_xywh, dets_xywh = np.asarray(tracks_xywh, float).reshape(-1, 4), np.asarray(dets_xywh, float).reshape(-1, 4)
+    if det_buffer is None:
+        det_buffer = np.broadcast_to(buffer, (len(tracks_xywh),))
+    a = _xyxy(tracks_xywh, buffer)[:, None, :]  # (N, 1, 4)
+    if np.ndim(det_buffer) == 0:
+        b = _xyxy(dets_xywh, det_buffer)[None, :, :]  # (1, M, 4)
+    else:  # each track's buffer applied to the detections it is compared with: (N, M, 4)
+        half = dets_xywh[None, :, 2:4] * (0.5 + np.reshape(det_buffer, (-1, 1, 1)))
+        b = np.concatenate([dets_xywh[None, :, :2] - half, dets_xywh[None, :, :2] + half], axis=2)
+    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
+    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
+    inter = iw * ih
+    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
+    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
+    return inter / np.maximum(area_a + area_b - inter, 1e-12)
+
+
+def centre_gate_cost(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, gate: float) -> np.ndarray:
+    """``d / (gate * sqrt(w h))``: centre distance in units of the track's box size, divided by ``gate``; (N, M)."""
+    d = np.linalg.norm(tracks_xywh[:, None, :2] - dets_xywh[None, :, :2], axis=2)
+    size = np.sqrt(np.maximum(tracks_xywh[:, 2] * tracks_xywh[:, 3], 1e-12))
+    return d / (gate * size[:, None])
+
+
+def mahalanobis_gate_cost(
+    tracks_xywh: np.ndarray, tracks_cov: np.ndarray, dets_xywh: np.ndarray, gate: float
+) -> np.ndarray:
+    """Squared Mahalanobis centre distance over ``gate`` (e.g. 5.99, chi^2(2) at 0.95); (N, M).
+
+    ``S = P[:2, :2] + diag((w/20)^2, (h/20)^2)`` per track from its state covariance (N, 8, 8); the 2x2 inverse is
+    written out, so the whole matrix is one vectorized expression.
+    """
+    r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:4])
+    sxx = tracks_cov[:, 0, 0] + r[:, 0]
+    syy = tracks_cov[:, 1, 1] + r[:, 1]
+    sxy = tracks_cov[:, 0, 1]
+    det = np.maximum(sxx * syy - sxy * sxy, 1e-12)
+    dx = dets_xywh[None, :, 0] - tracks_xywh[:, None, 0]
+    dy = dets_xywh[None, :, 1] - tracks_xywh[:, None, 1]
+    d2 = (syy[:, None] * dx * dx - 2 * sxy[:, None] * dx * dy + sxx[:, None] * dy * dy) / det[:, None]
+    return d2 / gate
+
+
+def match_cost(
+    metric: str,
+    tracks_xywh: np.ndarray,
+    dets_xywh: np.ndarray,
+    buffer: np.ndarray | float = 0.0,
+    gate: float = 1.0,
+    tracks_cov: np.ndarray | None = None,
+) -> np.ndarray:
+    """Association cost in [0, 1], (N, M): ``1 - BIoU``, combined with a gate cost for ``centre`` / ``maha``."""
+    n, m = len(tracks_xywh), len(dets_xywh)
+    if n == 0 or m == 0:
+        return np.zeros((n, m))
+    cost = 1.0 - buffered_iou(tracks_xywh, dets_xywh, buffer)
+    if metric == "centre":
+        cost = np.minimum(cost, centre_gate_cost(tracks_xywh, dets_xywh, gate))
+    elif metric == "maha":
+        if tracks_cov is None:
+            raise ValueError("match_metric 'maha' needs the tracks' state covariances")
+        cost = np.minimum(cost, mahalanobis_gate_cost(tracks_xywh, tracks_cov, dets_xywh, gate))
+    elif metric != "iou":
+        raise ValueError(f"unknown match_metric {metric!r}; expected one of {MATCH_METRICS}")
+    return np.clip(cost, 0.0, 1.0)

@@ -1,0 +1,236 @@
+"""``akkf track --source S [--model M] [--tracker T]``: track a video, image folder, glob or webcam.
+
+Writes, per sequence (a video, or all images of a folder / glob), into ``--out``:
+
+- ``<seq>.txt``: MOT rows ``frame,id,x,y,w,h,conf,-1,-1,-1`` (1-based frames, top-left boxes, coasted boxes
+  included: they are tracker output);
+- ``<seq>.mp4``: the frames with boxes, IDs and trails; coasted boxes dashed grey with ``[coast]``.
+
+YOLO models run through the real ``model.track(..., stream=True, persist=True)``; RF-DETR and the hot-spot detector
+run through :class:`~akkf_plugin.detectors.tracking.TrackedDetector` (same per-frame tracker update).
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+
+from . import CommandError
+
+__all__ = ("add_parser", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length")
+
+MOT_FMT = ["%d", "%d", "%.2f", "%.2f", "%.2f", "%.2f", "%.4f", "%d", "%d", "%d"]
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Register the ``track`` subcommand."""
+    p = subparsers.add_parser(
+        "track", help="track a video, image folder, glob or webcam; write MOT results and an annotated video",
+        description="Detect and track every frame of SOURCE with any tracker config; write <seq>.txt (MOT rows "
+                    "frame,id,x,y,w,h,conf,-1,-1,-1) and <seq>.mp4 (IDs, trails, coasted boxes dashed) to --out.")
+    p.add_argument("--source", required=True, help="video file, image folder, glob ('frames/*.png') or webcam index")
+    add_model_args(p)
+    p.add_argument("--out", type=Path, default=Path("runs/akkf/track"), help="output folder (default: %(default)s)")
+    p.add_argument("--vid-stride", type=int, default=1, help="read every n-th video frame (default: 1)")
+    p.add_argument("--trail", type=int, default=30, help="trail length in frames (default: %(default)s)")
+    p.add_argument("--no-video", action="store_true", help="write only the MOT text files")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+def add_model_args(p: argparse.ArgumentParser) -> None:
+    """The detector and tracker options shared by ``track`` and ``bsb``."""
+    p.add_argument("--model", default=None,
+                   help="yolo*.pt / .yaml (Ultralytics), rfdetr-nano|small|medium|large or an RF-DETR .pth "
+                        "checkpoint, or hotspot (weight-free thermal detector; the default)")
+    p.add_argument("--tracker", default="akkf.yaml",
+                   help="tracker config: packaged (akkf.yaml...), Ultralytics (botsort.yaml...) or a path")
+    p.add_argument("--imgsz", type=int, nargs="+", default=None,
+                   help="inference size: N or H W (RF-DETR: multiples of 32, e.g. 512 640)")
+    p.add_argument("--conf", type=float, default=None,
+                   help="detection threshold (default: the tracker's track_low_thresh; 0.1 for YOLO)")
+    p.add_argument("--device", default=None, help="device for the model (cpu, 0, cuda:0...)")
+
+
+def resolve_tracker_arg(tracker: str) -> str:
+    """Path of a tracker config; a clear :class:`CommandError` when there is no such config."""
+    from ultralytics.utils.checks import check_yaml
+
+    from ..configs import packaged_configs
+    from ..integrations.ultralytics_callbacks import resolve_tracker
+
+    try:
+        return str(check_yaml(resolve_tracker(tracker)))
+    except FileNotFoundError:
+        raise CommandError(
+            f"unknown tracker config '{tracker}'; packaged: {', '.join(packaged_configs())}; Ultralytics: "
+            "botsort.yaml, bytetrack.yaml; or the path of a YAML file"
+        ) from None
+
+
+def check_source(source: str) -> str:
+    """Validate a source and say what it is (``webcam``, ``stream``, ``glob``, ``video``, ``images``, ``image``)."""
+    import cv2
+    from ultralytics.data.utils import IMG_FORMATS, VID_FORMATS
+
+    if source.isnumeric():
+        return "webcam"
+    if source.lower().startswith(("rtsp://", "rtmp://", "tcp://", "http://", "https://")):
+        return "stream"
+    if any(c in source for c in "*?["):
+        if not glob.glob(source, recursive=True):
+            raise CommandError(f"no files match the source glob '{source}'")
+        return "glob"
+    path = Path(source)
+    if not path.exists():
+        raise CommandError(f"source not found: {source}")
+    if path.is_dir():
+        if not any(f.suffix[1:].lower() in IMG_FORMATS | VID_FORMATS for f in path.iterdir()):
+            raise CommandError(f"no images or videos in the source folder {source}")
+        return "images"
+    suffix = path.suffix[1:].lower()
+    if suffix in VID_FORMATS:
+        cap = cv2.VideoCapture(str(path))
+        ok = cap.isOpened() and cap.read()[0]
+        cap.release()
+        if not ok:
+            raise CommandError(f"cannot read the video {source} (not a video, or no codec for it)")
+        return "video"
+    if suffix in IMG_FORMATS:
+        if cv2.imread(str(path)) is None:
+            raise CommandError(f"cannot read the image {source}")
+        return "image"
+    raise CommandError(f"unsupported source {source}: not a video ({', '.join(sorted(VID_FORMATS))}) or image file")
+
+
+def source_length(source: str, kind: str, vid_stride: int = 1) -> int | None:
+    """Number of frames a source will give, when it can be known in advance (progress bar)."""
+    import cv2
+    from ultralytics.data.utils import IMG_FORMATS, VID_FORMATS
+
+    def n_video(p: Path) -> int:
+        cap = cv2.VideoCapture(str(p))
+        n = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        cap.release()
+        return -(-n // vid_stride)
+
+    if kind == "video":
+        return n_video(Path(source))
+    if kind == "image":
+        return 1
+    if kind in ("images", "glob"):
+        files = sorted(Path(source).iterdir()) if kind == "images" else [Path(f) for f in glob.glob(source)]
+        images = sum(f.suffix[1:].lower() in IMG_FORMATS for f in files)
+        return images + sum(n_video(f) for f in files if f.suffix[1:].lower() in VID_FORMATS)
+    return None
+
+
+def mot_rows(result: Any, frame: int) -> np.ndarray:
+    """(M, 10) MOT rows ``frame, id, x, y, w, h, conf, -1, -1, -1`` of one tracked ``Results`` (1-based frame)."""
+    boxes = result.boxes
+    if boxes is None or not len(boxes) or not boxes.is_track:
+        return np.zeros((0, 10))
+    xyxy = boxes.xyxy.cpu().numpy().astype(float)
+    ids, conf = boxes.id.cpu().numpy(), boxes.conf.cpu().numpy()
+    n = len(ids)
+    return np.column_stack([np.full(n, frame), ids, xyxy[:, :2], xyxy[:, 2:] - xyxy[:, :2], conf, -np.ones((n, 3))])
+
+
+def _imgsz(values: list[int] | None) -> Any:
+    if values is None:
+        return None
+    if len(values) not in (1, 2):
+        raise CommandError(f"--imgsz takes N or H W, got {len(values)} values")
+    return values[0] if len(values) == 1 else tuple(values)
+
+
+def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) -> Iterator[Any]:
+    """Tracked ``Results`` of the source: ``model.track()`` for YOLO, :class:`TrackedDetector` otherwise."""
+    from ..detectors import TrackedDetector, load_detector, model_kind
+
+    try:
+        kind = model_kind(args.model)
+    except ValueError as e:
+        raise CommandError(str(e)) from None
+    imgsz = _imgsz(args.imgsz)
+    if kind == "yolo":
+        from ultralytics import YOLO
+
+        try:
+            model = YOLO(args.model)
+        except (FileNotFoundError, OSError) as e:
+            raise CommandError(f"cannot load the model '{args.model}': {e}") from None
+        kw = {"imgsz": imgsz} if imgsz is not None else {}
+        if args.device is not None:
+            kw["device"] = args.device
+        return model.track(source=source, stream=True, persist=True, tracker=tracker_path, conf=args.conf,
+                           vid_stride=getattr(args, "vid_stride", 1), verbose=False, **kw)
+    kw = {"device": args.device} if args.device is not None and kind == "rfdetr" else {}
+    detector = load_detector(args.model, imgsz=imgsz, **kw)
+    pipeline = TrackedDetector(detector, tracker_path, conf=args.conf)
+    return pipeline.track(source, vid_stride=getattr(args, "vid_stride", 1))
+
+
+def _sequence_name(result_path: str, source: str, kind: str) -> str:
+    """One output name per video; all images of a folder or glob share the source's name."""
+    from ultralytics.data.utils import VID_FORMATS
+
+    if Path(result_path).suffix[1:].lower() in VID_FORMATS:
+        return Path(result_path).stem
+    if kind == "webcam":
+        return f"webcam{source}"
+    if kind == "images":
+        return Path(source).resolve().name
+    return "images" if kind == "glob" else Path(result_path).stem or "stream"
+
+
+def run(args: argparse.Namespace) -> int:
+    """Track the source, write ``<seq>.txt`` and ``<seq>.mp4`` per sequence, print where they are."""
+    import cv2
+    from ultralytics.utils import TQDM
+
+    from ..visualize import TrackAnnotator, VideoSink
+
+    kind = check_source(args.source)
+    tracker_path = resolve_tracker_arg(args.tracker)
+    source: Any = int(args.source) if kind == "webcam" else args.source
+    total = source_length(args.source, kind, args.vid_stride)
+    fps = 30.0
+    if kind == "video":
+        cap = cv2.VideoCapture(args.source)
+        fps = (cap.get(cv2.CAP_PROP_FPS) or 30.0) / args.vid_stride
+        cap.release()
+    args.out.mkdir(parents=True, exist_ok=True)
+    rows: dict[str, list[np.ndarray]] = {}
+    sinks: dict[str, VideoSink] = {}
+    annotators: dict[str, TrackAnnotator] = {}
+    results = tracked_results(args, source, tracker_path)
+    bar = TQDM(results, total=total, desc="akkf track", unit="frame", disable=args.no_progress)
+    try:
+        for result in bar:
+            seq = _sequence_name(result.path, args.source, kind)
+            frames = rows.setdefault(seq, [])
+            frames.append(mot_rows(result, len(frames) + 1))
+            if not args.no_video:
+                if seq not in sinks:
+                    sinks[seq] = VideoSink(args.out / f"{seq}.mp4", fps)
+                    annotators[seq] = TrackAnnotator(trail=args.trail, names=result.names)
+                sinks[seq].write(annotators[seq].draw_result(result))
+    finally:
+        bar.close()
+        for sink in sinks.values():
+            sink.close()
+    if not rows:
+        raise CommandError(f"the source {args.source} gave no frames")
+    for seq, per_frame in rows.items():
+        mot = np.concatenate(per_frame) if per_frame else np.zeros((0, 10))
+        path = args.out / f"{seq}.txt"
+        np.savetxt(path, mot, fmt=MOT_FMT, delimiter=",")
+        video = f", {args.out / (seq + '.mp4')}" if seq in sinks else ""
+        print(f"{seq}: {len(per_frame)} frames, {len(np.unique(mot[:, 1]))} track IDs, {len(mot)} boxes -> {path}{video}")
+    return 0

@@ -1,0 +1,92 @@
+"""Buffered IoU and scale-aware gates: hand-computed values and the 10-pixel target that plain IoU loses."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import box, frames_from
+
+from akkf_plugin import AKKFConfig, ConfigError
+from akkf_plugin.association import buffered_iou, centre_gate_cost, mahalanobis_gate_cost, match_cost
+from akkf_plugin.runner import run_tracker
+
+
+def test_buffered_iou_hand_computed():
+    a = np.array([[5.0, 5.0, 10.0, 10.0]])  # [0, 0, 10, 10]
+    b = np.array([[20.0, 5.0, 10.0, 10.0]])  # [15, 0, 25, 10]: 5 px gap, no overlap
+    assert buffered_iou(a, b, 0.0)[0, 0] == 0.0
+    # b = 0.3: [-3, -3, 13, 13] and [12, -3, 28, 13]: intersection 1 x 16 = 16, union 256 + 256 - 16 = 496
+    assert buffered_iou(a, b, 0.3)[0, 0] == pytest.approx(16 / 496)
+    # buffer 0.2 makes them just touch (0 overlap); identical boxes stay at IoU 1 with any buffer
+    assert buffered_iou(a, b, 0.2)[0, 0] == pytest.approx(0.0)
+    assert buffered_iou(a, a, 0.7)[0, 0] == pytest.approx(1.0)
+
+
+def test_buffered_iou_per_track_buffer_and_plain_equivalence():
+    from ultralytics.utils.metrics import bbox_ioa
+
+    rng = np.random.default_rng(0)
+    t = np.c_[rng.uniform(0, 100, (6, 2)), rng.uniform(5, 20, (6, 2))]
+    d = np.c_[rng.uniform(0, 100, (9, 2)), rng.uniform(5, 20, (9, 2))]
+    xyxy = lambda x: np.c_[x[:, :2] - x[:, 2:] / 2, x[:, :2] + x[:, 2:] / 2]  # noqa: E731
+    np.testing.assert_allclose(buffered_iou(t, d, 0.0), bbox_ioa(xyxy(t), xyxy(d), iou=True), atol=1e-6)
+    per = buffered_iou(t, d, np.array([0.0, 0.5, 0.0, 0.5, 0.0, 0.5]))
+    np.testing.assert_allclose(per[1::2], buffered_iou(t[1::2], d, 0.5))
+    np.testing.assert_allclose(per[::2], buffered_iou(t[::2], d, 0.0))
+
+
+def test_centre_gate_hand_computed():
+    t = np.array([[100.0, 100.0, 10.0, 9.0]])
+    d = np.array([[112.0, 105.0, 10.0, 9.0]])  # 13 px away, 12 px apart in x: no overlap; sqrt(w h) = sqrt(90)
+    assert centre_gate_cost(t, d, 2.0)[0, 0] == pytest.approx(13 / (2 * np.sqrt(90)))
+    cost = match_cost("centre", t, d, 0.0, 2.0)
+    assert cost[0, 0] == pytest.approx(13 / (2 * np.sqrt(90)))  # no overlap at all, yet a finite cost < 1
+    assert match_cost("iou", t, d)[0, 0] == 1.0
+
+
+def test_mahalanobis_gate_hand_computed():
+    t = np.array([[0.0, 0.0, 20.0, 10.0]])
+    cov = np.zeros((1, 8, 8))
+    cov[0, :2, :2] = [[3.0, 1.0], [1.0, 2.0]]
+    d = np.array([[2.0, -1.0, 20.0, 10.0]])
+    # S = [[3 + 1, 1], [1, 2 + 0.25]] (R = (20/20)^2, (10/20)^2); d^T S^-1 d with S^-1 = [[2.25, -1], [-1, 4]] / 8
+    expected = (2.25 * 4 + 2 * 1 * 2 + 4 * 1) / 8.0
+    assert mahalanobis_gate_cost(t, cov, d, 1.0)[0, 0] == pytest.approx(expected)
+    assert mahalanobis_gate_cost(t, cov, d, 5.99)[0, 0] == pytest.approx(expected / 5.99)
+    with pytest.raises(ValueError, match="covariances"):
+        match_cost("maha", t, d)
+
+
+def tiny_target(pattern="11111101111111"):
+    """A 10x9 px target moving 8 px per frame; '0' = missed detection."""
+    return frames_from([[box(50 + 8 * k, 100, 10, 9)] if c == "1" else [] for k, c in enumerate(pattern)])
+
+
+def track_ids(make_tracker, **overrides):
+    tracker = make_tracker("akkf.yaml", coast_frames=1, **overrides)
+    return [o[:, 4].astype(int).tolist() for o in run_tracker(tracker, tiny_target())]
+
+
+@pytest.mark.parametrize(
+    "metric", [dict(match_metric="iou", iou_buffer=0.6, iou_buffer_lost=1.0),
+               dict(match_metric="centre", gate_thresh=2.0), dict(match_metric="maha", gate_thresh=100.0)]
+)
+def test_tiny_fast_target_keeps_its_id_with_the_new_metric(make_tracker, metric):
+    ids = track_ids(make_tracker, **metric)
+    seen = [i for frame in ids for i in frame]
+    assert set(seen) == {1}, ids  # one identity from start to end, through the missed frame
+    assert all(frame == [1] for frame in ids)  # output every frame: coasted over the miss
+
+
+def test_tiny_fast_target_loses_its_id_with_plain_iou(make_tracker):
+    ids = track_ids(make_tracker, match_metric="iou", iou_buffer=0.0, iou_buffer_lost=0.0)
+    seen = {i for frame in ids for i in frame}
+    assert 1 in seen and seen != {1} or sum(map(len, ids)) < len(ids) // 2, ids  # broken or mostly missing
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("match_metric", "giou"), ("iou_buffer", -0.1), ("iou_buffer_lost", 3.0), ("gate_thresh", 0.0)]
+)
+def test_association_keys_validated(key, value):
+    with pytest.raises(ConfigError, match=key):
+        AKKFConfig.from_mapping({key: value})
