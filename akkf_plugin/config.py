@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import difflib
 import math
+from collections.abc import Mapping
 from dataclasses import MISSING, dataclass, field, fields
-from typing import Any, Mapping
+from typing import Any
 
 from .association import MATCH_METRICS
 
@@ -59,14 +60,16 @@ def _check(f, value: Any, where: str) -> Any:
             raise bad
         return value
     kind = m["kind"]
-    if kind is bool:
-        if not isinstance(value, bool):
+    if kind in (bool, str):
+        if not isinstance(value, kind):
             raise bad
         return value
-    if kind is str:
-        if not isinstance(value, str):
-            raise bad
-        return value
+    return _check_number(m, value, bad)
+
+
+def _check_number(m: Mapping[str, Any], value: Any, bad: ConfigError) -> float | int:
+    """``value`` as the field's int/float type, within its range, else raise ``bad``."""
+    kind = m["kind"]
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise bad
     if kind is int:

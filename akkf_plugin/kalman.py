@@ -179,7 +179,8 @@ class AKKFKalmanFilter:
         """Correct a predicted state with a box ``(xc, yc, w, h)``; returns the posterior mean (8,), covariance (8, 8).
 
         ``K = P H^T S^-1``, ``x = x + K (z - H x)``, ``P = P - K S K^T`` with ``S = H P H^T + rho R`` (DMNE).
-        Because ``P H^T = P[:, :4]``, one solve ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and ``K S K^T = P[:, :4] X``.
+        Because ``P H^T = P[:, :4]``, one solve ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and
+        ``K S K^T = P[:, :4] X``.
         """
         measurement = np.asarray(measurement, dtype=np.float64)
         s = self._innovation(mean, covariance, confidence, self.noise_scale(mean, measurement))

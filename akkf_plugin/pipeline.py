@@ -6,7 +6,8 @@ association) and ``state``; no library is imported here.
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from collections.abc import Sequence
+from typing import Any
 
 __all__ = ("select_output_tracks",)
 

@@ -6,8 +6,9 @@ Used by the benchmarks, the evaluation tools and the tests: the tracker sees exa
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any
 
 import numpy as np
 

@@ -81,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"\n## round {r + 1}: one-at-a-time around {_label(base)}")
             _print_table(rows)
             base = best_per
-        everything = [(dict(zip(GRID, map(float, (kv.split('=')[1] for kv in lab.split())))), h)
+        everything = [(dict(zip(GRID, map(float, (kv.split('=')[1] for kv in lab.split())), strict=True)), h)
                       for lab, h in cache.items()]
         best = max(everything, key=lambda ph: _mean(ph[1]))
         refs = [TrackerSetting.of("botsort_tfps_coast.yaml", label="stock KF + TFPS + coast 1"),

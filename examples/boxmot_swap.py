@@ -32,6 +32,7 @@ def synthetic_sequence(frames: int = 30, seed: int = 0):
 
 
 def main() -> None:
+    """Track the synthetic sequence with the tracker named on the command line and print every output row."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--tracker", default="akkf", help="akkf (the swap) or botsort (the loop before it)")
     args = parser.parse_args()

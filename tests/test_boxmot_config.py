@@ -1,4 +1,4 @@
-"""The shipped BoxMOT schema ``trackers_cfg/boxmot/akkf.yaml``: keys, defaults, search space, and where BoxMOT finds it."""
+"""The shipped BoxMOT schema ``trackers_cfg/boxmot/akkf.yaml``: keys, defaults, search space, where BoxMOT finds it."""
 
 from __future__ import annotations
 

@@ -227,7 +227,11 @@ def test_variable_dt_and_kf_noise_scales_are_refused():
 
 @pytest.mark.parametrize(
     "options",
-    [{"use_embeddings": False}, {"use_embeddings": True}, {"use_cmc": True, "cmc_method": "sof", "use_embeddings": False}],
+    [
+        {"use_embeddings": False},
+        {"use_embeddings": True},
+        {"use_cmc": True, "cmc_method": "sof", "use_embeddings": False},
+    ],
 )
 def test_requirements_follow_botsort_options(options):
     """Embeddings and CMC options mean what they mean for BoxMOT's botsort: the same required inputs."""
@@ -244,7 +248,7 @@ def test_filter_with_terms_off_equals_boxmot_xywh_filter():
     stock, akkf = KalmanFilterXYWH(ndim=4), BoxMOTAKKFFilter(aamd=False, pavb=False, dmne=False)
     z = np.column_stack([rng.uniform(0, 600, (6, 2)), rng.uniform(4, 60, (6, 2))])
     states = [akkf.initiate(row) for row in z]
-    for (m, c), row in zip(states, z):
+    for (m, c), row in zip(states, z, strict=True):
         ms, cs = stock.initiate(row)
         np.testing.assert_allclose(m, ms, rtol=1e-12)
         np.testing.assert_allclose(c, cs, rtol=1e-12)
@@ -256,8 +260,8 @@ def test_filter_with_terms_off_equals_boxmot_xywh_filter():
         np.testing.assert_allclose(pm, sm, rtol=1e-12, atol=1e-9)
         np.testing.assert_allclose(pc, sc, rtol=1e-9, atol=1e-9)
         meas = pm[:, :4] + rng.normal(0, 1, (6, 4))
-        updated = [akkf.update(m, c, zz) for m, c, zz in zip(pm, pc, meas)]
-        for (um, uc), m, c, zz in zip(updated, pm, pc, meas):
+        updated = [akkf.update(m, c, zz) for m, c, zz in zip(pm, pc, meas, strict=True)]
+        for (um, uc), m, c, zz in zip(updated, pm, pc, meas, strict=True):
             sm1, sc1 = stock.update(m, c, zz)
             np.testing.assert_allclose(um, sm1, rtol=1e-9, atol=1e-9)
             np.testing.assert_allclose(uc, sc1, rtol=1e-7, atol=1e-9)

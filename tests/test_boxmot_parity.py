@@ -76,7 +76,7 @@ def test_boxmot_akkf_tracks_equal_ultralytics_akkf(settings, seed):
     ultralytics = build_tracker("akkf.yaml", gmc_method="none", **settings)
     boxmot = boxmot_tracker(**settings)
     rows = 0
-    for k, (ul_out, dets) in enumerate(zip(run_tracker(ultralytics, frames), frames)):
+    for k, (ul_out, dets) in enumerate(zip(run_tracker(ultralytics, frames), frames, strict=True)):
         bx_out = boxmot.update(dets)
         a, b = by_id(ul_out, id_offset=1), by_id(bx_out)
         assert a.shape == b.shape, f"frame {k + 1}: {len(a)} Ultralytics rows, {len(b)} BoxMOT rows"
@@ -92,7 +92,7 @@ def test_the_comparison_would_see_a_different_filter():
     ultralytics = build_tracker("akkf.yaml", gmc_method="none", alpha=0.5, beta=10.0)
     boxmot = boxmot_tracker()
     differs = False
-    for ul_out, dets in zip(run_tracker(ultralytics, frames), frames):
+    for ul_out, dets in zip(run_tracker(ultralytics, frames), frames, strict=True):
         a, b = by_id(ul_out, id_offset=1), by_id(boxmot.update(dets))
         differs |= a.shape != b.shape or not np.allclose(a[:, :4], b[:, :4], atol=1e-3)
     assert differs
@@ -136,7 +136,7 @@ def test_akkf_with_terms_off_is_boxmot_botsort(options):
     botsort = boxmot_tracker("botsort", **shared)
     frames = scene(3, frames=40)
     images = textured_frames(len(frames)) if options.get("use_cmc") else [None] * len(frames)
-    for k, (dets, img) in enumerate(zip(frames, images)):
+    for k, (dets, img) in enumerate(zip(frames, images, strict=True)):
         inputs = with_embeddings(dets, k) if options["use_embeddings"] else dets
         a, b = akkf.update(inputs, img), botsort.update(inputs, img)
         if options["use_embeddings"]:

@@ -53,7 +53,8 @@ def test_ablation_configs_shipped():
     assert load("botsort_original.yaml")["tfps"] is False
     assert all(load(n)["coast_frames"] == 0 for n in ("akkf_all.yaml", "botsort_tfps.yaml", "akkf_dmne.yaml"))
     paper = load("akkf_paper.yaml")
-    assert (paper["match_metric"], paper["iou_buffer"], paper["coast_frames"], paper["aamd_mode"]) == ("iou", 0.0, 1, "always")
+    assert (paper["match_metric"], paper["iou_buffer"], paper["coast_frames"]) == ("iou", 0.0, 1)
+    assert paper["aamd_mode"] == "always"
 
 
 def test_registered_types_have_config_classes():

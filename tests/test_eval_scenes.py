@@ -172,3 +172,13 @@ def test_real_trajectories_give_swarm_sized_boxes(tmp_path):
     gt = np.loadtxt(tmp_path / names[0] / "gt" / "gt.txt", delimiter=",")
     side = np.sqrt(gt[:, 4] * gt[:, 5])
     assert 6 <= np.median(side) <= 14 and len(np.unique(gt[:, 1])) >= 6
+
+
+def test_every_profile_parameter_is_documented():
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "eval.md").read_text()
+    from dataclasses import fields
+
+    for cls in (SceneModel, DetectorModel):
+        for f in fields(cls):
+            assert f"`{f.name}`" in doc, f"{cls.__name__}.{f.name} missing from docs/eval.md"
+            assert f.name in (cls.__doc__ or ""), f"{cls.__name__}.{f.name} missing from the docstring"

@@ -30,13 +30,13 @@ def test_components_off_equals_ultralytics_filter(seed):
     np.testing.assert_allclose(ours.multi_predict(mean, cov)[0], ref.multi_predict(mean, cov)[0], atol=1e-9)
     np.testing.assert_allclose(ours.multi_predict(mean, cov)[1], ref.multi_predict(mean, cov)[1], atol=1e-9)
     for i in range(40):
-        for a, b in zip(ours.initiate(z[i]), ref.initiate(z[i])):
+        for a, b in zip(ours.initiate(z[i]), ref.initiate(z[i]), strict=True):
             np.testing.assert_allclose(a, b, atol=1e-9)
-        for a, b in zip(ours.predict(mean[i], cov[i]), ref.predict(mean[i], cov[i])):
+        for a, b in zip(ours.predict(mean[i], cov[i]), ref.predict(mean[i], cov[i]), strict=True):
             np.testing.assert_allclose(a, b, atol=1e-9)
-        for a, b in zip(ours.project(mean[i], cov[i], 0.7), ref.project(mean[i], cov[i], 0.7)):
+        for a, b in zip(ours.project(mean[i], cov[i], 0.7), ref.project(mean[i], cov[i], 0.7), strict=True):
             np.testing.assert_allclose(a, b, atol=1e-9)
-        for a, b in zip(ours.update(mean[i], cov[i], z[i]), ref.update(mean[i], cov[i], z[i])):
+        for a, b in zip(ours.update(mean[i], cov[i], z[i]), ref.update(mean[i], cov[i], z[i]), strict=True):
             np.testing.assert_allclose(a, b, atol=1e-9)
         np.testing.assert_allclose(
             ours.gating_distance(mean[i], cov[i], z), ref.gating_distance(mean[i], cov[i], z), rtol=1e-9

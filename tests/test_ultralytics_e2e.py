@@ -21,8 +21,9 @@ H, W = 256, 320
 PATTERN = "11111011100111"  # '0' = the detector misses the target in that frame
 
 
-def frames(n=len(PATTERN)):
+def frames(n=None):
     """A static camera: the same textured background every frame, so BoT-SORT's GMC estimates no motion."""
+    n = len(PATTERN) if n is None else n
     background = np.random.default_rng(0).integers(0, 40, (H, W, 3), dtype=np.uint8)
     return [background.copy() for _ in range(n)]
 
@@ -108,7 +109,9 @@ def _env(**extra):
 
 def _yolo():
     exe = Path(sys.executable).with_name("yolo")
-    return [str(exe)] if exe.exists() else [sys.executable, "-c", "from ultralytics.cfg import entrypoint; entrypoint()"]
+    if exe.exists():
+        return [str(exe)]
+    return [sys.executable, "-c", "from ultralytics.cfg import entrypoint; entrypoint()"]
 
 
 @pytest.fixture

@@ -38,7 +38,8 @@ CONFIGS = {
 
 def render(cls, overrides: dict, title: str) -> str:
     """YAML text of one config: a header, then ``key: value # meaning`` in declaration order."""
-    lines = [f"# {title}", "# akkf-plugin tracker config; every key is validated when the tracker is built (README).", ""]
+    note = "# akkf-plugin tracker config; every key is validated when the tracker is built (README)."
+    lines = [f"# {title}", note, ""]
     for f in dataclasses.fields(cls):
         value = overrides.get(f.name, f.default)
         text = "null" if value is None else str(value)
@@ -47,6 +48,7 @@ def render(cls, overrides: dict, title: str) -> str:
 
 
 def main() -> None:
+    """Validate and write every config file."""
     for name, (cls, overrides, title) in CONFIGS.items():
         cls(**overrides)  # validates the overrides
         (OUT / name).write_text(render(cls, overrides, title))

@@ -42,7 +42,7 @@ def _miss_mask(gt: np.ndarray, dm: DetectorModel, rng: np.random.Generator) -> n
         idx = np.flatnonzero(gt[:, 1] == tid)  # rows of this target, in frame order
         frames = gt[idx, 0]
         until = -np.inf  # last frame of the running burst
-        for j, f in zip(idx, frames):
+        for j, f in zip(idx, frames, strict=True):
             if f <= until:
                 miss[j] = True
             elif burst_start[j]:

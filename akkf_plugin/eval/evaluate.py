@@ -11,11 +11,12 @@ from __future__ import annotations
 import configparser
 import pickle
 import time
+from collections.abc import Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 

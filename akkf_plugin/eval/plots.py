@@ -55,7 +55,7 @@ def plot_bubble(results: dict[str, dict], path: str | Path) -> Path:
     fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
     sizes = [r["state_kib"] or 0.0 for r in results.values()]
     top = max(sizes) or 1.0
-    for (label, r), kib in zip(results.items(), sizes):
+    for (label, r), kib in zip(results.items(), sizes, strict=True):
         ax.scatter(r["fps"], 100 * r["HOTA"], s=80 + 1200 * kib / top, alpha=0.5)
         ax.annotate(label, (r["fps"], 100 * r["HOTA"]), fontsize=7, ha="center", va="bottom")
     ax.set_xlabel("tracker throughput (frames/s, update only)")

@@ -124,7 +124,7 @@ def build_scene(rng: np.random.Generator, trajectories: dict[str, np.ndarray], s
         if size >= 2:
             placed = _place_group(rng, [targets[m] for m in members], sm)
             if placed is not None:
-                offsets.update(zip(members, placed))
+                offsets.update(zip(members, placed, strict=True))
         i += size
     rows = []
     for tid, t in enumerate(targets, start=1):
@@ -137,7 +137,7 @@ def build_scene(rng: np.random.Generator, trajectories: dict[str, np.ndarray], s
         frames = t["start"] + np.arange(len(xy)) + 1
         inside = t["vis"] & (xy[:, 0] >= 0) & (xy[:, 1] >= 0)
         inside &= (xy[:, 0] + t["sizes"][:, 0] <= sm.width) & (xy[:, 1] + t["sizes"][:, 1] <= sm.height)
-        for f, (x, y), (w, h) in zip(frames[inside], xy[inside], t["sizes"][inside]):
+        for f, (x, y), (w, h) in zip(frames[inside], xy[inside], t["sizes"][inside], strict=True):
             rows.append((f, tid, x, y, w, h, 1, 1, 1))
     gt = np.array(sorted(rows), dtype=float).reshape(-1, 9)
     meta = [{k: t[k] for k in ("source", "src_start", "start", "scale", "flip", "offset")} for t in targets]

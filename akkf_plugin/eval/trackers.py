@@ -17,7 +17,8 @@ Both kinds return rows ``x1, y1, x2, y2, track_id, conf, cls, det_idx`` (pixels)
 from __future__ import annotations
 
 import os
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 

@@ -150,7 +150,8 @@ class PipelineHooks:
         ``det_idx = -1``.
         """
         tfps, coast = self.config.tfps, self.config.coast_frames
-        rows = [t.result for t in self.tracked_stracks if t.is_activated or (not tfps and t.start_frame == self.frame_id)]
+        born = self.frame_id if not tfps else -1  # TFPS off: tracks born this frame are output too
+        rows = [t.result for t in self.tracked_stracks if t.is_activated or t.start_frame == born]
         if coast:
             for t in self.lost_stracks:
                 if t.state == TrackState.Lost and self.frame_id - t.end_frame <= coast:
@@ -197,7 +198,7 @@ class AKKF(PipelineHooks, BOTSORT):
         untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
         mean[untracked, 6:8] = 0.0
         mean, cov = self.kalman_filter.multi_predict(mean, cov, unobserved=untracked)
-        for t, m, c in zip(tracks, mean, cov):
+        for t, m, c in zip(tracks, mean, cov, strict=True):
             t.mean, t.covariance = m, c
 
 
