@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import sys
 import zipfile
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -136,8 +137,16 @@ def track_sequence(detector: Any, tracker: Any, frames: Iterable[np.ndarray], la
 
 
 def write_submission(rows: dict[str, np.ndarray], out_dir: str | Path, zip_name: str | None = "submission.zip") -> Path:
-    """Write ``<seq>.txt`` per sequence into ``out_dir`` and, if ``zip_name``, a flat zip of them; returns the zip
-    (or ``out_dir``)."""
+    """Write ``<seq>.txt`` per sequence into ``out_dir`` and, if ``zip_name``, a flat zip of them.
+
+    Args:
+        rows: ``{seq: (N, 9) rows frame, id, x, y, w, h, 1, 1, 1}``.
+        out_dir: Output folder.
+        zip_name: Name of the zip in ``out_dir`` (``<seq>.txt`` at its root); None: no zip.
+
+    Returns:
+        The zip's path, or ``out_dir`` without a zip.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     files = []

@@ -74,13 +74,15 @@ class TrackAnnotator:
         Args:
             frame: (H, W, 3) uint8 BGR.
             xyxy: (M, 4) boxes ``x1, y1, x2, y2`` in frame pixels.
-            ids, conf, cls: (M,) track IDs, scores, class indices.
+            ids: (M,) track IDs.
+            conf: (M,) scores.
+            cls: (M,) class indices.
             coasted: (M,) bool, True for coasted boxes (drawn dashed grey, labelled ``[coast]``).
         """
         self._frame += 1
         s = self.scale
         img = frame.copy() if s == 1 else cv2.resize(frame, None, fx=s, fy=s, interpolation=cv2.INTER_NEAREST)
-        for box, tid, c in zip(xyxy, ids, cls):
+        for box, tid in zip(xyxy, ids, strict=True):
             centre = (int((box[0] + box[2]) / 2 * s), int((box[1] + box[3]) / 2 * s))
             self._trails.setdefault(int(tid), deque(maxlen=max(self.trail, 1))).append(centre)
             self._last_seen[int(tid)] = self._frame
@@ -91,7 +93,7 @@ class TrackAnnotator:
                 if len(pts) > 1:
                     cv2.polylines(img, [np.int32(pts)], False, id_color(tid), 1, cv2.LINE_AA)
         multi_class = len(self.names) > 1
-        for box, tid, sc, c, co in zip(xyxy, ids, conf, cls, coasted):
+        for box, tid, sc, c, co in zip(xyxy, ids, conf, cls, coasted, strict=True):
             p1, p2 = (int(box[0] * s), int(box[1] * s)), (int(round(box[2] * s)), int(round(box[3] * s)))
             color = COAST_COLOR if co else id_color(int(tid))
             label = f"{int(tid)}" + (f" {self.names.get(int(c), c)}" if multi_class else "")

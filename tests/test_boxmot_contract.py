@@ -197,12 +197,19 @@ def test_unknown_option_is_a_type_error():
 
 @pytest.mark.parametrize(
     ("key", "value"),
-    [("alpha", 2.0), ("beta", 0.0), ("eps", -1.0), ("aamd", 1), ("tfps", "yes"), ("coast_frames", -1),
-     ("coast_frames", 1.5)],
+    [("alpha", 2.0), ("beta", 0.0), ("eps", -1.0), ("aamd", 1), ("aamd_mode", "never"), ("tfps", "yes"),
+     ("coast_frames", -1), ("coast_frames", 1.5), ("match_metric", "giou"), ("iou_buffer", -0.1),
+     ("gate_thresh", 0.0)],
 )
 def test_bad_akkf_value_names_the_key(key, value):
     with pytest.raises(ConfigError, match=f"'{key}'"):
         make(**{key: value})
+
+
+def test_akkf_match_costs_replace_asso_func_so_they_need_iou():
+    with pytest.raises(ConfigError, match="asso_func"):
+        make(match_metric="centre", asso_func="giou")
+    assert make(match_metric="iou", asso_func="giou")._asso_func_base_name == "giou"  # BoxMOT's option as usual
 
 
 def test_coast_frames_must_not_outlive_the_lost_track():

@@ -66,6 +66,9 @@ SETTINGS = [
     {"tfps": False, "coast_frames": 3},
     {"aamd": False, "pavb": False, "dmne": False, "coast_frames": 0},
     {"alpha": 0.3, "beta": 50.0, "gamma": 1.0, "kappa": 4.0, "track_buffer": 10, "match_thresh": 0.6},
+    {"aamd_mode": "unobserved", "alpha": 0.5, "beta": 10.0, "coast_frames": 2},
+    {"match_metric": "centre", "gate_thresh": 2.0, "iou_buffer": 0.3, "iou_buffer_lost": 0.6},
+    {"match_metric": "maha", "gate_thresh": 5.99},
 ]
 
 

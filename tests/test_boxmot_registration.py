@@ -163,3 +163,20 @@ def test_a_changed_table_layout_is_a_runtime_error_naming_it():
     with pytest.raises(RuntimeError, match="TRACKER_DEFINITIONS\\['botsort'\\]"):
         boxmot_registration.register(no_botsort)
     assert "akkf" in boxmot_registry.TRACKER_MAPPING  # the real tables are untouched by the failed attempts
+
+
+@pytest.mark.slow
+def test_import_akkf_plugin_registers_when_the_hook_is_off(tmp_path):
+    """``AKKF_PLUGIN_AUTOLOAD=0`` switches the hook off; ``import akkf_plugin`` after BoxMOT still registers."""
+    result = run_python(
+        """
+        import boxmot.trackers.registry as r
+        before = "akkf" in r.TRACKER_MAPPING
+        import akkf_plugin
+        print(before, "akkf" in r.TRACKER_MAPPING, r.get_tracker_config("akkf").name)
+        """,
+        cwd=tmp_path,
+        AKKF_PLUGIN_AUTOLOAD="0",
+    )
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.split() == ["False", "True", "akkf.yaml"]

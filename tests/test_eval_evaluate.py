@@ -136,3 +136,28 @@ def test_tune_trials_are_seeded():
     assert draw_trials(5, seed=1) != draw_trials(5, seed=2)
     trials = draw_trials(20, seed=0)
     assert trials[0] == {} and all(0 <= t["coast_frames"] <= 5 and 0.005 <= t["alpha"] <= 0.3 for t in trials[1:])
+
+
+def test_ablation_groups_match_the_paper():
+    from akkf_plugin.eval.ablation import ablation_settings
+
+    groups = ablation_settings()
+    combos = [dict(s.overrides) for s in groups["components"] if s.name == "akkf.yaml"]
+    assert len(combos) == 8
+    assert {(c["aamd"], c["pavb"], c["dmne"]) for c in combos} == {(a, p, d) for a in (0, 1) for p in (0, 1)
+                                                                   for d in (0, 1)}
+    assert all(c["coast_frames"] == 0 for c in combos)
+    taus = {(s.name, dict(s.overrides)["coast_frames"]) for s in groups["coasting"]}
+    assert taus == {(n, t) for n in ("botsort_tfps.yaml", "akkf.yaml") for t in range(6)}
+    assert {dict(s.overrides)["tfps"] for s in groups["tfps"]} == {True, False}
+    labels = [s.label for g in groups.values() for s in g]
+    assert len(labels) == len(set(labels))
+
+
+def test_plots_write_png(tmp_path):
+    from akkf_plugin.eval.plots import plot_bubble, plot_coasting
+
+    fake = {f"{f} tau={t}": {"HOTA": 0.5 + 0.01 * t, "fps": 300.0, "state_kib": 10.0 * t}
+            for f in ("AKKF", "stock") for t in range(3)}
+    for path in (plot_coasting(fake, tmp_path / "c.png"), plot_bubble(fake, tmp_path / "b.png")):
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000

@@ -9,6 +9,7 @@ a predictor), because frame 1 must come from the labels rather than from the mod
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from . import CommandError
@@ -74,7 +75,8 @@ def run(args: argparse.Namespace) -> int:
     detector = load_detector(args.model, imgsz=_imgsz(args.imgsz), **kw)
     tracker = build_tracker(tracker_path)
     rows = {}
-    for seq, path in TQDM(seqs.items(), total=len(seqs), desc="akkf bsb", unit="seq", disable=args.no_progress):
+    bar = TQDM(seqs.items(), total=len(seqs), desc="akkf bsb", unit="seq", disable=args.no_progress, file=sys.stderr)
+    for seq, path in bar:
         frames = (frame for _, frame, _ in iter_source(str(path)))
         rows[seq] = track_sequence(detector, tracker, frames, labels[seq], conf=args.conf)
     for seq, r in rows.items():

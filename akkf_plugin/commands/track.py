@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import argparse
 import glob
+import sys
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 
@@ -210,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
     sinks: dict[str, VideoSink] = {}
     annotators: dict[str, TrackAnnotator] = {}
     results = tracked_results(args, source, tracker_path)
-    bar = TQDM(results, total=total, desc="akkf track", unit="frame", disable=args.no_progress)
+    bar = TQDM(results, total=total, desc="akkf track", unit="frame", disable=args.no_progress, file=sys.stderr)
     try:
         for result in bar:
             seq = _sequence_name(result.path, args.source, kind)
@@ -232,5 +234,6 @@ def run(args: argparse.Namespace) -> int:
         path = args.out / f"{seq}.txt"
         np.savetxt(path, mot, fmt=MOT_FMT, delimiter=",")
         video = f", {args.out / (seq + '.mp4')}" if seq in sinks else ""
-        print(f"{seq}: {len(per_frame)} frames, {len(np.unique(mot[:, 1]))} track IDs, {len(mot)} boxes -> {path}{video}")
+        n_ids = len(np.unique(mot[:, 1]))
+        print(f"{seq}: {len(per_frame)} frames, {n_ids} track IDs, {len(mot)} boxes -> {path}{video}")
     return 0

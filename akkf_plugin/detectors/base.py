@@ -1,7 +1,7 @@
 """The detector interface every adapter follows, so a detector can stand anywhere a model does.
 
-A detector is called on one frame (and optionally a score threshold) and returns its detections as an ``(N, 6)`` float32 array
-``x1, y1, x2, y2, conf, cls`` in pixels of that frame (class indices into ``names``).
+A detector is called on one frame (and optionally a score threshold) and returns its detections as an ``(N, 6)``
+float32 array ``x1, y1, x2, y2, conf, cls`` in pixels of that frame (class indices into ``names``).
 """
 
 from __future__ import annotations

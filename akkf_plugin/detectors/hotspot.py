@@ -42,7 +42,8 @@ class HotSpotParams:
     k_grow: float = 3.0  # component pixels exceed mu + k_grow * sigma
     min_area: int = 8  # smallest component (pixels); drops single-pixel noise and tiny sparkles
     max_area: int = 900  # largest component (pixels)
-    max_side: int = 48  # largest box side (pixels)
+    max_side: int | None = None  # largest box side (pixels); None: the kernel side, since the top-hat only
+    # isolates objects narrower than its kernel and wider residuals are leaked background (building edges)
     snr_mid: float = 10.0  # local contrast (in sigmas) that gets conf 0.5
     snr_width: float = 2.0  # logistic width of the confidence (in sigmas)
     polarity: str = "bright"  # 'bright' (hot targets), 'dark' (cold) or 'both'
@@ -128,7 +129,8 @@ class HotSpotDetector:
         peak = np.full(n, -np.inf)
         np.maximum.at(peak, labels[ys, xs], tophat[ys, xs])
         x, y, w, h, area = (stats[:, i] for i in range(5))
-        ok = (area >= p.min_area) & (area <= p.max_area) & (w <= p.max_side) & (h <= p.max_side)
+        side = p.kernel if p.max_side is None else p.max_side
+        ok = (area >= p.min_area) & (area <= p.max_area) & (w <= side) & (h <= side)
         ok[0] = False  # label 0 is the background
         cand = np.flatnonzero(ok & np.isfinite(peak))
         snr = (peak[cand] - mu) / sigma

@@ -157,7 +157,9 @@ class RFDETRDetector:
             import rfdetr
 
             return rfdetr.from_checkpoint(str(path), **kwargs)
-        raise ValueError(f"unknown RF-DETR model '{name}'; use one of {', '.join(RFDETR_VARIANTS)} or a checkpoint path")
+        raise ValueError(
+            f"unknown RF-DETR model '{name}'; use one of {', '.join(RFDETR_VARIANTS)} or a checkpoint path"
+        )
 
     def _shape(self, imgsz: int | tuple[int, int] | None) -> tuple[int, int] | None:
         """Validated ``(height, width)`` or None (model resolution)."""
@@ -194,7 +196,8 @@ class RFDETRDetector:
         """Track ``source`` (video, folder, glob, webcam, frames); yields tracked Ultralytics ``Results``."""
         from .tracking import TrackedDetector
 
-        yield from TrackedDetector(self, tracker, conf=conf if conf is not None else self.conf, **overrides).track(source)
+        pipeline = TrackedDetector(self, tracker, conf=conf if conf is not None else self.conf, **overrides)
+        yield from pipeline.track(source)
 
 
 def _nms(dets: np.ndarray, iou: float) -> np.ndarray:

@@ -13,8 +13,9 @@ second association uses scores in ``(track_low_thresh, track_high_thresh)``, so 
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any, Iterable, Iterator
+from typing import Any
 
 import numpy as np
 import torch
@@ -47,7 +48,7 @@ def iter_source(source: Any, vid_stride: int = 1) -> Iterator[tuple[str, np.ndar
 
     dataset = load_inference_source(source, batch=1, vid_stride=vid_stride)
     for paths, frames, _ in dataset:
-        for path, frame in zip(paths, frames):
+        for path, frame in zip(paths, frames, strict=True):
             yield str(path), as_bgr(frame), getattr(dataset, "mode", "video") in ("video", "stream")
 
 
@@ -106,7 +107,8 @@ class TrackedDetector:
         result = Results(frame, path=path, names=self.names, boxes=torch.from_numpy(dets))
         tracks = self.tracker.update(result.boxes.cpu().numpy(), frame)
         result = tracked_results(result, np.asarray(tracks, np.float32).reshape(-1, 8), False, "cpu")
-        result.speed = {"preprocess": 0.0, "inference": 1e3 * (t1 - t0), "postprocess": 1e3 * (time.perf_counter() - t1)}
+        t2 = time.perf_counter()
+        result.speed = {"preprocess": 0.0, "inference": 1e3 * (t1 - t0), "postprocess": 1e3 * (t2 - t1)}
         return result
 
     def track(self, source: Any, vid_stride: int = 1, persist: bool = True) -> Iterator[Any]:

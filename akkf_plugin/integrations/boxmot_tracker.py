@@ -20,6 +20,7 @@ from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
 
+from ..association import match_cost
 from ..config import ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter
 from ..pipeline import select_output_tracks
@@ -37,9 +38,14 @@ class BoxMOTAKKFFilter(AKKFKalmanFilter):
     BoxMOT calls ``initiate(z)``, ``predict(mean, cov, dt=...)``, ``multi_predict(mean, cov, dt=...)`` (one call per
     filter object, over an (N, 8) mean and (N, 8, 8) covariance) and ``update(mean, cov, z)``. AKKF is defined for a
     fixed frame step (paper Sec. 3.1, ``dt = 1``), so an explicit ``dt`` is refused.
+
+    BoxMOT's batched prediction cannot pass which tracks were unassociated last frame (needed by
+    ``aamd_mode="unobserved"``); :class:`AKKFBotSort` stores that (N,) mask in :attr:`next_unobserved` right before
+    the prediction, and the next :meth:`multi_predict` consumes it.
     """
 
     ndim = 4
+    next_unobserved: np.ndarray | None = None
 
     @staticmethod
     def _fixed_step(dt: float | None) -> None:
@@ -48,23 +54,33 @@ class BoxMOTAKKFFilter(AKKFKalmanFilter):
                 f"AKKF predicts over one frame (dt = 1, paper Sec. 3.1); got dt={dt!r}. Use variable_dt=False."
             )
 
+    def _predict(self, mean: np.ndarray, covariance: np.ndarray, unobserved: np.ndarray | None):
+        mean, covariance = AKKFKalmanFilter.multi_predict(self, mean, covariance, unobserved)
+        np.maximum(mean[:, 2:4], MIN_BOX_SIZE, out=mean[:, 2:4])
+        return mean, covariance
+
     def multi_predict(
         self, mean: np.ndarray, covariance: np.ndarray, *, dt: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Predict N tracks with per-track ``F_k``: (N, 8), (N, 8, 8) -> same shapes; w, h kept >= 1e-4 as BoxMOT."""
         self._fixed_step(dt)
+        unobserved, self.next_unobserved = self.next_unobserved, None
+        if unobserved is not None and len(unobserved) != len(mean):
+            raise RuntimeError(
+                f"BoxMOT predicted {len(mean)} tracks in one call where AKKFBotSort expected its pool of "
+                f"{len(unobserved)}; BoxTrack.multi_predict changed. akkf_plugin supports the layout of boxmot 25.0"
+            )
         if len(mean) == 0:
             return np.array(mean, dtype=np.float64), np.array(covariance, dtype=np.float64)
-        mean, covariance = super().multi_predict(mean, covariance)
-        np.maximum(mean[:, 2:4], MIN_BOX_SIZE, out=mean[:, 2:4])
-        return mean, covariance
+        return self._predict(mean, covariance, unobserved)
 
     def predict(
         self, mean: np.ndarray, covariance: np.ndarray, *, dt: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Predict one track: (8,), (8, 8) -> same shapes (through :meth:`multi_predict`)."""
+        """Predict one track: (8,), (8, 8) -> same shapes (as an observed track)."""
         self._fixed_step(dt)
-        return super().predict(mean, covariance)
+        m, c = self._predict(np.asarray(mean)[None], np.asarray(covariance)[None], None)
+        return m[0], c[0]
 
     def update(
         self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: float = 0.0
@@ -79,13 +95,16 @@ class AKKFBotSort(BotSort):
     """BoxMOT's BoT-SORT with the Adaptive Kinematic Kalman Filter, TFPS and predictive coasting (paper Sec. 3).
 
     Args:
-        aamd, pavb, dmne, alpha, beta, gamma, kappa, eps: AKKF filter parameters (Sec. 3.1), validated by
-            :class:`akkf_plugin.config.FilterParams`; defaults are that class's defaults.
+        aamd, aamd_mode, pavb, dmne, alpha, beta, gamma, kappa, eps: AKKF filter parameters (Sec. 3.1), validated
+            by :class:`akkf_plugin.config.FilterParams`; defaults are that class's defaults.
         tfps (bool): Transient false-positive suppression (Sec. 3.2.1): output confirmed tracks only. False also
             outputs tracks born this frame.
         coast_frames (int): ``tau_coast`` (Sec. 3.2.2): lost tracks whose last association is at most this many
             frames ago are output with their predicted box and ``det_ind = -1``; must not exceed the lost-track
             lifetime ``int(frame_rate / 30 * track_buffer)``.
+        match_metric, iou_buffer, iou_buffer_lost, gate_thresh: the tiny-target association costs of
+            :mod:`akkf_plugin.association` (as in Ultralytics AKKF), used by all three association stages; the
+            defaults (plain IoU) leave BoxMOT's ``asso_func`` in charge, other values need ``asso_func="iou"``.
         **kwargs: every option of BoxMOT's ``BotSort`` and ``BaseTracker`` under BoxMOT's names (``use_cmc``,
             ``cmc_method``, ``use_embeddings``, ``proximity_thresh``, ``appearance_thresh``, ``per_class``, ...);
             an unknown option is a ``TypeError`` as for every BoxMOT tracker. ``variable_dt`` and the ``kf_*``
@@ -100,6 +119,7 @@ class AKKFBotSort(BotSort):
     def __init__(
         self,
         aamd: bool = _FILTER_DEFAULTS.aamd,
+        aamd_mode: str = _FILTER_DEFAULTS.aamd_mode,
         pavb: bool = _FILTER_DEFAULTS.pavb,
         dmne: bool = _FILTER_DEFAULTS.dmne,
         alpha: float = _FILTER_DEFAULTS.alpha,
@@ -109,15 +129,23 @@ class AKKFBotSort(BotSort):
         eps: float = _FILTER_DEFAULTS.eps,
         tfps: bool = _HOOK_DEFAULTS.tfps,
         coast_frames: int = _HOOK_DEFAULTS.coast_frames,
+        match_metric: str = _HOOK_DEFAULTS.match_metric,
+        iou_buffer: float = _HOOK_DEFAULTS.iou_buffer,
+        iou_buffer_lost: float = _HOOK_DEFAULTS.iou_buffer_lost,
+        gate_thresh: float = _HOOK_DEFAULTS.gate_thresh,
         **kwargs: Any,
     ) -> None:
         where = type(self).__name__
         try:  # validate before BotSort allocates anything; errors name the key and its allowed range
             self.filter_params = FilterParams(
-                aamd=aamd, pavb=pavb, dmne=dmne, alpha=alpha, beta=beta, gamma=gamma, kappa=kappa, eps=eps
+                aamd=aamd, aamd_mode=aamd_mode, pavb=pavb, dmne=dmne, alpha=alpha, beta=beta, gamma=gamma,
+                kappa=kappa, eps=eps,
             )
             # track_buffer: checked against BoxMOT's frame-rate-scaled lifetime below, not here
-            hooks = ByteTrackHooksConfig(tfps=tfps, coast_frames=coast_frames, track_buffer=sys.maxsize)
+            hooks = ByteTrackHooksConfig(
+                tfps=tfps, coast_frames=coast_frames, track_buffer=sys.maxsize, match_metric=match_metric,
+                iou_buffer=iou_buffer, iou_buffer_lost=iou_buffer_lost, gate_thresh=gate_thresh,
+            )
         except ConfigError as e:
             raise ConfigError(f"{where}: {e}") from None
         super().__init__(**kwargs)
@@ -127,11 +155,56 @@ class AKKFBotSort(BotSort):
                 f"({self.max_time_lost} = int(frame_rate / 30 * track_buffer)): a removed track cannot coast"
             )
         self.tfps, self.coast_frames = hooks.tfps, hooks.coast_frames
+        self.match_metric, self.gate_thresh = hooks.match_metric, hooks.gate_thresh
+        self.iou_buffer, self.iou_buffer_lost = hooks.iou_buffer, hooks.iou_buffer_lost
+        self._plain_iou = self.match_metric == "iou" and self.iou_buffer == 0 and self.iou_buffer_lost == 0
+        if not self._plain_iou and self._asso_func_base_name != "iou":
+            raise ConfigError(
+                f"{where}: match_metric / iou_buffer / iou_buffer_lost replace asso_func; got asso_func="
+                f"{self._asso_func_base_name!r} with match_metric={self.match_metric!r}: set asso_func='iou'"
+            )
+        self._mark_unobserved = self.filter_params.aamd and self.filter_params.aamd_mode == "unobserved"
         self.kalman_filter = self._new_filter()
 
     def _new_filter(self) -> BoxMOTAKKFFilter:
         """This tracker's own filter; every track it creates predicts and updates with it (single and batched)."""
         return BoxMOTAKKFFilter(**vars(self.filter_params))
+
+    def _first_association(
+        self, dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
+        strack_pool,
+    ):
+        """BotSort's first stage; for ``aamd_mode="unobserved"`` it first tells the filter which tracks are lost."""
+        if self._mark_unobserved:
+            self.kalman_filter.next_unobserved = np.fromiter(
+                (t.state != TrackState.Tracked for t in strack_pool), bool, len(strack_pool)
+            )
+        try:
+            return super()._first_association(
+                dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
+                strack_pool,
+            )
+        finally:
+            self.kalman_filter.next_unobserved = None
+
+    def association_distance(self, atracks, btracks) -> np.ndarray:
+        """Cost (N, M) in [0, 1] of every association stage (first, low-score, unconfirmed).
+
+        BoxMOT's ``asso_func`` by default; with a non-default ``match_metric`` or IoU buffer, AKKF's tiny-target
+        costs (buffered IoU, centre or Mahalanobis gate: :func:`akkf_plugin.association.match_cost`), as Ultralytics
+        AKKF. Lost tracks use ``iou_buffer_lost``.
+        """
+        if self._plain_iou or isinstance(atracks, np.ndarray) or isinstance(btracks, np.ndarray):
+            return super().association_distance(atracks, btracks)
+        tracks, dets = list(atracks), list(btracks)
+        if not tracks or not dets:
+            return np.zeros((len(tracks), len(dets)))
+        t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64)
+        d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64)
+        lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
+        buffer = np.where(lost, self.iou_buffer_lost, self.iou_buffer)
+        cov = np.asarray([t.covariance for t in tracks]) if self.match_metric == "maha" else None
+        return match_cost(self.match_metric, t_xywh, d_xywh, buffer, self.gate_thresh, cov)
 
     def _prepare_output(self, activated_stracks, refind_stracks, lost_stracks, removed_stracks) -> np.ndarray:
         """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32."""
@@ -150,7 +223,7 @@ class AKKFBotSort(BotSort):
             self.format_output_row(t.xyxy, t.id, t.conf, t.cls, t.det_ind) for t in shown if not t.is_activated
         ]
         for t in coasted:  # Sec. 3.2.2: predicted box (the track was predicted this frame, not updated), det_ind -1
-            box = t.xyxy
+            box = np.float32(t.xyxy)  # the output precision
             if box[2] > box[0] and box[3] > box[1]:  # BoxMOT rejects degenerate output boxes
                 rows.append(self.format_output_row(box, t.id, t.conf, t.cls, -1))
         if not rows:

@@ -23,6 +23,7 @@ from ultralytics.utils import LOGGER
 from ..association import match_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter
+from ..pipeline import select_output_tracks
 
 __all__ = ("AKKF", "BoTSORTHooks", "ByteTrackHooks")
 
@@ -149,13 +150,11 @@ class PipelineHooks:
         frames ago are output with their predicted box (their state was predicted this frame and not updated) and
         ``det_idx = -1``.
         """
-        tfps, coast = self.config.tfps, self.config.coast_frames
-        born = self.frame_id if not tfps else -1  # TFPS off: tracks born this frame are output too
-        rows = [t.result for t in self.tracked_stracks if t.is_activated or t.start_frame == born]
-        if coast:
-            for t in self.lost_stracks:
-                if t.state == TrackState.Lost and self.frame_id - t.end_frame <= coast:
-                    rows.append([*t.result[:-1], -1])
+        shown, coasted = select_output_tracks(
+            self.tracked_stracks, self.lost_stracks, self.frame_id,
+            tfps=self.config.tfps, coast_frames=self.config.coast_frames, lost_state=TrackState.Lost,
+        )
+        rows = [t.result for t in shown] + [[*t.result[:-1], -1] for t in coasted]
         return np.asarray(rows, dtype=np.float32).reshape(-1, 8 if not rows else len(rows[0]))
 
 

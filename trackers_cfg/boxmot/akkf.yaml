@@ -29,10 +29,31 @@ match_thresh:
   default: 0.8
   range: [0.1, 0.9]
 
-asso_func:
+asso_func:  # not searched: match_metric / iou_buffer below are AKKF's association search space (they need iou)
   type: choice
   default: iou
-  options: [iou, giou, diou, ciou, hmiou, centroid]
+  options: [iou]
+
+# Tiny-target association costs (akkf_plugin.association; beyond the paper), as in the Ultralytics akkf.yaml
+match_metric:  # iou, or min(1 - BIoU, gate cost) with a centre-distance or Mahalanobis gate
+  type: choice
+  default: iou
+  options: [iou, centre, maha]
+
+iou_buffer:  # buffered IoU: boxes grown by b*w, b*h per side (0: plain IoU)
+  type: uniform
+  default: 0.0
+  range: [0.0, 0.5]
+
+iou_buffer_lost:  # buffer for lost tracks (recovery)
+  type: uniform
+  default: 0.0
+  range: [0.0, 1.0]
+
+gate_thresh:  # gate scale: box sizes (centre) or chi^2 (maha)
+  type: loguniform
+  default: 1.0
+  range: [0.5, 16.0]
 
 use_cmc:
   type: choice
@@ -93,6 +114,10 @@ aamd:  # area-adaptive motion damping: F[4,4] = F[5,5] = 1 - alpha * A / (A + be
   default: True
   options: [False, True]
   activates:
+    aamd_mode:  # always: the paper's AAMD; unobserved: damp only tracks missed in the previous frame
+      type: choice
+      default: always
+      options: [always, unobserved]
     alpha:
       type: uniform
       default: 0.05

@@ -1,0 +1,43 @@
+"""``akkf demo``: the weight-free pipeline on the synthetic clip prints HOTA / MOTA / IDF1 per tracker."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+pytest.importorskip("trackeval")
+
+
+@pytest.mark.slow
+def test_demo_prints_metrics_for_akkf_and_botsort():
+    env = dict(os.environ, YOLO_OFFLINE="1")
+    r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "demo"], capture_output=True, text=True,
+                       timeout=120, env=env)
+    assert r.returncode == 0, r.stderr
+    header = next(line for line in r.stdout.splitlines() if line.startswith("tracker"))
+    assert header.split() == ["tracker", "HOTA", "HOTA0", "MOTA", "IDF1", "IDSW", "FP", "FN"]
+    for name in ("akkf.yaml", "botsort.yaml"):
+        row = next(line for line in r.stdout.splitlines() if line.startswith(name))
+        hota, hota0, mota, idf1 = map(float, row.split()[1:5])
+        assert 20 < hota <= 100 and 20 < idf1 <= 100 and 0 < mota <= 100  # the pipeline actually tracks
+    assert re.search(r"\(\d+\.\d s\)", r.stdout)
+
+
+def test_demo_is_deterministic_and_saves_files(tmp_path):
+    from akkf_plugin.commands.demo import run_demo
+
+    a = run_demo(["akkf.yaml"], n_frames=30, n_targets=3, seed=1, save=tmp_path)
+    b = run_demo(["akkf.yaml"], n_frames=30, n_targets=3, seed=1)
+    assert a["akkf.yaml"]["HOTA"] == b["akkf.yaml"]["HOTA"] > 0.2
+    assert {"clip.mp4", "gt.txt", "akkf.txt", "akkf.mp4"} <= {p.name for p in tmp_path.iterdir()}
+
+
+def test_demo_unknown_tracker_is_a_one_line_error(capsys):
+    from akkf_plugin.cli import main
+
+    assert main(["demo", "--trackers", "akkf.yaml", "sorted.yaml", "--frames", "5"]) == 2
+    assert "unknown tracker config 'sorted.yaml'" in capsys.readouterr().err

@@ -1,0 +1,151 @@
+"""The ``akkf`` command: discovery of subcommands, ``akkf track`` end to end, one-line errors."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from akkf_plugin.cli import build_parser, main
+from akkf_plugin.commands import add_all, command_modules
+from akkf_plugin.synthetic import make_swarm_clip
+
+AKKF = [sys.executable, "-m", "akkf_plugin.cli"]
+
+
+@pytest.fixture(scope="module")
+def clip():
+    return make_swarm_clip(n_frames=15, n_targets=4, seed=2)
+
+
+@pytest.fixture(scope="module")
+def video(clip, tmp_path_factory):
+    return clip.write_video(tmp_path_factory.mktemp("video") / "swarm.mp4")
+
+
+@pytest.fixture(scope="module")
+def image_folder(clip, tmp_path_factory):
+    return clip.write_images(tmp_path_factory.mktemp("images") / "seq07")
+
+
+def akkf(*args, timeout=300):
+    env = dict(os.environ, YOLO_OFFLINE="1")
+    return subprocess.run([*AKKF, *map(str, args)], capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def read_mot(path: Path) -> np.ndarray:
+    return np.loadtxt(path, delimiter=",", ndmin=2)
+
+
+def check_mot(rows: np.ndarray, n_frames: int) -> None:
+    assert rows.shape[1] == 10
+    assert rows[:, 0].min() >= 1 and rows[:, 0].max() <= n_frames  # 1-based frames
+    assert np.all(rows[:, 1] >= 1) and np.all(rows[:, 4:6] > 0)  # IDs, positive w, h
+    assert np.all(rows[:, 7:] == -1)
+    assert len(np.unique(rows[:, 0])) >= n_frames - 2  # tracks in (almost) every frame
+
+
+def video_frames(path: Path) -> int:
+    cap = cv2.VideoCapture(str(path))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    cap.release()
+    return n
+
+
+def test_every_command_module_is_a_subcommand():
+    names = command_modules()
+    assert {"track", "demo", "bsb"} <= set(names)
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    assert set(names) <= set(sub.choices)
+    for name in ("track", "demo", "bsb"):
+        assert callable(parser.parse_args([name, *(["--source", "x"] if name == "track" else [])]).func)
+
+
+def test_a_command_module_without_add_parser_is_an_error(monkeypatch):
+    import akkf_plugin.commands as commands
+
+    monkeypatch.setattr(commands, "command_modules", lambda: ["cli_helper_without_add_parser"])
+    monkeypatch.setitem(sys.modules, "akkf_plugin.commands.cli_helper_without_add_parser", type(sys)("x"))
+    with pytest.raises(TypeError, match="has no add_parser"):
+        add_all(argparse.ArgumentParser().add_subparsers())
+
+
+@pytest.mark.slow
+def test_track_video_writes_mot_and_annotated_video(video, clip, tmp_path):
+    r = akkf("track", "--source", video, "--out", tmp_path, "--tracker", "akkf.yaml")
+    assert r.returncode == 0, r.stderr
+    rows = read_mot(tmp_path / "swarm.txt")
+    check_mot(rows, len(clip))
+    assert video_frames(tmp_path / "swarm.mp4") == len(clip)
+    assert "swarm: 15 frames" in r.stdout
+    assert "akkf track" in r.stderr  # the progress bar
+
+
+@pytest.mark.slow
+def test_track_image_folder_and_glob(image_folder, clip, tmp_path):
+    r = akkf("track", "--source", image_folder, "--out", tmp_path / "a", "--tracker", "botsort.yaml", "--no-video")
+    assert r.returncode == 0, r.stderr
+    rows = read_mot(tmp_path / "a" / "seq07.txt")
+    check_mot(rows, len(clip))
+    assert not (tmp_path / "a" / "seq07.mp4").exists()
+    r = akkf("track", "--source", f"{image_folder}/*.png", "--out", tmp_path / "b", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    check_mot(read_mot(tmp_path / "b" / "images.txt"), len(clip))
+
+
+def test_tracked_boxes_follow_the_targets(video, clip, tmp_path):
+    """In process (faster): MOT boxes of the default pipeline sit on the ground-truth targets."""
+    assert main(["track", "--source", str(video), "--out", str(tmp_path), "--no-progress", "--no-video"]) == 0
+    rows = read_mot(tmp_path / "swarm.txt")
+    g = clip.gt_in_frame(10)
+    r = rows[rows[:, 0] == 10]
+    rc = r[:, 2:4] + r[:, 4:6] / 2
+    for c in g[:, 2:4] + g[:, 4:6] / 2:
+        assert np.linalg.norm(rc - c, axis=1).min() < 6  # within ~half a box (MP4 compression blurs)
+
+
+@pytest.mark.slow
+def test_track_with_yolo_goes_through_model_track(video, tmp_path):
+    r = akkf("track", "--source", video, "--model", "yolo26n.yaml", "--imgsz", 320, "--out", tmp_path,
+             "--no-progress")
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "swarm.txt").exists() and video_frames(tmp_path / "swarm.mp4") == 15
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--source", "missing/clip.mp4"], "source not found: missing/clip.mp4"),
+        (["--source", "{video}", "--tracker", "nope.yaml"], "unknown tracker config 'nope.yaml'"),
+        (["--source", "{video}", "--model", "resnet50"], "unknown model 'resnet50'"),
+        (["--source", "{bad}"], "cannot read the video"),
+        (["--source", "{video}", "--model", "{tmp}/best.pth"], "checkpoint not found"),
+        (["--source", "{tmp}/*.png"], "no files match"),
+    ],
+)
+def test_user_errors_are_one_line(args, needle, video, tmp_path, capsys):
+    bad = tmp_path / "broken.mp4"
+    bad.write_bytes(b"not a video")
+    args = [a.format(video=video, bad=bad, tmp=tmp_path) for a in args]
+    assert main(["track", *args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("akkf track: error: ") and needle in err[-1]
+
+
+@pytest.mark.slow
+def test_console_script_error_exit_status(tmp_path):
+    exe = Path(sys.executable).with_name("akkf")
+    if not exe.exists():
+        pytest.skip("console script not installed (pip install -e .)")
+    r = subprocess.run([str(exe), "track", "--source", str(tmp_path / "none.mp4")], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 2 and r.stderr.strip() == f"akkf track: error: source not found: {tmp_path / 'none.mp4'}"
