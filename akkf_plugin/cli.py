@@ -1,6 +1,6 @@
 """The ``akkf`` command: ``akkf <command> [options]``; commands are the modules of :mod:`akkf_plugin.commands`.
 
-User errors (a missing source, an unreadable video, an unknown tracker config or model, a missing checkpoint) end
+User errors (a missing source, an unreadable video or camera, an unknown tracker config or model, missing weights) end
 with one line ``akkf <command>: error: <message>`` on stderr and exit status 2; ``--debug`` shows the traceback.
 """
 
@@ -34,7 +34,7 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from .commands import CommandError
     from .config import ConfigError
 
-    return CommandError, ConfigError, FileNotFoundError, NotADirectoryError, IsADirectoryError
+    return CommandError, ConfigError, FileNotFoundError, NotADirectoryError, IsADirectoryError, ConnectionError
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -138,3 +138,15 @@ def test_bsb_command_missing_labels_is_a_one_line_error(tmp_path, capsys):
     assert main(["bsb", "--data", str(tmp_path), "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith("akkf bsb: error:") and "s02.txt" in err and "\n" not in err
+
+
+def test_video_sequences_are_found_and_tracked(tmp_path):
+    c = make_swarm_clip(n_frames=6, n_targets=2, seed=8)
+    c.write_video(tmp_path / "TestImages" / "v01.mp4")
+    seqs = find_sequences(tmp_path / "TestImages")
+    assert list(seqs) == ["v01"]
+    from akkf_plugin.detectors import iter_source
+
+    frames = [f for _, f, _ in iter_source(str(seqs["v01"]))]
+    rows = track_sequence(HotSpotDetector(), build_tracker("akkf.yaml"), frames, labels_of(c, ids=(21, 9)))
+    assert rows[:, 0].max() == 6 and set(rows[rows[:, 0] == 2][:, 1].astype(int)) >= {21, 9}

@@ -79,6 +79,15 @@ def test_a_command_module_without_add_parser_is_an_error(monkeypatch):
         add_all(argparse.ArgumentParser().add_subparsers())
 
 
+def test_a_command_that_cannot_be_imported_fails_alone(monkeypatch, capsys):
+    import akkf_plugin.commands as commands
+
+    monkeypatch.setattr(commands, "command_modules", lambda: ["demo", "needs_missing_extra"])
+    assert main(["needs_missing_extra"]) == 2
+    err = capsys.readouterr().err
+    assert "the 'needs_missing_extra' command is unavailable" in err and "No module named" in err
+
+
 @pytest.mark.slow
 def test_track_video_writes_mot_and_annotated_video(video, clip, tmp_path):
     r = akkf("track", "--source", video, "--out", tmp_path, "--tracker", "akkf.yaml")
@@ -149,3 +158,41 @@ def test_console_script_error_exit_status(tmp_path):
     r = subprocess.run([str(exe), "track", "--source", str(tmp_path / "none.mp4")], capture_output=True, text=True,
                        timeout=120)
     assert r.returncode == 2 and r.stderr.strip() == f"akkf track: error: source not found: {tmp_path / 'none.mp4'}"
+
+
+def test_rfdetr_without_weights_offline_names_the_file(video, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("rfdetr")
+    monkeypatch.setenv("RF_HOME", str(tmp_path / "rf_home"))
+    monkeypatch.setenv("YOLO_OFFLINE", "1")
+    assert main(["track", "--source", str(video), "--model", "rfdetr-nano", "--out", str(tmp_path / "o"),
+                 "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith("akkf track: error: RF-DETR weights 'rf-detr-nano.pth'") and "rf_home" in err
+
+
+@pytest.mark.slow
+def test_track_with_an_rfdetr_checkpoint_and_a_tracker_yaml_path(tmp_path):
+    """A fine-tuned-style checkpoint (random weights, 2 classes) through the command, with a custom tracker YAML."""
+    pytest.importorskip("rfdetr")
+    import torch
+    import yaml
+    from rfdetr import RFDETRNano
+
+    from akkf_plugin.configs import packaged_config
+
+    model = RFDETRNano(pretrain_weights=None, resolution=128, num_classes=2)
+    args = dict(model.model_config.model_dump(), class_names=["uav", "bird"])
+    ckpt = tmp_path / "tiny_uav.pth"
+    torch.save({"model": model.model.model.state_dict(), "args": args, "model_name": "RFDETRNano"}, ckpt)
+    cfg = yaml.safe_load(packaged_config("akkf.yaml").read_text())
+    cfg.update(track_low_thresh=0.0, track_high_thresh=0.01, new_track_thresh=0.01, gmc_method="none")
+    tracker = tmp_path / "low_akkf.yaml"
+    tracker.write_text(yaml.safe_dump(cfg))
+    small = make_swarm_clip(n_frames=3, n_targets=2, size=(96, 160), seed=4)
+    video = small.write_video(tmp_path / "tiny.mp4")
+    r = akkf("track", "--source", video, "--model", ckpt, "--imgsz", 96, 160, "--conf", 0.0, "--tracker", tracker,
+             "--out", tmp_path / "out", "--no-progress")
+    assert r.returncode == 0, r.stderr
+    rows = read_mot(tmp_path / "out" / "tiny.txt")
+    assert len(rows) and set(rows[:, 0]) <= {1, 2, 3} and rows[:, 0].min() == 1  # tracks confirmed in frame 1
+    assert video_frames(tmp_path / "out" / "tiny.mp4") == 3

@@ -137,3 +137,13 @@ def test_model_names(name, kind):
 def test_unknown_model_name_is_an_error():
     with pytest.raises(ValueError, match="unknown model 'resnet'"):
         model_kind("resnet")
+
+
+def test_in_memory_sources(clip):
+    from akkf_plugin.detectors import iter_source
+
+    assert len(list(iter_source(clip.frames[:3]))) == 3  # (T, H, W, 3)
+    assert len(list(iter_source(clip.frames[:3, ..., 0]))) == 3  # (T, H, W) grey
+    one = list(iter_source(clip.frames[0]))  # a single (H, W, 3) frame
+    assert len(one) == 1 and one[0][1].shape == (512, 640, 3)
+    assert len(list(iter_source(list(clip.frames[:2])))) == 2

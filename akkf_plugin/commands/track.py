@@ -223,6 +223,8 @@ def run(args: argparse.Namespace) -> int:
                     sinks[seq] = VideoSink(args.out / f"{seq}.mp4", fps)
                     annotators[seq] = TrackAnnotator(trail=args.trail, names=result.names)
                 sinks[seq].write(annotators[seq].draw_result(result))
+    except ConnectionError as e:  # Ultralytics' stream loader: the camera or stream cannot be opened
+        raise CommandError(f"cannot open the {kind} {args.source}: {e}") from None
     finally:
         bar.close()
         for sink in sinks.values():

@@ -32,15 +32,17 @@ def iter_source(source: Any, vid_stride: int = 1) -> Iterator[tuple[str, np.ndar
     Args:
         source: A video file, an image folder, a glob, a webcam index (``0`` or ``"0"``), a stream URL (all read with
             Ultralytics' own loaders, exactly as ``model.track()`` reads them), or an in-memory sequence of frames
-            (a list of arrays or a (T, H, W[, 3]) array; path ``"frames"``).
+            (a list of arrays, a (T, H, W, 3) or (T, H, W) array, or one (H, W[, 3]) frame; path ``"frames"``).
         vid_stride: Read every ``vid_stride``-th video frame.
 
     Raises:
         FileNotFoundError: The source does not exist, holds no images or videos, or a video cannot be opened.
     """
-    if isinstance(source, np.ndarray) and source.ndim in (3, 4) or isinstance(source, (list, tuple)) and (
-        len(source) and isinstance(source[0], np.ndarray)
-    ):
+    if isinstance(source, np.ndarray):
+        # (T, H, W, C) or (T, H, W) grey stack; a single (H, W[, C]) image is one frame
+        single = source.ndim == 2 or (source.ndim == 3 and source.shape[-1] in (1, 3))
+        source = [source] if single else list(source)
+    if isinstance(source, (list, tuple)) and len(source) and isinstance(source[0], np.ndarray):
         for frame in source:
             yield "frames", as_bgr(frame), True
         return

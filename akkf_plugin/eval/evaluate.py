@@ -3,7 +3,8 @@
 ``DATA_DIR`` holds one folder per sequence (``<seq>/seqinfo.ini``, ``<seq>/gt/gt.txt``, ``<seq>/det/det.txt``, as
 written by :mod:`akkf_plugin.eval.scenes`). Every tracker sees the same detections. Each (tracker, sequence) pair is
 one job; jobs run in ``workers`` spawned processes (``concurrent.futures``), each job builds a fresh tracker and is
-deterministic, and results are collected in job order, so a parallel run equals a serial one.
+deterministic, and results are collected in job order, so a parallel run equals a serial one. As with any
+``spawn`` pool, a script calling :func:`evaluate` with ``workers > 1`` needs an ``if __name__ == "__main__":`` guard.
 """
 
 from __future__ import annotations
