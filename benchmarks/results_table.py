@@ -88,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         "detections and no image (Ultralytics: no GMC; BoxMOT: an all-zeros frame with embeddings and camera-"
         "motion compensation off). Metrics from TrackEval, preprocessing off, in percent: combined over the "
         "scenes ± the standard deviation across scenes. `fps`: frames per second of tracker updates alone "
-        "(detections given), on this machine.\n\n"
+        "(detections given), measured in the same run on this machine while other work may share the CPU: "
+        "indicative only.\n\n"
         + "\n\n".join(sections) + "\n"
     )
     args.out.parent.mkdir(parents=True, exist_ok=True)

@@ -114,14 +114,17 @@ def test_eval_command_writes_table_json_csv(data_dir, tmp_path, capsys):
     assert {r["sequence"] for r in rows} == {"COMBINED", "train-easy-000", "train-easy-001"}
 
 
-def test_scenes_command(tmp_path, capsys):
+def test_scenes_command(tmp_path):
     make_split(tmp_path / "au")
     args = parser().parse_args(["scenes", str(tmp_path / "out"), "--split", "train", "--profile", "easy",
                                 "--n-scenes", "2", "--frames", "30", "--data", str(tmp_path / "au")])
     assert args.func(args) == 0
     assert sorted(p.name for p in (tmp_path / "out").iterdir()) == ["train-easy-000", "train-easy-001"]
     args = parser().parse_args(["scenes", str(tmp_path / "o2"), "--split", "val", "--data", str(tmp_path / "au")])
-    assert args.func(args) == 2 and "not found" in capsys.readouterr().out
+    from akkf_plugin.commands import CommandError
+
+    with pytest.raises(CommandError, match="not found"):
+        args.func(args)
 
 
 def test_ablate_and_tune_parse():

@@ -28,9 +28,15 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Run the ablation groups, print and write them, draw the plots; returns the exit code."""
     from ..eval.ablation import COMPARISON, run_ablation
+    from ..eval.evaluate import find_sequences
     from ..eval.plots import plot_bubble, plot_coasting
     from ..eval.report import format_table, write_results
+    from . import CommandError
 
+    try:
+        find_sequences(args.data_dir)
+    except (FileNotFoundError, NotADirectoryError) as e:
+        raise CommandError(str(e)) from None
     groups = run_ablation(args.data_dir, workers=args.workers, progress=not args.no_progress,
                           comparison=tuple(args.compare or COMPARISON))
     for group, results in groups.items():

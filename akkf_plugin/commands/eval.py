@@ -28,9 +28,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table, write ``results.json`` and ``results.csv``; returns the exit code."""
-    from ..eval.evaluate import TrackerSetting, evaluate
+    from ..eval.evaluate import TrackerSetting, evaluate, find_sequences
     from ..eval.report import format_table, write_results
+    from . import CommandError
 
+    try:
+        find_sequences(args.data_dir)
+    except (FileNotFoundError, NotADirectoryError) as e:
+        raise CommandError(str(e)) from None
     results = evaluate(args.data_dir, [TrackerSetting.of(t) for t in args.trackers], workers=args.workers,
                        progress=not args.no_progress)
     print(format_table(results))

@@ -39,11 +39,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Generate the scenes and print their names; returns the exit code."""
     from ..eval.scenes import generate_scenes
+    from . import CommandError
 
     split_dir = (args.data or default_data_dir()) / args.split
     if not split_dir.is_dir():
-        print(f"Anti-UAV410 split folder not found: {split_dir} (set --data or ${DATA_ENV})")
-        return 2
+        raise CommandError(f"Anti-UAV410 split folder not found: {split_dir} (set --data or ${DATA_ENV})")
     names = generate_scenes(args.out, split_dir, args.profile, args.n_scenes, seed=args.seed, n_frames=args.frames)
     print(f"wrote {len(names)} sequences to {args.out}: {', '.join(names)}")
     return 0

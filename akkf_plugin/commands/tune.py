@@ -29,8 +29,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 
 def run(args: argparse.Namespace) -> int:
     """Run the search, print the best trials, write ``tune.json``; returns the exit code."""
+    from ..eval.evaluate import find_sequences
     from ..eval.tune import SEARCH_SPACE, tune
+    from . import CommandError
 
+    try:
+        find_sequences(args.data_dir)
+    except (FileNotFoundError, NotADirectoryError) as e:
+        raise CommandError(str(e)) from None
     rows = tune(args.data_dir, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress)
     keys = list(SEARCH_SPACE)
     print("| trial | " + " | ".join(keys) + " | HOTA | HOTA0 | MOTA | IDF1 |")
