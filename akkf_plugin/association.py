@@ -26,38 +26,22 @@ MATCH_METRICS = ("iou", "centre", "maha")
 STD_WEIGHT_POSITION = 1.0 / 20  # BoT-SORT's measurement noise: std = w / 20, h / 20
 
 
-def _xyxy(xywh: np.ndarray, buffer: np.ndarray | float = 0.0) -> np.ndarray:
-    """(N, 4) centre boxes ``xc, yc, w, h`` -> (N, 4) corners, enlarged by ``buffer`` (scalar or (N,)) per side."""
-    half = xywh[:, 2:4] * (0.5 + np.reshape(buffer, (-1, 1)))
-    return np.concatenate([xywh[:, :2] - half, xywh[:, :2] + half], axis=1)
-
-
-def buffered_iou(
-    tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndarray | float = 0.0, det_buffer: float | None = None
-) -> np.ndarray:
+def buffered_iou(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndarray | float = 0.0) -> np.ndarray:
     """IoU of buffered boxes, (N, M), for (N, 4) and (M, 4) centre boxes ``xc, yc, w, h``.
 
-    Args:
-        tracks_xywh: Track boxes (N, 4).
-        dets_xywh: Detection boxes (M, 4).
-        buffer: Buffer fraction ``b`` of the track boxes, scalar or (N,) (0: plain IoU).
-        det_buffer: Buffer of the detections; defaults to the same as the tracks (C-BIoU buffers both).
+    Both boxes of a pair are enlarged by the same buffer fraction ``b`` (C-BIoU): the track's, a scalar or one value
+    per track (N,), so a lost track can use a larger buffer. ``b = 0`` is plain IoU.
     """
-    tracks_xywh, dets_xywh = np.asarray(tracks_xywh, float).reshape(-1, 4), np.asarray(dets_xywh, float).reshape(-1, 4)
-    if det_buffer is None:
-        det_buffer = np.broadcast_to(buffer, (len(tracks_xywh),))
-    a = _xyxy(tracks_xywh, buffer)[:, None, :]  # (N, 1, 4)
-    if np.ndim(det_buffer) == 0:
-        b = _xyxy(dets_xywh, det_buffer)[None, :, :]  # (1, M, 4)
-    else:  # each track's buffer applied to the detections it is compared with: (N, M, 4)
-        half = dets_xywh[None, :, 2:4] * (0.5 + np.reshape(det_buffer, (-1, 1, 1)))
-        b = np.concatenate([dets_xywh[None, :, :2] - half, dets_xywh[None, :, :2] + half], axis=2)
-    iw = np.clip(np.minimum(a[..., 2], b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
-    ih = np.clip(np.minimum(a[..., 3], b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
-    inter = iw * ih
-    area_a = (a[..., 2] - a[..., 0]) * (a[..., 3] - a[..., 1])
-    area_b = (b[..., 2] - b[..., 0]) * (b[..., 3] - b[..., 1])
-    return inter / np.maximum(area_a + area_b - inter, 1e-12)
+    t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
+    d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
+    grow = 1.0 + 2.0 * np.reshape(np.asarray(buffer, dtype=np.float64), (-1, 1))  # (N, 1) or (1, 1)
+    tw, th = t[:, 2:3] * grow, t[:, 3:4] * grow  # buffered track sizes (N, 1)
+    dw, dh = d[None, :, 2] * grow, d[None, :, 3] * grow  # buffered detection sizes (N or 1, M)
+    # overlap of two intervals with centres c1, c2 and lengths l1, l2: min(c1 + l1/2, c2 + l2/2) - max(c1 - l1/2, ...)
+    iw = np.minimum(t[:, 0:1] + tw / 2, d[None, :, 0] + dw / 2) - np.maximum(t[:, 0:1] - tw / 2, d[None, :, 0] - dw / 2)
+    ih = np.minimum(t[:, 1:2] + th / 2, d[None, :, 1] + dh / 2) - np.maximum(t[:, 1:2] - th / 2, d[None, :, 1] - dh / 2)
+    inter = np.clip(iw, 0, None) * np.clip(ih, 0, None)
+    return inter / np.maximum(tw * th + dw * dh - inter, 1e-12)
 
 
 def centre_gate_cost(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, gate: float) -> np.ndarray:

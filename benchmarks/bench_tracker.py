@@ -1,11 +1,13 @@
-"""Per-frame ``update()`` time of the AKKF tracker against stock Ultralytics BOTSORT on the same detections.
+"""Per-frame ``update()`` time of the AKKF trackers against stock Ultralytics BOTSORT on the same detections.
 
 Seeded scenes with 5, 20, 50 and 90 targets per frame (constant-velocity targets, 12-40 px boxes, jitter, 5% misses,
-two false positives per frame). Both trackers run with GMC off (no images: camera-motion estimation costs the same
-for both and would dominate). AKKF runs the full pipeline: AAMD + PAVB + DMNE, TFPS, coasting 1.
+two false positives per frame). All trackers run with GMC off (no images: camera-motion estimation costs the same
+for all and would dominate). ``akkf_paper.yaml``: AAMD + PAVB + DMNE, TFPS, coasting 1, IoU association (the paper's
+pipeline); ``akkf.yaml``: the shipped defaults (buffered-IoU association, see README).
 
-The two trackers are interleaved frame by frame (order alternating ABBA) over several passes in one process; the
-ratio is of the median per-frame times. Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5]``.
+The trackers are interleaved frame by frame (the order rotating every frame) over several passes in one process;
+each ratio is of median per-frame times against stock BOTSORT.
+Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]``.
 """
 
 from __future__ import annotations
@@ -45,23 +47,20 @@ def scene(n_targets: int, n_frames: int, seed: int = 0) -> list[np.ndarray]:
     return frames
 
 
-def time_pair(frames: list[np.ndarray], passes: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """Per-frame seconds of (AKKF, stock BOTSORT) over all passes, and AKKF's number of output rows."""
+def time_trackers(names: list[str], frames: list[np.ndarray], passes: int) -> dict[str, np.ndarray]:
+    """Per-frame seconds of each named tracker config over all passes, interleaved frame by frame."""
     boxes = [to_boxes(f) for f in frames]
-    t_akkf, t_stock, rows = [], [], 0
+    times: dict[str, list[float]] = {n: [] for n in names}
     for p in range(passes):
-        akkf = build_tracker("akkf.yaml", gmc_method="none")
-        stock = build_tracker("botsort.yaml", gmc_method="none")
+        trackers = [(n, build_tracker(n, gmc_method="none")) for n in names]
         gc.collect()
         for k, b in enumerate(boxes):
-            order = ((akkf, t_akkf), (stock, t_stock)) if (k + p) % 2 == 0 else ((stock, t_stock), (akkf, t_akkf))
-            for tracker, sink in order:
+            shift = (k + p) % len(trackers)
+            for name, tracker in trackers[shift:] + trackers[:shift]:
                 t0 = time.perf_counter()
-                out = tracker.update(b)
-                sink.append(time.perf_counter() - t0)
-                if tracker is akkf:
-                    rows += len(out)
-    return np.asarray(t_akkf), np.asarray(t_stock), rows
+                tracker.update(b)
+                times[name].append(time.perf_counter() - t0)
+    return {n: np.asarray(t) for n, t in times.items()}
 
 
 def main() -> None:
@@ -69,16 +68,20 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--passes", type=int, default=5)
     parser.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90])
+    parser.add_argument("--configs", nargs="+", default=["akkf_paper.yaml", "akkf.yaml"])
     args = parser.parse_args()
     print(f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
-          f"python {platform.python_version()}, numpy {np.__version__}")
-    print(f"{'targets':>7} {'akkf ms/frame':>14} {'botsort ms/frame':>17} {'ratio':>6}")
+          f"python {platform.python_version()}, numpy {np.__version__}; median ms per update(), ratio to botsort")
+    names = ["botsort.yaml", *args.configs]
+    print(f"{'targets':>7} " + " ".join(f"{n:>22}" for n in names) + "  " + " ".join(f"{'ratio ' + n:>24}"
+                                                                                  for n in args.configs))
     for n in args.sizes:
         frames = scene(n, args.frames, seed=n)
-        time_pair(frames[:30], 1)  # warm-up
-        a, s, _ = time_pair(frames, args.passes)
-        ratio = np.median(a) / np.median(s)
-        print(f"{n:>7} {1e3 * np.median(a):>14.3f} {1e3 * np.median(s):>17.3f} {ratio:>6.3f}")
+        time_trackers(names, frames[:30], 1)  # warm-up
+        med = {k: float(np.median(v)) for k, v in time_trackers(names, frames, args.passes).items()}
+        ratios = [med[c] / med["botsort.yaml"] for c in args.configs]
+        print(f"{n:>7} " + " ".join(f"{1e3 * med[k]:>22.3f}" for k in names) + "  "
+              + " ".join(f"{r:>24.3f}" for r in ratios))
 
 
 if __name__ == "__main__":

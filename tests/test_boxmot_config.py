@@ -23,7 +23,7 @@ from boxmot.trackers.box.botsort.tracker import BotSort  # noqa: E402
 from boxmot.trackers.config import TRACKER_CONFIGS_DIR, load_tracker_defaults  # noqa: E402
 from boxmot.trackers.registry import get_tracker_definition  # noqa: E402
 
-from akkf_plugin.config import ByteTrackHooksConfig, FilterParams  # noqa: E402
+from akkf_plugin.config import AKKFConfig, FilterParams  # noqa: E402
 from akkf_plugin.configs import CONFIG_DIR  # noqa: E402
 from akkf_plugin.integrations.boxmot_registration import CONFIG_PATH  # noqa: E402
 from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort  # noqa: E402
@@ -65,8 +65,8 @@ def test_yaml_covers_every_tuned_botsort_key():
 
 
 def test_akkf_defaults_equal_the_validated_dataclass_defaults():
-    """FilterParams / ByteTrackHooksConfig are the single source; this keeps the YAML in sync when they are retuned."""
-    schema, hooks = flat_schema(), ByteTrackHooksConfig()
+    """FilterParams / AKKFConfig are the single source; this keeps the YAML in sync when they are retuned."""
+    schema, hooks = flat_schema(), AKKFConfig()
     for f in fields(FilterParams):
         assert schema[f.name]["default"] == f.default, f.name
     assert schema["tfps"]["default"] == hooks.tfps

@@ -209,7 +209,10 @@ def test_bad_akkf_value_names_the_key(key, value):
 def test_akkf_match_costs_replace_asso_func_so_they_need_iou():
     with pytest.raises(ConfigError, match="asso_func"):
         make(match_metric="centre", asso_func="giou")
-    assert make(match_metric="iou", asso_func="giou")._asso_func_base_name == "giou"  # BoxMOT's option as usual
+    with pytest.raises(ConfigError, match="asso_func"):  # the tuned defaults are buffered IoU
+        make(asso_func="giou")
+    plain = make(match_metric="iou", iou_buffer=0.0, iou_buffer_lost=0.0, asso_func="giou")
+    assert plain._asso_func_base_name == "giou"  # with plain IoU, BoxMOT's option works as usual
 
 
 def test_coast_frames_must_not_outlive_the_lost_track():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import pytest
 import yaml
@@ -39,7 +40,9 @@ def test_akkf_yaml_defaults_equal_filter_defaults():
     cfg = yaml.safe_load((CONFIG_DIR / "akkf.yaml").read_text())
     for f in dataclasses.fields(FilterParams):
         assert cfg[f.name] == f.default, f.name
-    assert cfg["coast_frames"] == 1 and cfg["tfps"] is True
+    akkf = AKKFConfig()
+    for key in ("coast_frames", "tfps", "match_metric", "iou_buffer", "iou_buffer_lost", "gate_thresh"):
+        assert cfg[key] == getattr(akkf, key), key
 
 
 def test_ablation_configs_shipped():
@@ -107,3 +110,16 @@ def test_tracker_construction_validates(make_tracker, name):
         make_tracker(name, coast_frames=-3)
     with pytest.raises(ConfigError, match="unknown key 'alhpa'"):
         make_tracker(name, alhpa=0.1)
+
+
+def test_readme_key_table_is_current():
+    import importlib.util
+
+    path = CONFIG_DIR.parent / "tools" / "write_configs.py"
+    if not path.is_file():  # installed from a wheel: no tools/ next to the package
+        path = Path(__file__).resolve().parents[1] / "tools" / "write_configs.py"
+    spec = importlib.util.spec_from_file_location("write_configs", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    assert module.key_table() in readme, "README key table is stale: run python tools/write_configs.py"

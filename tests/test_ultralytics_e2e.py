@@ -18,7 +18,7 @@ from ultralytics import YOLO
 from akkf_plugin import AKKF, AKKFKalmanFilter
 
 H, W = 256, 320
-PATTERN = "11111011100111"  # '0' = the detector misses the target in that frame
+PATTERN = "111110111000111"  # '0' = the detector misses target 1 in that frame
 
 
 def frames(n=None):
@@ -66,10 +66,16 @@ def test_model_track_uses_akkf_and_returns_ids():
     assert sorted(ids) == [1, 2]
     assert r.coasted.tolist() == [i == 1 for i in ids]
     assert not results[4].coasted.any()
-    # frames 10-11 (indices 9, 10): two misses with coast_frames = 1 -> coasted once, then not output
-    assert 1 in results[9].boxes.id.int().tolist() and results[9].coasted.any()
-    assert results[10].boxes.id.int().tolist() == [2]
-    assert 1 in results[11].boxes.id.int().tolist()  # re-found, same ID
+    # indices 9-11: three misses -> coasted for coast_frames of them (the shipped default is 2), then not output
+    coast = tracker.config.coast_frames
+    assert 1 <= coast < 3
+    for j in range(9, 12):
+        r = results[j]
+        if j - 9 < coast:
+            assert sorted(r.boxes.id.int().tolist()) == [1, 2] and r.coasted.tolist().count(True) == 1
+        else:
+            assert r.boxes.id.int().tolist() == [2] and not r.coasted.any()
+    assert 1 in results[12].boxes.id.int().tolist() and not results[12].coasted.any()  # re-found, same ID
 
 
 def test_segmentation_coasted_box_has_empty_mask():
@@ -148,7 +154,7 @@ def test_yolo_cli_finds_packaged_config_without_import(tmp_path, image_dir):
     assert labels, run.stdout[-2000:] + run.stderr[-2000:]
     assert all(len(line.split()) == 6 for line in labels[-1].read_text().splitlines())  # cls xywh id
     # a config error from our validation proves our tracker class was built by the plain `yolo` command
-    (work / "akkf_bad.yaml").write_text(cfg.replace("coast_frames: 1", "coast_frames: -2"))
+    (work / "akkf_bad.yaml").write_text(re.sub(r"coast_frames: \d+", "coast_frames: -2", cfg))
     run = subprocess.run(
         [*_yolo(), *common, "tracker=akkf_bad.yaml"], cwd=work, env=_env(), capture_output=True, text=True, timeout=300
     )

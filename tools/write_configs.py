@@ -2,7 +2,8 @@
 
 Each file is the dataclass defaults plus the overrides below; ``akkf.yaml``'s values are the tuned defaults of
 ``akkf_plugin.config`` (see README, "How the defaults were chosen"). Run after changing a config dataclass:
-``python tools/write_configs.py``; ``tests/test_config.py`` checks the files match the dataclasses.
+``python tools/write_configs.py``; ``tests/test_config.py`` checks the files match the dataclasses. It also rewrites
+the README's key table (between the ``<!-- keys -->`` markers), which a test checks as well.
 """
 
 from __future__ import annotations
@@ -10,11 +11,16 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-from akkf_plugin.config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
+from akkf_plugin.config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig, FilterParams, describe
 
 OUT = Path(__file__).resolve().parents[1] / "trackers_cfg"
+README = OUT.parent / "README.md"
+BOXMOT_YAML = OUT / "boxmot" / "akkf.yaml"
+KEYS_BEGIN, KEYS_END = "<!-- keys -->", "<!-- /keys -->"
 NO_COAST = {"coast_frames": 0}
-PAPER = {"match_metric": "iou", "iou_buffer": 0.0, "iou_buffer_lost": 0.0, "aamd_mode": "always"}
+# the paper's pipeline: all three AKKF components, plain IoU association, coasting 1 (paper Sec. 3, Fig. 3)
+PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "match_metric": "iou", "iou_buffer": 0.0,
+         "iou_buffer_lost": 0.0, "gate_thresh": 1.0}
 CONFIGS = {
     "akkf.yaml": (AKKFConfig, {}, "AKKF pipeline, best measured configuration for thermal UAV swarms."),
     "akkf_paper.yaml": (AKKFConfig, {**PAPER, "coast_frames": 1},
@@ -47,12 +53,43 @@ def render(cls, overrides: dict, title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def key_table() -> str:
+    """Markdown table of every ``akkf`` key: default, allowed values, meaning."""
+    rows = ["| key | default | allowed | meaning |", "|---|---|---|---|"]
+    for f in dataclasses.fields(AKKFConfig):
+        doc = f.metadata["doc"].replace("|", "\\|")
+        rows.append(f"| `{f.name}` | `{f.default}` | {describe(f)} | {doc} |")
+    return "\n".join(rows)
+
+
+def sync_boxmot_defaults() -> None:
+    """Set the ``default:`` of every AKKF key in the BoxMOT-schema YAML to the ``AKKFConfig`` default."""
+    defaults = {f.name: f.default for f in dataclasses.fields(AKKFConfig)}
+    keys = set(FilterParams.keys()) | {"tfps", "coast_frames", "match_metric", "iou_buffer", "iou_buffer_lost",
+                                       "gate_thresh"}
+    lines, key = BOXMOT_YAML.read_text().splitlines(), None
+    for i, line in enumerate(lines):
+        name = line.strip().split(":")[0]
+        if line.rstrip().endswith(":") or ": " in line and line.strip().startswith(f"{name}:  #"):
+            key = name if name in keys else None
+        elif key and line.strip().startswith("default:"):
+            lines[i] = line[: line.index("default:")] + f"default: {defaults[key]}"
+            key = None
+    BOXMOT_YAML.write_text("\n".join(lines) + "\n")
+    print(f"synced the AKKF defaults of {BOXMOT_YAML}")
+
+
 def main() -> None:
-    """Validate and write every config file."""
+    """Validate and write every config file, and the README's key table."""
     for name, (cls, overrides, title) in CONFIGS.items():
         cls(**overrides)  # validates the overrides
         (OUT / name).write_text(render(cls, overrides, title))
         print(f"wrote {OUT / name}")
+    sync_boxmot_defaults()
+    text = README.read_text()
+    start, end = text.index(KEYS_BEGIN) + len(KEYS_BEGIN), text.index(KEYS_END)
+    README.write_text(text[:start] + "\n" + key_table() + "\n" + text[end:])
+    print(f"wrote the key table of {README}")
 
 
 if __name__ == "__main__":

@@ -9,11 +9,11 @@ track_buffer: 30 # Frames a lost track is kept for re-identification
 match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
 fuse_score: True # Fuse detection score into the IoU cost
 tfps: True # Transient false-positive suppression: output confirmed tracks only
-coast_frames: 1 # tau_coast: frames a missed track is still output, predicted
+coast_frames: 2 # tau_coast: frames a missed track is still output, predicted
 match_metric: iou # Association cost: iou, centre or maha gate
-iou_buffer: 0.0 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
-iou_buffer_lost: 0.0 # Buffered-IoU buffer for lost tracks (recovery)
-gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)
+iou_buffer: 0.3187 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
+iou_buffer_lost: 1.0094 # Buffered-IoU buffer for lost tracks (recovery)
+gate_thresh: 1.7163 # Gate scale: box sizes (centre), chi^2 (maha)
 gmc_method: sparseOptFlow # Camera motion compensation
 proximity_thresh: 0.5 # Min IoU for a ReID match to be considered
 appearance_thresh: 0.8 # Min appearance similarity for a ReID match
@@ -22,9 +22,9 @@ model: auto # ReID model path, or 'auto' for the detector's own features
 aamd: True # Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)
 aamd_mode: always # AAMD on every prediction, or lost only
 pavb: True # Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h
-dmne: True # Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h
-alpha: 0.05 # AAMD maximum damping strength
-beta: 100.0 # AAMD saturation area (px^2)
-gamma: 0.5 # PAVB braking strength (px)
-kappa: 1.0 # DMNE sensitivity to aspect-ratio deviation
-eps: 1.0 # PAVB floor on w and h (px)
+dmne: False # Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h
+alpha: 0.0162 # AAMD maximum damping strength
+beta: 28.7279 # AAMD saturation area (px^2)
+gamma: 1.043 # PAVB braking strength (px)
+kappa: 5.5657 # DMNE sensitivity to aspect-ratio deviation
+eps: 0.9887 # PAVB floor on w and h (px)

@@ -23,8 +23,8 @@ aamd: True # Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)
 aamd_mode: always # AAMD on every prediction, or lost only
 pavb: True # Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h
 dmne: True # Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h
-alpha: 0.05 # AAMD maximum damping strength
-beta: 100.0 # AAMD saturation area (px^2)
-gamma: 0.5 # PAVB braking strength (px)
-kappa: 1.0 # DMNE sensitivity to aspect-ratio deviation
-eps: 1.0 # PAVB floor on w and h (px)
+alpha: 0.0162 # AAMD maximum damping strength
+beta: 28.7279 # AAMD saturation area (px^2)
+gamma: 1.043 # PAVB braking strength (px)
+kappa: 5.5657 # DMNE sensitivity to aspect-ratio deviation
+eps: 0.9887 # PAVB floor on w and h (px)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ._data import add_sequence_args, require_sequences
+
 __all__ = ("add_parser", "run")
 
 
@@ -15,12 +17,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
         description="Run all 8 AAMD/PAVB/DMNE combinations on BoT-SORT + TFPS without coasting (paper Table 3), "
                     "the coasting sweep tau = 0..5 for the stock filter and AKKF, TFPS on/off, and a comparison "
                     "with stock trackers; print tables, write JSON/CSV and PNG plots.")
-    p.add_argument("data_dir", type=Path, help="folder with one sub-folder per sequence")
+    add_sequence_args(p, "folder with one sub-folder per sequence")
     p.add_argument("--out", type=Path, default=Path("runs/akkf_ablate"), help="output folder (default: %(default)s)")
-    p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
     p.add_argument("--compare", nargs="+", default=None,
                    help="trackers of the FPS-HOTA comparison (default: akkf.yaml and stock Ultralytics/BoxMOT)")
-    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     p.set_defaults(func=run)
     return p
 
@@ -28,15 +28,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
 def run(args: argparse.Namespace) -> int:
     """Run the ablation groups, print and write them, draw the plots; returns the exit code."""
     from ..eval.ablation import COMPARISON, run_ablation
-    from ..eval.evaluate import find_sequences
     from ..eval.plots import plot_bubble, plot_coasting
     from ..eval.report import format_table, write_results
-    from . import CommandError
 
-    try:
-        find_sequences(args.data_dir)
-    except (FileNotFoundError, NotADirectoryError) as e:
-        raise CommandError(str(e)) from None
+    require_sequences(args.data_dir)
     groups = run_ablation(args.data_dir, workers=args.workers, progress=not args.no_progress,
                           comparison=tuple(args.compare or COMPARISON))
     for group, results in groups.items():

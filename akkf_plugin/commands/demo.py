@@ -109,7 +109,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         import trackeval  # noqa: F401
     except ImportError:
-        raise CommandError("akkf demo needs TrackEval for its metrics: pip install 'akkf-plugin[eval]'") from None
+        raise CommandError("akkf demo needs TrackEval (a dependency of akkf-plugin): pip install trackeval") from None
     t0 = time.perf_counter()
     metrics = run_demo(args.trackers, args.frames, args.targets, args.seed, args.save)
     print(f"synthetic thermal swarm: {args.frames} frames 640x512, {args.targets} targets, seed {args.seed}; "

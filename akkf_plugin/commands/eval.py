@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ._data import add_sequence_args, require_sequences
+
 __all__ = ("add_parser", "run")
 
 
@@ -16,26 +18,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "with TrackEval (HOTA, HOTA0, MOTA, IDF1, ...), print a table and write JSON and CSV. "
                     "Trackers: Ultralytics config names or YAML paths (akkf.yaml, botsort.yaml, bytetrack.yaml, "
                     "ocsort.yaml, ...) and BoxMOT trackers as bm:<name> (bm:botsort, bm:bytetrack, ...).")
-    p.add_argument("data_dir", type=Path, help="folder with one sub-folder per sequence")
+    add_sequence_args(p, "folder with one sub-folder per sequence")
     p.add_argument("--trackers", nargs="+", default=["akkf.yaml", "botsort.yaml", "bytetrack.yaml"],
                    help="tracker names (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("runs/akkf_eval"), help="output folder (default: %(default)s)")
-    p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
-    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Evaluate, print the table, write ``results.json`` and ``results.csv``; returns the exit code."""
-    from ..eval.evaluate import TrackerSetting, evaluate, find_sequences
+    from ..eval.evaluate import TrackerSetting, evaluate
     from ..eval.report import format_table, write_results
-    from . import CommandError
 
-    try:
-        find_sequences(args.data_dir)
-    except (FileNotFoundError, NotADirectoryError) as e:
-        raise CommandError(str(e)) from None
+    require_sequences(args.data_dir)
     results = evaluate(args.data_dir, [TrackerSetting.of(t) for t in args.trackers], workers=args.workers,
                        progress=not args.no_progress)
     print(format_table(results))

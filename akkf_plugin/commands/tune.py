@@ -1,10 +1,12 @@
-"""``akkf tune DATA_DIR``: seeded random search of alpha, beta, gamma, kappa, eps and coast_frames for HOTA."""
+"""``akkf tune DATA_DIR``: seeded random search of the AKKF, association and coasting parameters for HOTA."""
 
 from __future__ import annotations
 
 import argparse
 import json
 from pathlib import Path
+
+from ._data import add_sequence_args, require_sequences
 
 __all__ = ("add_parser", "run")
 
@@ -14,35 +16,31 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p = subparsers.add_parser(
         "tune", help="random-search AKKF parameters maximizing HOTA on (train) scenes",
         description="Seeded random search (trial 0 = the base config unchanged) over alpha, beta, gamma, kappa, "
-                    "eps and coast_frames; every trial runs on the same detections of DATA_DIR. Use train scenes.")
-    p.add_argument("data_dir", type=Path, help="folder with one sub-folder per sequence (train scenes)")
+                    "eps, aamd_mode, coast_frames and the association keys (match_metric, iou_buffer, "
+                    "iou_buffer_lost, gate_thresh); every trial runs on the same detections of DATA_DIR. "
+                    "Use train scenes.")
+    add_sequence_args(p, "folder with one sub-folder per sequence (train scenes)")
     p.add_argument("--base", default="akkf.yaml", help="tracker config the trials override (default: %(default)s)")
     p.add_argument("--trials", type=int, default=30, help="number of trials incl. the base (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="search seed (default: %(default)s)")
     p.add_argument("--top", type=int, default=10, help="rows to print (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("runs/akkf_tune"), help="output folder (default: %(default)s)")
-    p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
-    p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the search, print the best trials, write ``tune.json``; returns the exit code."""
-    from ..eval.evaluate import find_sequences
     from ..eval.tune import SEARCH_SPACE, tune
-    from . import CommandError
 
-    try:
-        find_sequences(args.data_dir)
-    except (FileNotFoundError, NotADirectoryError) as e:
-        raise CommandError(str(e)) from None
+    require_sequences(args.data_dir)
     rows = tune(args.data_dir, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress)
     keys = list(SEARCH_SPACE)
     print("| trial | " + " | ".join(keys) + " | HOTA | HOTA0 | MOTA | IDF1 |")
     print("|---|" + "---:|" * (len(keys) + 4))
     for r in rows[: args.top]:
-        vals = [f"{r['overrides'][k]:g}" if k in r["overrides"] else "base" for k in keys]
+        vals = [format(r["overrides"][k], "g" if not isinstance(r["overrides"][k], str) else "")
+                if k in r["overrides"] else "base" for k in keys]
         metrics = [f"{100 * r[k]:.2f}" for k in ("HOTA", "HOTA0", "MOTA", "IDF1")]
         print(f"| {r['trial']} | " + " | ".join(vals + metrics) + " |")
     best = rows[0]

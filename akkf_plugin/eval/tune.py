@@ -1,4 +1,4 @@
-"""Seeded random search of the AKKF filter parameters and coasting frames, maximizing combined HOTA.
+"""Seeded random search of the AKKF filter, association and coasting parameters, maximizing combined HOTA.
 
 Trial 0 is the base config unchanged (the package defaults); trials 1..n-1 draw every parameter independently from
 :data:`SEARCH_SPACE` with ``numpy.random.default_rng(seed)``, so the same seed gives the same trials and, as the
@@ -16,14 +16,20 @@ from .evaluate import TrackerSetting, evaluate
 
 __all__ = ("SEARCH_SPACE", "draw_trials", "tune")
 
-# name: (kind, low, high). "log" draws log-uniformly, "uniform" uniformly, "int" an integer in [low, high].
-SEARCH_SPACE: dict[str, tuple[str, float, float]] = {
+# name: (kind, low, high) or ("choice", options). "log" draws log-uniformly, "uniform" uniformly, "int" an integer
+# in [low, high], "choice" one of the options. The association keys are the tiny-target options (README).
+SEARCH_SPACE: dict[str, tuple] = {
     "alpha": ("log", 0.005, 0.3),
     "beta": ("log", 10.0, 1000.0),
     "gamma": ("uniform", 0.0, 1.5),
     "kappa": ("uniform", 0.0, 8.0),
     "eps": ("uniform", 0.5, 3.0),
     "coast_frames": ("int", 0, 5),
+    "aamd_mode": ("choice", ("always", "unobserved")),
+    "match_metric": ("choice", ("iou", "centre")),
+    "iou_buffer": ("uniform", 0.0, 0.6),
+    "iou_buffer_lost": ("uniform", 0.0, 1.2),
+    "gate_thresh": ("uniform", 0.5, 3.0),
 }
 
 
@@ -33,7 +39,11 @@ def draw_trials(n_trials: int, seed: int) -> list[dict[str, Any]]:
     trials: list[dict[str, Any]] = [{}]
     for _ in range(n_trials - 1):
         t: dict[str, Any] = {}
-        for name, (kind, lo, hi) in SEARCH_SPACE.items():
+        for name, (kind, *bounds) in SEARCH_SPACE.items():
+            if kind == "choice":
+                t[name] = str(bounds[0][int(rng.integers(len(bounds[0])))])
+                continue
+            lo, hi = bounds
             if kind == "log":
                 t[name] = float(round(np.exp(rng.uniform(np.log(lo), np.log(hi))), 4))
             elif kind == "int":

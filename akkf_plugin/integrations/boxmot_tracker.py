@@ -21,14 +21,14 @@ from boxmot.trackers.box.botsort.track import TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
 
 from ..association import match_cost
-from ..config import ByteTrackHooksConfig, ConfigError, FilterParams
+from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKFBotSort", "BoxMOTAKKFFilter")
 
 _FILTER_DEFAULTS = FilterParams()  # constructor defaults come from the one validated source
-_HOOK_DEFAULTS = ByteTrackHooksConfig()
+_HOOK_DEFAULTS = AKKFConfig()  # the AKKF tracker's pipeline and association defaults, as Ultralytics akkf.yaml
 MIN_BOX_SIZE = 1e-4  # BoxMOT's KalmanFilterXYWH keeps w, h >= 1e-4 after every step; we keep its invariant
 
 
@@ -103,8 +103,9 @@ class AKKFBotSort(BotSort):
             frames ago are output with their predicted box and ``det_ind = -1``; must not exceed the lost-track
             lifetime ``int(frame_rate / 30 * track_buffer)``.
         match_metric, iou_buffer, iou_buffer_lost, gate_thresh: the tiny-target association costs of
-            :mod:`akkf_plugin.association` (as in Ultralytics AKKF), used by all three association stages; the
-            defaults (plain IoU) leave BoxMOT's ``asso_func`` in charge, other values need ``asso_func="iou"``.
+            :mod:`akkf_plugin.association` (as in Ultralytics AKKF), used by all three association stages; they
+            replace BoxMOT's ``asso_func``, so values other than plain IoU (the tuned defaults are buffered IoU)
+            need ``asso_func="iou"`` (BoxMOT's default).
         **kwargs: every option of BoxMOT's ``BotSort`` and ``BaseTracker`` under BoxMOT's names (``use_cmc``,
             ``cmc_method``, ``use_embeddings``, ``proximity_thresh``, ``appearance_thresh``, ``per_class``, ...);
             an unknown option is a ``TypeError`` as for every BoxMOT tracker. ``variable_dt`` and the ``kf_*``

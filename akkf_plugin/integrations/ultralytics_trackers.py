@@ -40,6 +40,7 @@ class PipelineHooks:
     """
 
     config_class: type = ByteTrackHooksConfig
+    xywh_state = False  # whether track.mean[:4] is the centre box (xc, yc, w, h): True for the BoT-SORT family
     marks_coasted = True  # tells akkf_plugin's Ultralytics callbacks that det_idx = -1 rows are coasted boxes
 
     def __init__(self, args: Any) -> None:
@@ -109,8 +110,10 @@ class PipelineHooks:
         c = self.config
         if not tracks or not detections:
             return np.zeros((len(tracks), len(detections)))
-        t_xywh = np.asarray([t.xywh for t in tracks], dtype=np.float64)
-        d_xywh = np.asarray([d.xywh for d in detections], dtype=np.float64)
+        # XYWH-state tracks (BoT-SORT family) hold their centre box in mean[:4]; others convert through .xywh
+        t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t in tracks], float)
+        d_xywh = np.asarray([d.tlwh for d in detections], dtype=np.float64)  # new detections: their own box
+        d_xywh[:, :2] += d_xywh[:, 2:] / 2
         lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
         buffer = np.where(lost, c.iou_buffer_lost, c.iou_buffer)
         cov = np.asarray([t.covariance for t in tracks]) if c.match_metric == "maha" else None
@@ -168,6 +171,7 @@ class BoTSORTHooks(PipelineHooks, BOTSORT):
     """Ultralytics BoT-SORT (stock XYWH filter) with TFPS and predictive coasting."""
 
     config_class = BoTSORTHooksConfig
+    xywh_state = True
 
 
 class AKKF(PipelineHooks, BOTSORT):
@@ -180,6 +184,7 @@ class AKKF(PipelineHooks, BOTSORT):
     """
 
     config_class = AKKFConfig
+    xywh_state = True
 
     def get_kalmanfilter(self) -> AKKFKalmanFilter:
         """A new AKKF filter with this tracker's parameters."""

@@ -42,17 +42,17 @@ match_metric:  # iou, or min(1 - BIoU, gate cost) with a centre-distance or Maha
 
 iou_buffer:  # buffered IoU: boxes grown by b*w, b*h per side (0: plain IoU)
   type: uniform
-  default: 0.0
-  range: [0.0, 0.5]
+  default: 0.3187
+  range: [0.0, 0.6]
 
 iou_buffer_lost:  # buffer for lost tracks (recovery)
   type: uniform
-  default: 0.0
-  range: [0.0, 1.0]
+  default: 1.0094
+  range: [0.0, 1.5]
 
 gate_thresh:  # gate scale: box sizes (centre) or chi^2 (maha)
   type: loguniform
-  default: 1.0
+  default: 1.7163
   range: [0.5, 16.0]
 
 use_cmc:
@@ -120,11 +120,11 @@ aamd:  # area-adaptive motion damping: F[4,4] = F[5,5] = 1 - alpha * A / (A + be
       options: [always, unobserved]
     alpha:
       type: uniform
-      default: 0.05
+      default: 0.0162
       range: [0.0, 0.5]
     beta:
       type: loguniform
-      default: 100.0
+      default: 28.7279
       range: [10.0, 10000.0]
 
 pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F[7,7] with h
@@ -134,22 +134,22 @@ pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F
   activates:
     gamma:
       type: uniform
-      default: 0.5
+      default: 1.043
       range: [0.0, 2.0]
     eps:
       type: loguniform
-      default: 1.0
+      default: 0.9887
       range: [0.25, 4.0]
 
 dmne:  # dynamic measurement noise: R <- rho R, rho = 1 + kappa * (|a_m - a_p| / a_p)^2, a = w / h
   type: choice
-  default: True
+  default: False
   options: [False, True]
   activates:
     kappa:
       type: uniform
-      default: 1.0
-      range: [0.0, 5.0]
+      default: 5.5657
+      range: [0.0, 8.0]
 
 # Pipeline hooks (paper Sec. 3.2)
 tfps:  # transient false-positive suppression: output confirmed tracks only
@@ -159,5 +159,5 @@ tfps:  # transient false-positive suppression: output confirmed tracks only
 
 coast_frames:  # tau_coast: frames a missed track is still output with its predicted box (det_ind = -1)
   type: randint
-  default: 1
+  default: 2
   range: [0, 6]
