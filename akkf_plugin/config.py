@@ -199,7 +199,9 @@ class AKKFConfig(FilterParams, BoTSORTHooksConfig):
     coast_frames: int = _key(2, int, 0, None, doc="tau_coast: frames a missed track is still output, predicted")
     iou_buffer: float = _key(0.3187, float, 0.0, 2.0, doc="Buffered-IoU buffer b (box grown by b*w, b*h per side)")
     iou_buffer_lost: float = _key(1.0094, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")
-    gate_thresh: float = _key(1.7163, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)")
+    gate_thresh: float = _key(
+        1.7163, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)"
+    )
 
     def filter_params(self) -> FilterParams:
         """The filter part of this config."""
