@@ -30,18 +30,20 @@ def buffered_iou(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndar
     """IoU of buffered boxes, (N, M), for (N, 4) and (M, 4) centre boxes ``xc, yc, w, h``.
 
     Both boxes of a pair are enlarged by the same buffer fraction ``b`` (C-BIoU): the track's, a scalar or one value
-    per track (N,), so a lost track can use a larger buffer. ``b = 0`` is plain IoU.
+    per track (N,), so a lost track can use a larger buffer. ``b = 0`` is plain IoU. A buffered box has sides
+    ``g w, g h`` with ``g = 1 + 2 b`` (so its area is ``g^2 w h``).
     """
     t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
     d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
-    grow = 1.0 + 2.0 * np.reshape(np.asarray(buffer, dtype=np.float64), (-1, 1))  # (N, 1) or (1, 1)
-    tw, th = t[:, 2:3] * grow, t[:, 3:4] * grow  # buffered track sizes (N, 1)
-    dw, dh = d[None, :, 2] * grow, d[None, :, 3] * grow  # buffered detection sizes (N or 1, M)
-    # overlap of two intervals with centres c1, c2 and lengths l1, l2: min(c1 + l1/2, c2 + l2/2) - max(c1 - l1/2, ...)
-    iw = np.minimum(t[:, 0:1] + tw / 2, d[None, :, 0] + dw / 2) - np.maximum(t[:, 0:1] - tw / 2, d[None, :, 0] - dw / 2)
-    ih = np.minimum(t[:, 1:2] + th / 2, d[None, :, 1] + dh / 2) - np.maximum(t[:, 1:2] - th / 2, d[None, :, 1] - dh / 2)
-    inter = np.clip(iw, 0, None) * np.clip(ih, 0, None)
-    return inter / np.maximum(tw * th + dw * dh - inter, 1e-12)
+    half = 0.5 + np.reshape(buffer, (-1, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered side, per unit side
+    t_half = t[:, None, 2:4] * half  # (N, 1, 2)
+    d_half = d[None, :, 2:4] * half  # (N or 1, M, 2)
+    overlap = np.minimum(t[:, None, :2] + t_half, d[None, :, :2] + d_half)
+    overlap -= np.maximum(t[:, None, :2] - t_half, d[None, :, :2] - d_half)
+    np.maximum(overlap, 0.0, out=overlap)
+    inter = overlap[..., 0] * overlap[..., 1]
+    union = 4.0 * (t_half[..., 0] * t_half[..., 1] + d_half[..., 0] * d_half[..., 1]) - inter
+    return inter / np.maximum(union, 1e-12)
 
 
 def centre_gate_cost(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, gate: float) -> np.ndarray:
@@ -83,12 +85,14 @@ def match_cost(
     if n == 0 or m == 0:
         return np.zeros((n, m))
     cost = 1.0 - buffered_iou(tracks_xywh, dets_xywh, buffer)
+    if metric == "iou":
+        return cost  # already in [0, 1]
     if metric == "centre":
         cost = np.minimum(cost, centre_gate_cost(tracks_xywh, dets_xywh, gate))
     elif metric == "maha":
         if tracks_cov is None:
             raise ValueError("match_metric 'maha' needs the tracks' state covariances")
         cost = np.minimum(cost, mahalanobis_gate_cost(tracks_xywh, tracks_cov, dets_xywh, gate))
-    elif metric != "iou":
+    else:
         raise ValueError(f"unknown match_metric {metric!r}; expected one of {MATCH_METRICS}")
     return np.clip(cost, 0.0, 1.0)

@@ -26,7 +26,9 @@ from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 TRACKERS = (
-    ("AKKF + TFPS + coasting (akkf.yaml)", "akkf.yaml"),
+    ("AKKF, shipped defaults (akkf.yaml)", "akkf.yaml"),
+    ("AKKF, BoxMOT side (bm:akkf)", "bm:akkf"),
+    ("AKKF as in the paper (akkf_paper.yaml)", "akkf_paper.yaml"),
     ("stock KF + TFPS + coasting (botsort_tfps_coast.yaml)", "botsort_tfps_coast.yaml"),
     ("Ultralytics BoT-SORT (botsort.yaml)", "botsort.yaml"),
     ("Ultralytics ByteTrack (bytetrack.yaml)", "bytetrack.yaml"),
