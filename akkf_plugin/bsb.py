@@ -121,7 +121,7 @@ def track_sequence(detector: Any, tracker: Any, frames: Iterable[np.ndarray], la
     Returns:
         (N, 9) float rows ``frame, id, x, y, w, h, 1, 1, 1`` (1-based frames, top-left boxes).
     """
-    from .runner import to_boxes
+    from .runner import mot_rows, to_boxes
 
     conf = float(tracker.args.track_low_thresh) if conf is None else conf
     out = [np.column_stack([labels[:, :6], np.ones((len(labels), 3))])]
@@ -130,9 +130,8 @@ def track_sequence(detector: Any, tracker: Any, frames: Iterable[np.ndarray], la
             init_from_labels(tracker, labels, frame)
             continue
         dets = np.asarray(detector(frame, conf=conf), np.float32).reshape(-1, 6)
-        t = np.asarray(tracker.update(to_boxes(dets, frame.shape[:2]), frame), float).reshape(-1, 8)
-        rows = np.column_stack([np.full(len(t), f), t[:, 4], t[:, :2], t[:, 2:4] - t[:, :2], np.ones((len(t), 3))])
-        out.append(rows)
+        mot = mot_rows(tracker.update(to_boxes(dets, frame.shape[:2]), frame), f)
+        out.append(np.column_stack([mot[:, :6], np.ones((len(mot), 3))]))
     return np.concatenate(out)
 
 

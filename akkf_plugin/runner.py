@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ("build_tracker", "load_tracker_config", "run_tracker", "to_boxes")
+__all__ = ("build_tracker", "load_tracker_config", "mot_rows", "run_tracker", "to_boxes")
 
 
 def load_tracker_config(tracker: str | Path, **overrides: Any):
@@ -58,3 +58,13 @@ def run_tracker(
     for dets in frames:
         img = next(images) if images is not None else None
         yield tracker.update(to_boxes(dets, orig_shape), img)
+
+
+def mot_rows(tracks: np.ndarray, frame: int) -> np.ndarray:
+    """Tracker rows (M, >= 6) ``x1, y1, x2, y2, id, conf, ...`` -> (M, 7) MOT ``frame, id, x, y, w, h, conf``.
+
+    ``frame`` is 1-based; boxes become top-left ``x, y, w, h`` in pixels (coasted rows included).
+    """
+    t = np.asarray(tracks, dtype=np.float64)
+    t = t.reshape(-1, t.shape[-1] if t.size else 8)
+    return np.column_stack([np.full(len(t), frame), t[:, 4], t[:, :2], t[:, 2:4] - t[:, :2], t[:, 5]])

@@ -43,7 +43,7 @@ def run_demo(trackers: list[str], n_frames: int = 90, n_targets: int = 6, seed: 
     """Run the demo; returns ``{tracker: metrics}`` (the keys of :func:`akkf_plugin.eval.metrics.score`)."""
     from ..detectors import HotSpotDetector
     from ..eval.metrics import score
-    from ..runner import build_tracker, run_tracker
+    from ..runner import build_tracker, mot_rows, run_tracker
     from ..synthetic import make_swarm_clip
     from .track import resolve_tracker_arg
 
@@ -59,7 +59,7 @@ def run_demo(trackers: list[str], n_frames: int = 90, n_targets: int = 6, seed: 
         low = float(tracker.args.track_low_thresh)
         frames = [d[d[:, 4] >= low] for d in dets]
         rows = [
-            _mot(out, f) for f, out in enumerate(run_tracker(tracker, frames, (h, w), images=clip.frames), 1)
+            mot_rows(out, f) for f, out in enumerate(run_tracker(tracker, frames, (h, w), images=clip.frames), 1)
         ]
         res = np.concatenate(rows)
         metrics[name] = score({"swarm": clip.gt}, {"swarm": res})
@@ -69,12 +69,6 @@ def run_demo(trackers: list[str], n_frames: int = 90, n_targets: int = 6, seed: 
         clip.write_video(save / "clip.mp4")
         clip.write_gt(save / "gt.txt")
     return metrics
-
-
-def _mot(tracks: np.ndarray, frame: int) -> np.ndarray:
-    """(M, 8) tracker rows ``x1, y1, x2, y2, id, conf, cls, det_idx`` -> (M, 7) ``frame, id, x, y, w, h, conf``."""
-    t = np.asarray(tracks, float).reshape(-1, 8)
-    return np.column_stack([np.full(len(t), frame), t[:, 4], t[:, :2], t[:, 2:4] - t[:, :2], t[:, 5]])
 
 
 def _save(folder: Path, name: str, clip, res: np.ndarray) -> None:

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from ..runner import mot_rows
 from .metrics import score
 from .trackers import make_tracker
 
@@ -116,8 +117,7 @@ def run_sequence(setting: TrackerSetting, seq: Sequence) -> dict[str, Any]:
         out = tracker.update(prepared)
         times[i] = time.perf_counter() - t0
         if len(out):
-            xywh = np.column_stack([out[:, :2], out[:, 2:4] - out[:, :2]])
-            rows.append(np.column_stack([np.full(len(out), i + 1), out[:, 4], xywh, out[:, 5]]))
+            rows.append(mot_rows(out, i + 1))
     res = np.vstack(rows) if rows else np.zeros((0, 7))
     return {"res": res, "update_s": times, "state_kib": _state_kib(tracker.tracker)}
 
