@@ -18,9 +18,12 @@ ReID proximity mask keep their meaning.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Any
+
 import numpy as np
 
-__all__ = ("MATCH_METRICS", "buffered_iou", "centre_gate_cost", "mahalanobis_gate_cost", "match_cost")
+__all__ = ("MATCH_METRICS", "buffered_iou", "centre_gate_cost", "mahalanobis_gate_cost", "match_cost", "pool_cost")
 
 MATCH_METRICS = ("iou", "centre", "maha")
 STD_WEIGHT_POSITION = 1.0 / 20  # BoT-SORT's measurement noise: std = w / 20, h / 20
@@ -96,3 +99,25 @@ def match_cost(
     else:
         raise ValueError(f"unknown match_metric {metric!r}; expected one of {MATCH_METRICS}")
     return np.clip(cost, 0.0, 1.0)
+
+
+def pool_cost(
+    tracks: Sequence[Any],
+    tracks_xywh: np.ndarray,
+    dets_xywh: np.ndarray,
+    metric: str,
+    iou_buffer: float,
+    iou_buffer_lost: float,
+    gate: float,
+    tracked_state: Any,
+) -> np.ndarray:
+    """:func:`match_cost` for a pool of track objects (any library's, with ``state`` and ``covariance``).
+
+    Tracks whose ``state`` is not ``tracked_state`` (lost ones, being recovered) use ``iou_buffer_lost``, the others
+    ``iou_buffer``; the Mahalanobis gate reads each track's (8, 8) ``covariance``. The caller supplies the boxes
+    (N, 4) and (M, 4) ``xc, yc, w, h``, since each library stores them differently.
+    """
+    lost = np.fromiter((t.state != tracked_state for t in tracks), bool, len(tracks))
+    buffer = np.where(lost, iou_buffer_lost, iou_buffer)
+    cov = np.asarray([t.covariance for t in tracks]) if metric == "maha" else None
+    return match_cost(metric, tracks_xywh, dets_xywh, buffer, gate, cov)

@@ -20,7 +20,7 @@ from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
 
-from ..association import match_cost
+from ..association import pool_cost
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter
 from ..pipeline import select_output_tracks
@@ -192,7 +192,7 @@ class AKKFBotSort(BotSort):
         """Cost (N, M) in [0, 1] of every association stage (first, low-score, unconfirmed).
 
         BoxMOT's ``asso_func`` by default; with a non-default ``match_metric`` or IoU buffer, AKKF's tiny-target
-        costs (buffered IoU, centre or Mahalanobis gate: :func:`akkf_plugin.association.match_cost`), as Ultralytics
+        costs (buffered IoU, centre or Mahalanobis gate: :func:`akkf_plugin.association.pool_cost`), as Ultralytics
         AKKF. Lost tracks use ``iou_buffer_lost``.
         """
         if self._plain_iou or isinstance(atracks, np.ndarray) or isinstance(btracks, np.ndarray):
@@ -202,10 +202,8 @@ class AKKFBotSort(BotSort):
             return np.zeros((len(tracks), len(dets)))
         t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64)
         d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64)
-        lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
-        buffer = np.where(lost, self.iou_buffer_lost, self.iou_buffer)
-        cov = np.asarray([t.covariance for t in tracks]) if self.match_metric == "maha" else None
-        return match_cost(self.match_metric, t_xywh, d_xywh, buffer, self.gate_thresh, cov)
+        return pool_cost(tracks, t_xywh, d_xywh, self.match_metric, self.iou_buffer, self.iou_buffer_lost,
+                         self.gate_thresh, TrackState.Tracked)
 
     def _prepare_output(self, activated_stracks, refind_stracks, lost_stracks, removed_stracks) -> np.ndarray:
         """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32."""

@@ -20,7 +20,7 @@ from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
 from ultralytics.utils import LOGGER
 
-from ..association import match_cost
+from ..association import pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter
 from ..pipeline import select_output_tracks
@@ -114,10 +114,8 @@ class PipelineHooks:
         t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t in tracks], float)
         d_xywh = np.asarray([d.tlwh for d in detections], dtype=np.float64)  # new detections: their own box
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
-        lost = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
-        buffer = np.where(lost, c.iou_buffer_lost, c.iou_buffer)
-        cov = np.asarray([t.covariance for t in tracks]) if c.match_metric == "maha" else None
-        return match_cost(c.match_metric, t_xywh, d_xywh, buffer, c.gate_thresh, cov)
+        return pool_cost(tracks, t_xywh, d_xywh, c.match_metric, c.iou_buffer, c.iou_buffer_lost, c.gate_thresh,
+                         TrackState.Tracked)
 
     def get_dists(self, tracks: list, detections: list) -> np.ndarray:
         """First and unconfirmed association costs: the configured metric, then score fusion and ReID as stock."""
