@@ -1,4 +1,11 @@
-"""Arguments and checks shared by the commands that read a folder of MOT sequences (eval, ablate, tune)."""
+"""Arguments and checks shared by the commands that read a folder of sequences (eval, ablate, tune).
+
+``DATA_DIR`` is either a folder of MOTChallenge sequences with detections (``<seq>/det/det.txt``, e.g. from
+``akkf scenes``) or a folder of labelled videos (``<seq>/gt/gt.txt`` with ``<seq>/<seq>.mp4`` or ``<seq>/img1/``,
+e.g. ``svanstrom_ir/val``). For labelled videos, or whenever ``--detector`` is given, the detector runs once over
+every frame (:func:`akkf_plugin.eval.video.prepare_detections`) into ``<out>/detections/`` and every tracker is then
+run on those same detections, with the frames for camera-motion compensation.
+"""
 
 from __future__ import annotations
 
@@ -7,21 +14,58 @@ from pathlib import Path
 
 from . import CommandError
 
-__all__ = ("add_sequence_args", "require_sequences")
+__all__ = ("add_sequence_args", "require_sequences", "sequences_dir")
 
 
 def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
-    """``DATA_DIR``, ``--workers`` and ``--no-progress``."""
-    p.add_argument("data_dir", type=Path, help=data_help)
+    """``DATA_DIR``, ``--workers``, ``--no-progress`` and the detector options for labelled videos."""
+    p.add_argument("data_dir", type=Path, help=data_help + "; or a folder of labelled videos (<seq>/gt/gt.txt and "
+                   "<seq>/<seq>.mp4 or <seq>/img1/)")
     p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
+    p.add_argument("--detector", default=None,
+                   help="detector run on the frames of labelled videos: hotspot (the default there), tophat, "
+                        "rfdetr-nano..., an RF-DETR .pth or a YOLO .pt; given for det.txt data, it re-detects")
+    p.add_argument("--det-conf", type=float, default=0.05,
+                   help="keep detections scored at least this (default: %(default)s; below every track_low_thresh)")
+    p.add_argument("--classes", type=int, nargs="+", default=[1],
+                   help="ground-truth classes scored, column 8 of gt.txt (default: 1 = drone); 0 = all")
+
+
+def _has_detections(data_dir: Path) -> bool:
+    return any((p / "det" / "det.txt").is_file() for p in data_dir.iterdir())
 
 
 def require_sequences(data_dir: Path) -> None:
-    """Raise ``CommandError`` unless ``data_dir`` holds at least one sequence folder."""
+    """Raise ``CommandError`` unless ``data_dir`` holds sequences with detections or labelled videos."""
     from ..eval.evaluate import find_sequences
+    from ..eval.video import find_labelled_videos
 
+    if not data_dir.is_dir():
+        raise CommandError(f"data folder not found: {data_dir}")
     try:
         find_sequences(data_dir)
-    except (FileNotFoundError, NotADirectoryError) as e:
+    except FileNotFoundError:
+        try:
+            find_labelled_videos(data_dir)
+        except FileNotFoundError:
+            raise CommandError(f"no sequences in {data_dir}: need <seq>/det/det.txt (akkf scenes) or labelled "
+                               "videos (<seq>/gt/gt.txt with <seq>/<seq>.mp4 or <seq>/img1/)") from None
+
+
+def sequences_dir(args: argparse.Namespace) -> Path:
+    """The folder of det.txt sequences the trackers run on: DATA_DIR itself, or detections made from its videos."""
+    from ..eval.video import prepare_detections
+
+    require_sequences(args.data_dir)
+    if args.detector is None and _has_detections(args.data_dir):
+        return args.data_dir
+    classes = None if args.classes == [0] else args.classes
+    out = args.out / "detections"
+    try:
+        prepare_detections(args.data_dir, out, args.detector, conf=args.det_conf, classes=classes,
+                           workers=args.workers, progress=not args.no_progress)
+    except (FileNotFoundError, ValueError) as e:
         raise CommandError(str(e)) from None
+    print(f"detections ({args.detector or 'hotspot'}) of {args.data_dir} written to {out}")
+    return out

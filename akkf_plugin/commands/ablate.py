@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._data import add_sequence_args, require_sequences
+from ._data import add_sequence_args, sequences_dir
 
 __all__ = ("add_parser", "run")
 
@@ -31,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
     from ..eval.plots import plot_bubble, plot_coasting
     from ..eval.report import format_table, write_results
 
-    require_sequences(args.data_dir)
-    groups = run_ablation(args.data_dir, workers=args.workers, progress=not args.no_progress,
+    data = sequences_dir(args)
+    groups = run_ablation(data, workers=args.workers, progress=not args.no_progress,
                           comparison=tuple(args.compare or COMPARISON))
     for group, results in groups.items():
         print(f"\n## {group}\n")

@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from ._data import add_sequence_args, require_sequences
+from ._data import add_sequence_args, sequences_dir
 
 __all__ = ("add_parser", "run")
 
@@ -33,8 +33,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the search, print the best trials, write ``tune.json``; returns the exit code."""
     from ..eval.tune import SEARCH_SPACE, tune
 
-    require_sequences(args.data_dir)
-    rows = tune(args.data_dir, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress)
+    data = sequences_dir(args)
+    rows = tune(data, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress)
     keys = list(SEARCH_SPACE)
     print("| trial | " + " | ".join(keys) + " | HOTA | HOTA0 | MOTA | IDF1 |")
     print("|---|" + "---:|" * (len(keys) + 4))

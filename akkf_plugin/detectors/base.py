@@ -10,7 +10,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ("Detector", "as_bgr", "empty_detections")
+__all__ = ("Detector", "as_bgr", "display_bgr", "empty_detections")
 
 
 @runtime_checkable
@@ -46,3 +46,17 @@ def as_bgr(frame: np.ndarray) -> np.ndarray:
     if frame.dtype != np.uint8:
         raise ValueError(f"a frame must be uint8; got {frame.dtype}")
     return np.repeat(frame, 3, axis=2) if frame.shape[2] == 1 else frame
+
+
+def display_bgr(frame: np.ndarray) -> np.ndarray:
+    """A frame of any depth as (H, W, 3) uint8 BGR for drawing and image-based tracker steps (GMC, ReID).
+
+    uint8 passes through :func:`as_bgr`; uint16 or float frames (radiometric thermal) are stretched from their 0.5th
+    to 99.5th percentile to 0-255 (the detector itself always sees the frame unchanged).
+    """
+    frame = np.asarray(frame)
+    if frame.dtype != np.uint8 and frame.ndim in (2, 3):
+        lo, hi = np.percentile(frame[::4, ::4], (0.5, 99.5))
+        scale = 255.0 / (hi - lo) if hi > lo else 1.0
+        frame = ((frame.astype(np.float32) - lo) * scale).clip(0, 255).astype(np.uint8)
+    return as_bgr(frame)

@@ -21,16 +21,20 @@ import numpy as np
 import torch
 
 from ..runner import build_tracker
-from .base import Detector, as_bgr
+from .base import Detector, display_bgr
 
 __all__ = ("TrackedDetector", "iter_source")
 
 
 def iter_source(source: Any, vid_stride: int = 1) -> Iterator[tuple[str, np.ndarray, bool]]:
-    """Frames of a source as ``(path, frame, is_video)``; frames are (H, W, 3) uint8 BGR.
+    """Frames of a source as ``(path, frame, is_video)``.
+
+    Videos, webcams and streams give (H, W, 3) uint8 BGR. Image folders and globs holding only images are read with
+    ``cv2.IMREAD_UNCHANGED`` in sorted order, so 16-bit PNG/TIFF frames of radiometric cameras arrive unchanged
+    (uint16, grey or BGR); in-memory frames are passed as given.
 
     Args:
-        source: A video file, an image folder, a glob, a webcam index (``0`` or ``"0"``), a stream URL (all read with
+        source: A video file, an image folder, a glob, a webcam index (``0`` or ``"0"``), a stream URL (read with
             Ultralytics' own loaders, exactly as ``model.track()`` reads them), or an in-memory sequence of frames
             (a list of arrays, a (T, H, W, 3) or (T, H, W) array, or one (H, W[, 3]) frame; path ``"frames"``).
         vid_stride: Read every ``vid_stride``-th video frame.
@@ -44,14 +48,52 @@ def iter_source(source: Any, vid_stride: int = 1) -> Iterator[tuple[str, np.ndar
         source = [source] if single else list(source)
     if isinstance(source, (list, tuple)) and len(source) and isinstance(source[0], np.ndarray):
         for frame in source:
-            yield "frames", as_bgr(frame), True
+            yield "frames", frame, True
+        return
+    images = _image_files(source)
+    if images is not None:
+        yield from _read_images(images)
         return
     from ultralytics.data.build import load_inference_source
 
     dataset = load_inference_source(source, batch=1, vid_stride=vid_stride)
     for paths, frames, _ in dataset:
         for path, frame in zip(paths, frames, strict=True):
-            yield str(path), as_bgr(frame), getattr(dataset, "mode", "video") in ("video", "stream")
+            yield str(path), frame, getattr(dataset, "mode", "video") in ("video", "stream")
+
+
+def _image_files(source: Any) -> list[Path] | None:
+    """Sorted image files of a folder or glob that holds images only; None for anything else (videos, streams)."""
+    import glob as globmod
+
+    from ultralytics.data.utils import IMG_FORMATS, VID_FORMATS
+
+    if not isinstance(source, (str, Path)) or str(source).isnumeric():
+        return None
+    text = str(source)
+    if any(c in text for c in "*?["):
+        files = [Path(f) for f in globmod.glob(text, recursive=True)]
+    elif Path(text).is_dir():
+        files = [f for f in Path(text).iterdir() if f.is_file()]
+    else:
+        return None
+    suffixes = {f.suffix[1:].lower() for f in files}
+    if not files or suffixes & VID_FORMATS or not suffixes <= IMG_FORMATS:
+        return None
+    return sorted(files)
+
+
+def _read_images(files: list[Path]) -> Iterator[tuple[str, np.ndarray, bool]]:
+    """Each image unchanged (8 or 16 bit, grey or BGR); an unreadable file is an error that names it."""
+    import cv2
+
+    for f in files:
+        frame = cv2.imread(str(f), cv2.IMREAD_UNCHANGED)
+        if frame is None:
+            raise FileNotFoundError(f"cannot read the image {f}")
+        if frame.ndim == 3 and frame.shape[2] == 4:
+            frame = frame[..., :3]
+        yield str(f), frame, False
 
 
 class TrackedDetector:
@@ -92,19 +134,30 @@ class TrackedDetector:
         return self.detector.names
 
     def reset(self) -> None:
-        """Forget all tracks (a new sequence starts); track IDs start at 1 again."""
+        """Forget all tracks and the detector's stream state (a new sequence starts); track IDs start at 1 again."""
         self.tracker.reset()
+        self._reset_detector()
         self._last_video = None
 
+    def _reset_detector(self) -> None:
+        reset = getattr(self.detector, "reset", None)
+        if callable(reset):
+            reset()
+
     def update(self, frame: np.ndarray, path: str = "") -> Any:
-        """Detect and track one (H, W, 3) uint8 BGR frame; returns its tracked Ultralytics ``Results``."""
+        """Detect and track one frame; returns its tracked Ultralytics ``Results``.
+
+        The detector sees the frame as given ((H, W[, 3]) uint8 or uint16); the tracker (GMC, ReID) and the
+        ``Results`` get its 8-bit BGR view (:func:`~akkf_plugin.detectors.base.display_bgr`).
+        """
         from ultralytics.engine.results import Results
 
         from ..integrations.ultralytics_callbacks import tracked_results
 
-        frame = as_bgr(frame)
+        raw = np.asarray(frame)
+        frame = display_bgr(raw)
         t0 = time.perf_counter()
-        dets = np.asarray(self.detector(frame, conf=self.conf), np.float32).reshape(-1, 6)
+        dets = np.asarray(self.detector(raw, conf=self.conf), np.float32).reshape(-1, 6)
         t1 = time.perf_counter()
         result = Results(frame, path=path, names=self.names, boxes=torch.from_numpy(dets))
         tracks = self.tracker.update(result.boxes.cpu().numpy(), frame)
@@ -125,6 +178,7 @@ class TrackedDetector:
             if is_video and path != self._last_video:
                 if self._last_video is not None:
                     self.tracker.reset()
+                    self._reset_detector()
                 self._last_video = path
             yield self.update(frame, path)
 

@@ -1,7 +1,9 @@
 """Run tracker configs on the det.txt detections of MOTChallenge sequences and score them with TrackEval.
 
 ``DATA_DIR`` holds one folder per sequence (``<seq>/seqinfo.ini``, ``<seq>/gt/gt.txt``, ``<seq>/det/det.txt``, as
-written by :mod:`akkf_plugin.eval.scenes`). Every tracker sees the same detections. Each (tracker, sequence) pair is
+written by :mod:`akkf_plugin.eval.scenes`, or by :func:`akkf_plugin.eval.video.prepare_detections` from labelled
+videos, whose ``seqinfo.ini`` key ``source`` names the frames: Ultralytics trackers then get each frame's pixels
+for their camera-motion compensation, as in ``akkf track``). Every tracker sees the same detections. Each (tracker, sequence) pair is
 one job; jobs run in ``workers`` spawned processes (``concurrent.futures``), each job builds a fresh tracker and is
 deterministic, and results are collected in job order, so a parallel run equals a serial one. As with any
 ``spawn`` pool, a script calling :func:`evaluate` with ``workers > 1`` needs an ``if __name__ == "__main__":`` guard.
@@ -55,6 +57,7 @@ class Sequence:
         frames: ``n_frames`` arrays, (N, 6) ``x1, y1, x2, y2, conf, cls`` per frame (cls 0).
         width: Frame width (px).
         height: Frame height (px).
+        source: The video or image folder the detections came from (None: detections only, no pixels).
     """
 
     name: str
@@ -62,6 +65,7 @@ class Sequence:
     frames: list[np.ndarray] = field(repr=False)
     width: int = 640
     height: int = 512
+    source: str | None = None
 
 
 def find_sequences(data_dir: str | Path) -> list[Path]:
@@ -90,7 +94,20 @@ def load_sequence(seq_dir: str | Path) -> Sequence:
     xyxy = np.column_stack([dets[:, 2:4], dets[:, 2:4] + dets[:, 4:6], dets[:, 6], np.zeros(len(dets))])
     frame_of = dets[:, 0].astype(int)
     frames = [xyxy[frame_of == f] for f in range(1, n + 1)]
-    return Sequence(seq_dir.name, gt, frames, int(info.get("imWidth", 640)), int(info.get("imHeight", 512)))
+    return Sequence(seq_dir.name, gt, frames, int(info.get("imWidth", 640)), int(info.get("imHeight", 512)),
+                    info.get("source"))
+
+
+def _images(seq: Sequence) -> Any:
+    """The sequence's frames as 8-bit BGR (None per frame when it has no pixels)."""
+    import itertools
+
+    if seq.source is None:
+        return itertools.repeat(None)
+    from ..detectors.base import display_bgr
+    from .video import read_frames
+
+    return itertools.chain((display_bgr(f) for f in read_frames(seq.source)), itertools.repeat(None))
 
 
 def _state_kib(obj: Any) -> float | None:
@@ -111,10 +128,10 @@ def run_sequence(setting: TrackerSetting, seq: Sequence) -> dict[str, Any]:
     """
     tracker = make_tracker(setting.name, dict(setting.overrides), (seq.height, seq.width))
     rows, times = [], np.zeros(len(seq.frames))
-    for i, dets in enumerate(seq.frames):
+    for i, (dets, image) in enumerate(zip(seq.frames, _images(seq))):
         prepared = tracker.prepare(dets)
         t0 = time.perf_counter()
-        out = tracker.update(prepared)
+        out = tracker.update(prepared, image)
         times[i] = time.perf_counter() - t0
         if len(out):
             rows.append(mot_rows(out, i + 1))

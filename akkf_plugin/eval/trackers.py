@@ -50,9 +50,13 @@ class TrackerAdapter:
 
         return to_boxes(dets, (self.height, self.width))
 
-    def update(self, prepared: Any) -> np.ndarray:
-        """Advance one frame with the output of :meth:`prepare`; returns (M, 8) float rows (see module docstring)."""
-        out = self.tracker.update(prepared, self._image)
+    def update(self, prepared: Any, image: np.ndarray | None = None) -> np.ndarray:
+        """Advance one frame with the output of :meth:`prepare`; returns (M, 8) float rows (see module docstring).
+
+        ``image``: the frame's (H, W, 3) uint8 BGR pixels where the sequence has them (labelled videos): Ultralytics
+        trackers then run their camera-motion compensation as in ``model.track()``; None: no image-based steps.
+        """
+        out = self.tracker.update(prepared, self._image if image is None or self.kind == "boxmot" else image)
         return np.asarray(out, dtype=float).reshape(-1, 8) if len(out) else np.zeros((0, 8))
 
 

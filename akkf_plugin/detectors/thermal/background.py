@@ -1,0 +1,80 @@
+"""A temporal background model registered to camera motion: what is static in the scene, as seen in this frame.
+
+Per pixel, a running mean ``B`` and variance ``V`` of the normalised frames (a single-Gaussian background), warped by
+each frame's camera shift before they are compared and updated, so static clutter stays registered while the camera
+pans; pixels the pan brings into view take the current frame's values. The learning rate is ``a = max(rate, 1/t)``
+(a plain running mean while the model fills); ``V`` is not learnt where the frame is foreground, so a target does not
+raise the variance under itself.
+
+The output is the motion z-score ``Z = (I - dilate(B)) / (sqrt(dilate(V)) + floor)``: a pixel must exceed the
+brightest background of its 3x3 neighbourhood (cancelling the +-1 px residuals of registration along sharp edges),
+in units of that neighbourhood's own temporal noise, so flickering clutter (tree lines under video compression) is
+muted while a target over sky keeps its full contrast. A target that stops (hovers) fades into ``B``: its contrast
+after ``t`` still frames is ``(1 - a)^t`` of the start (:meth:`RegisteredBackground.hold_frames`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+
+__all__ = ("RegisteredBackground",)
+
+
+class RegisteredBackground:
+    """Running mean and variance warped to the current view; ``update(gray, shift) -> Z`` (motion z-score)."""
+
+    def __init__(self, rate: float = 0.02, floor: float = 1.0, fg_z: float = 4.0) -> None:
+        if not 0 < rate < 1:
+            raise ValueError(f"background rate must be in (0, 1), got {rate}")
+        if floor <= 0:
+            raise ValueError(f"background noise floor must be > 0, got {floor}")
+        self.rate, self.floor, self.fg_z = rate, floor, fg_z
+        self._bg: np.ndarray | None = None
+        self._var: np.ndarray | None = None
+        self._n = 0
+        self._kernel = np.ones((3, 3), np.uint8)
+
+    def reset(self) -> None:
+        """Forget the background."""
+        self._bg, self._var, self._n = None, None, 0
+
+    @staticmethod
+    def hold_frames(rate: float, fraction: float) -> float:
+        """Still frames after which a hovering target keeps ``fraction`` of its contrast: ``log f / log(1 - a)``."""
+        return math.log(fraction) / math.log(1.0 - rate)
+
+    def _warp(self, shift: tuple[float, float], gray: np.ndarray) -> None:
+        """Move ``B`` and ``V`` by ``shift`` (dx, dy) px; the strips that come into view take the current frame."""
+        dx, dy = shift
+        if dx == 0.0 and dy == 0.0:
+            return
+        h, w = gray.shape
+        m = np.float32([[1, 0, dx], [0, 1, dy]])
+        self._bg = cv2.warpAffine(self._bg, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        self._var = cv2.warpAffine(self._var, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        cx, cy = min(math.ceil(abs(dx)), w), min(math.ceil(abs(dy)), h)
+        if cx:
+            cols = slice(0, cx) if dx > 0 else slice(w - cx, w)
+            self._bg[:, cols] = gray[:, cols]
+        if cy:
+            rows = slice(0, cy) if dy > 0 else slice(h - cy, h)
+            self._bg[rows] = gray[rows]
+
+    def update(self, gray: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """Register the model to this (H, W) float32 frame, return its motion z-score ``Z``, then learn the frame."""
+        if self._bg is None or self._bg.shape != gray.shape:
+            self._bg, self._n = gray.copy(), 1
+            self._var = np.full_like(gray, self.floor**2)
+            return np.zeros_like(gray)
+        self._warp(shift, gray)
+        z = (gray - cv2.dilate(self._bg, self._kernel)) / (np.sqrt(cv2.dilate(self._var, self._kernel)) + self.floor)
+        self._n += 1
+        a = max(self.rate, 1.0 / self._n)
+        dev2 = np.square(gray - self._bg)
+        background = z < self.fg_z
+        self._var[background] += a * (dev2[background] - self._var[background])
+        cv2.accumulateWeighted(gray, self._bg, a)
+        return z

@@ -1,0 +1,210 @@
+"""The thermal drone detector: spatial contrast, motion against a registered background, calibrated boxes.
+
+Per frame (OpenCV and NumPy, no weights):
+
+1. normalise the frame (uint8 or uint16, grey or BGR) with the stream's fixed affine map (:mod:`.normalize`);
+2. estimate the camera shift against the previous frame (:mod:`.motion`) and register the background to it; the
+   motion z-score (:mod:`.background`) is near 0 on static clutter, whatever its temperature;
+3. spatial contrast by a white top-hat ``S = I - open(I, K)`` whose opening runs on a 2x min-pooled frame, so the
+   kernel spans targets up to about 60 px at the cost of a small one;
+4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 32 px block and
+   its neighbours: a blob over flat sky scores high, the same blob inside tree-line texture low;
+   hysteresis components of ``snr`` (grow at ``k_grow``, a seed above ``k_seed``), with area and side limits;
+5. per component its peak ``snr`` and peak motion z-score ``z`` (:mod:`.background`), and a confidence
+   ``conf = sigmoid(c0 + c_s * log(snr) + c_m * clip(z, -m_cap, m_cap))``, a logistic regression fitted on the
+   train videos (``benchmarks/fit_thermal_detector.py``): isolated warm blobs that move score high, static clutter
+   low; a drone that hovers keeps its contrast score, and a track the tracker already has keeps going through its
+   second (low-score) association;
+6. the blob box calibrated to the labelled extent (:mod:`.calibration`).
+
+Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
+0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
+:meth:`ThermalDetector.reset` between unrelated sequences (``TrackedDetector`` does at each new video).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import cv2
+import numpy as np
+
+from ..base import empty_detections
+from .background import RegisteredBackground
+from .calibration import BoxCalibration
+from .motion import PhaseCorrelationMotion
+from .normalize import FrameNormalizer
+
+__all__ = ("ThermalDetector", "ThermalParams")
+
+
+@dataclass(frozen=True)
+class ThermalParams:
+    """Parameters of :class:`ThermalDetector` (pixels; contrasts in robust sigmas)."""
+
+    blur: float = 0.8  # Gaussian pre-smoothing sigma (0: none)
+    kernel: int = 31  # top-hat kernel side on the 2x min-pooled frame (covers ~2*kernel px at full resolution)
+    k_seed: float = 6.0  # a component needs a pixel of local spatial contrast above k_seed sigmas
+    k_grow: float = 3.0  # component pixels: local spatial contrast above k_grow sigmas
+    min_area: int = 4  # smallest component (px)
+    max_side: int = 64  # largest box side (px) before calibration
+    tile: int = 32  # block side (px, even) of the local noise estimate
+    noise_floor: float = 0.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
+    bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
+    motion_downscale: int = 2  # phase correlation on a frame this many times smaller
+    c0: float = -8.5475  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
+    c_s: float = 2.4408  # ... weight of log(snr)
+    c_m: float = 0.2712  # ... weight of clip(z, -m_cap, m_cap)
+    m_cap: float = 12.0  # motion z-scores beyond this add no confidence
+    a_w: float = 0.7365  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
+    b_w: float = 7.915
+    a_h: float = 0.3091  # h' = a_h * h + b_h
+    b_h: float = 8.9514
+    max_detections: int = 300  # keep at most this many, highest confidence first
+    stats_stride: int = 4  # robust statistics on every stride-th pixel per direction (speed)
+
+    def __post_init__(self) -> None:
+        if self.kernel < 3 or self.kernel % 2 == 0:
+            raise ValueError(f"kernel must be an odd integer >= 3, got {self.kernel}")
+        if not 0 < self.k_grow <= self.k_seed:
+            raise ValueError(f"need 0 < k_grow <= k_seed, got k_grow={self.k_grow}, k_seed={self.k_seed}")
+        if self.min_area < 1 or self.max_side < 1:
+            raise ValueError(f"need min_area >= 1 and max_side >= 1, got {self.min_area}, {self.max_side}")
+        if not 0 < self.bg_rate < 1:
+            raise ValueError(f"bg_rate must be in (0, 1), got {self.bg_rate}")
+        if self.blur < 0 or self.stats_stride < 1 or self.motion_downscale < 1 or self.m_cap <= 0:
+            raise ValueError("need blur >= 0, stats_stride >= 1, motion_downscale >= 1 and m_cap > 0")
+        BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h)  # validates the calibration
+
+
+def _robust(a: np.ndarray, stride: int) -> tuple[float, float]:
+    """``(mu, sigma)``: median and P84 - median of every stride-th pixel (noise sigma of the upper side)."""
+    mu, upper = np.percentile(a[::stride, ::stride], (50.0, 84.13))
+    return float(mu), max(float(upper - mu), 1e-3)
+
+
+@dataclass
+class ThermalDetector:
+    """Weight-free thermal drone detector with a motion-registered background; ``detector(frame) -> (N, 6)``.
+
+    Example:
+        >>> import numpy as np
+        >>> rng = np.random.default_rng(0)
+        >>> det = ThermalDetector()
+        >>> for t in range(12):  # a warm 8x6 blob moving right over noise
+        ...     f = rng.normal(60, 2, (96, 128)).astype(np.float32)
+        ...     f[40:46, 20 + 3 * t:28 + 3 * t] += 40
+        ...     out = det(f.clip(0, 255).astype(np.uint8))
+        >>> len(out), bool(out[0, 4] > 0.5)
+        (1, True)
+    """
+
+    params: ThermalParams = field(default_factory=ThermalParams)
+    names: dict[int, str] = field(default_factory=lambda: {0: "drone"})
+
+    def __post_init__(self) -> None:
+        p = self.params
+        self.normalizer = FrameNormalizer()
+        self.motion = PhaseCorrelationMotion(downscale=p.motion_downscale)
+        self.background = RegisteredBackground(rate=p.bg_rate)
+        self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h)
+        self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
+        self.last_shift = (0.0, 0.0)
+
+    @classmethod
+    def from_kwargs(cls, **kwargs) -> ThermalDetector:
+        """Build with :class:`ThermalParams` fields as keyword arguments (unknown keys are an error)."""
+        known = {f.name for f in fields(ThermalParams)}
+        unknown = sorted(set(kwargs) - known)
+        if unknown:
+            raise ValueError(f"unknown thermal detector parameter(s) {unknown}; known: {sorted(known)}")
+        return cls(ThermalParams(**kwargs))
+
+    def reset(self) -> None:
+        """Start a new stream: forget the background, the previous frame and the intensity map."""
+        self.normalizer.reset()
+        self.motion.reset()
+        self.background.reset()
+
+    def spatial_contrast(self, gray: np.ndarray) -> np.ndarray:
+        """White top-hat ``S = I - open(I)``, the opening on a 2x min-pooled frame upsampled back."""
+        h, w = gray.shape
+        small = cv2.erode(gray, np.ones((2, 2), np.uint8))[::2, ::2]
+        opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, self._kernel)
+        opened = cv2.resize(opened, (w, h), interpolation=cv2.INTER_LINEAR)
+        return gray - np.minimum(opened, gray)
+
+    def local_noise(self, spatial: np.ndarray) -> np.ndarray:
+        """(H, W) robust noise sigma of ``S`` around each pixel: per ``tile`` x ``tile`` block (every 2nd pixel),
+        ``1.4826 * MAD``, the largest over the 3x3 neighbouring blocks, so a blob inside texture (tree lines, roofs)
+        is judged against that texture and one over sky against the sky; MAD ignores up to half a block of target."""
+        p = self.params
+        h, w = spatial.shape
+        t = p.tile
+        th, tw = -(-h // t), -(-w // t)
+        pad = np.pad(spatial[::2, ::2], ((0, th * t // 2 - (h + 1) // 2), (0, tw * t // 2 - (w + 1) // 2)),
+                     mode="edge")
+        blocks = pad.reshape(th, t // 2, tw, t // 2).transpose(0, 2, 1, 3).reshape(th, tw, -1)
+        med = np.median(blocks, axis=2)
+        mad = np.median(np.abs(blocks - med[..., None]), axis=2)
+        sigma = cv2.dilate((1.4826 * mad + p.noise_floor).astype(np.float32), np.ones((3, 3), np.uint8))
+        return sigma
+
+    def candidates(self, frame: np.ndarray) -> dict[str, np.ndarray]:
+        """Components of one frame: ``xyxy`` (N, 4) blob boxes, ``snr`` (local spatial), ``z`` (motion), ``area``."""
+        p = self.params
+        gray = self.normalizer(frame)
+        if self.normalizer.size_changed:
+            self.motion.reset()
+            self.background.reset()
+        self.last_shift = self.motion(gray)
+        if p.blur > 0:
+            gray = cv2.GaussianBlur(gray, (0, 0), p.blur)
+        z = self.background.update(gray, self.last_shift)
+        spatial = self.spatial_contrast(gray)
+        sigma_t = self.local_noise(spatial)
+        sigma = cv2.resize(sigma_t, spatial.shape[::-1], interpolation=cv2.INTER_NEAREST)
+        snr_map = spatial / sigma
+        n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8), connectivity=8)
+        empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0)}
+        if n <= 1:
+            return empty
+        ys, xs = np.nonzero(labels)
+        lab = labels[ys, xs]
+        peak = np.zeros(n)
+        np.maximum.at(peak, lab, snr_map[ys, xs])
+        peak_z = np.full(n, -np.inf)
+        np.maximum.at(peak_z, lab, z[ys, xs])
+        x, y, w, h, area = (stats[:, i] for i in range(5))
+        ok = (area >= p.min_area) & (w <= p.max_side) & (h <= p.max_side) & (peak > p.k_seed)
+        ok[0] = False
+        idx = np.flatnonzero(ok)
+        if not len(idx):
+            return empty
+        xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
+        return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float)}
+
+    def confidence(self, snr: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """``sigmoid(c0 + c_s log(snr) + c_m clip(z, -m_cap, m_cap))`` per candidate (local contrast, motion)."""
+        p = self.params
+        logit = p.c0 + p.c_s * np.log(np.maximum(snr, 1e-6)) + p.c_m * np.clip(z, -p.m_cap, p.m_cap)
+        return 1.0 / (1.0 + np.exp(-logit))
+
+    def __call__(self, frame: np.ndarray, conf: float | None = None) -> np.ndarray:
+        """Detect in one frame -> (N, 6) float32 ``x1, y1, x2, y2, conf, cls``; ``conf``: drop lower scores."""
+        c = self.candidates(frame)
+        if not len(c["xyxy"]):
+            return empty_detections()
+        score = self.confidence(c["snr"], c["z"])
+        out = np.column_stack([self.calibration(c["xyxy"]), score, np.zeros(len(score))]).astype(np.float32)
+        if conf is not None:
+            out = out[out[:, 4] >= conf]
+        if len(out) > self.params.max_detections:
+            out = out[np.argsort(-out[:, 4], kind="stable")[: self.params.max_detections]]
+        return out
+
+
+def hover_hold_frames(params: ThermalParams, fraction: float = 0.5) -> float:
+    """Still frames after which a hovering target keeps ``fraction`` of its motion contrast (see background.py)."""
+    return math.log(fraction) / math.log(1.0 - params.bg_rate)

@@ -1,0 +1,86 @@
+"""Fit the thermal detector's confidence and box calibration on labelled thermal videos (the ``train`` split).
+
+For every frame of every video in DATA (``<seq>/<seq>.mp4`` or ``<seq>/img1/``, labels ``<seq>/gt/gt.txt``), the
+detector's candidates (:meth:`ThermalDetector.candidates`, raw blob boxes and their features) are matched to the
+labels of the class asked for: a candidate is a target when its centre lies in a label box. Then:
+
+- confidence: a logistic regression ``target ~ 1 + log(snr) + clip(z, -m_cap, m_cap)`` (L2 1e-3), whose coefficients
+  are ``c0, c_s, c_m`` of :class:`ThermalParams`;
+- box calibration: least squares ``label side = a * blob side + b`` per side (:func:`fit_box_calibration`) over the
+  matched pairs whose side ratio is in [0.5, 4] (a blob merged with clutter is not a size sample).
+
+    python benchmarks/fit_thermal_detector.py ../shared/data/svanstrom_ir/train [--stride 1] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+from akkf_plugin.detectors.thermal import ThermalDetector, fit_box_calibration
+from akkf_plugin.eval.video import find_labelled_videos, read_frames, read_gt
+
+
+def collect(data: Path, stride: int, classes: tuple[int, ...]) -> np.ndarray:
+    """Rows ``is_target, snr, z, blob_w, blob_h, label_w, label_h`` over every candidate of every frame."""
+    rows = []
+    for seq in find_labelled_videos(data)[::stride]:
+        gt = read_gt(seq, classes)
+        det = ThermalDetector()
+        for f, frame in enumerate(read_frames(seq), 1):
+            c = det.candidates(frame)
+            g = gt[gt[:, 0] == f]
+            if not len(g):
+                g = np.full((1, 9), -1e9)  # no label in this frame: every candidate is clutter
+            centre = (c["xyxy"][:, :2] + c["xyxy"][:, 2:]) / 2
+            inside = ((centre[:, None, 0] >= g[None, :, 2]) & (centre[:, None, 0] <= g[None, :, 2] + g[None, :, 4])
+                      & (centre[:, None, 1] >= g[None, :, 3]) & (centre[:, None, 1] <= g[None, :, 3] + g[None, :, 5]))
+            hit = inside.any(1)
+            j = inside.argmax(1)
+            wh = c["xyxy"][:, 2:] - c["xyxy"][:, :2]
+            lw, lh = np.where(hit, g[j, 4], 0), np.where(hit, g[j, 5], 0)
+            rows.append(np.column_stack([hit, c["snr"], c["z"], wh, lw, lh]))
+    return np.concatenate(rows)
+
+
+def fit_confidence(rows: np.ndarray, m_cap: float) -> tuple[float, float, float]:
+    """``(c0, c_s, c_m)`` of the logistic regression (maximum likelihood, L2 1e-3)."""
+    y = rows[:, 0]
+    x = np.column_stack([np.ones(len(rows)), np.log(np.maximum(rows[:, 1], 1e-6)), np.clip(rows[:, 2], -m_cap, m_cap)])
+
+    def nll(w: np.ndarray) -> float:
+        logit = x @ w
+        return float(np.sum(np.logaddexp(0, logit) - y * logit) + 1e-3 * w @ w)
+
+    w = minimize(nll, np.zeros(3), method="BFGS").x
+    return float(w[0]), float(w[1]), float(w[2])
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("data", type=Path, help="folder of labelled video sequences (use the train split)")
+    ap.add_argument("--stride", type=int, default=1, help="use every n-th sequence (default: 1)")
+    ap.add_argument("--classes", type=int, nargs="+", default=[1], help="label classes that are targets")
+    ap.add_argument("--json", type=Path, default=None)
+    args = ap.parse_args()
+    rows = collect(args.data, args.stride, tuple(args.classes))
+    pos = rows[rows[:, 0] == 1]
+    c0, c_s, c_m = fit_confidence(rows, ThermalDetector().params.m_cap)
+    ratio = pos[:, 5:7] / np.maximum(pos[:, 3:5], 1)
+    ok = ((ratio >= 0.5) & (ratio <= 4)).all(1)
+    cal = fit_box_calibration(pos[ok, 3:5], pos[ok, 5:7])
+    out = {"candidates": len(rows), "targets": len(pos), "size_pairs": int(ok.sum()),
+           "c0": round(c0, 4), "c_s": round(c_s, 4), "c_m": round(c_m, 4),
+           "a_w": round(cal.a_w, 4), "b_w": round(cal.b_w, 4), "a_h": round(cal.a_h, 4), "b_h": round(cal.b_h, 4),
+           "median_label_over_blob": [round(float(v), 3) for v in np.median(ratio[ok], 0)]}
+    print(json.dumps(out, indent=1))
+    if args.json:
+        args.json.write_text(json.dumps(out, indent=1))
+
+
+if __name__ == "__main__":
+    main()
