@@ -6,8 +6,9 @@ labels of the class asked for: a candidate is a target when its centre lies in a
 
 - confidence: a logistic regression ``target ~ 1 + log(snr) + clip(z, -m_cap, m_cap)`` (L2 1e-3), whose coefficients
   are ``c0, c_s, c_m`` of :class:`ThermalParams`;
-- box calibration: least squares ``label side = a * blob side + b`` per side (:func:`fit_box_calibration`) over the
-  matched pairs whose side ratio is in [0.5, 4] (a blob merged with clutter is not a size sample).
+- box calibration: least squares ``label side = a * blob side + b`` per side and the mean centre offset
+  (:func:`fit_box_calibration`) over the matched pairs whose side ratio is in [0.5, 4] (a blob merged with clutter is
+  not a size sample).
 
     python benchmarks/fit_thermal_detector.py ../shared/data/svanstrom_ir/train [--stride 1] [--json out.json]
 """
@@ -26,7 +27,7 @@ from akkf_plugin.eval.video import find_labelled_videos, read_frames, read_gt
 
 
 def collect(data: Path, stride: int, classes: tuple[int, ...]) -> np.ndarray:
-    """Rows ``is_target, snr, z, blob_w, blob_h, label_w, label_h`` over every candidate of every frame."""
+    """Rows ``is_target, snr, z, blob x1 y1 x2 y2, label x1 y1 x2 y2`` over every candidate of every frame."""
     rows = []
     for seq in find_labelled_videos(data)[::stride]:
         gt = read_gt(seq, classes)
@@ -41,9 +42,8 @@ def collect(data: Path, stride: int, classes: tuple[int, ...]) -> np.ndarray:
                       & (centre[:, None, 1] >= g[None, :, 3]) & (centre[:, None, 1] <= g[None, :, 3] + g[None, :, 5]))
             hit = inside.any(1)
             j = inside.argmax(1)
-            wh = c["xyxy"][:, 2:] - c["xyxy"][:, :2]
-            lw, lh = np.where(hit, g[j, 4], 0), np.where(hit, g[j, 5], 0)
-            rows.append(np.column_stack([hit, c["snr"], c["z"], wh, lw, lh]))
+            label = np.column_stack([g[j, 2], g[j, 3], g[j, 2] + g[j, 4], g[j, 3] + g[j, 5]]) * hit[:, None]
+            rows.append(np.column_stack([hit, c["snr"], c["z"], c["xyxy"], label]))
     return np.concatenate(rows)
 
 
@@ -70,12 +70,13 @@ def main() -> None:
     rows = collect(args.data, args.stride, tuple(args.classes))
     pos = rows[rows[:, 0] == 1]
     c0, c_s, c_m = fit_confidence(rows, ThermalDetector().params.m_cap)
-    ratio = pos[:, 5:7] / np.maximum(pos[:, 3:5], 1)
+    ratio = (pos[:, 9:11] - pos[:, 7:9]) / np.maximum(pos[:, 5:7] - pos[:, 3:5], 1)
     ok = ((ratio >= 0.5) & (ratio <= 4)).all(1)
-    cal = fit_box_calibration(pos[ok, 3:5], pos[ok, 5:7])
+    cal = fit_box_calibration(pos[ok, 3:7], pos[ok, 7:11])
     out = {"candidates": len(rows), "targets": len(pos), "size_pairs": int(ok.sum()),
            "c0": round(c0, 4), "c_s": round(c_s, 4), "c_m": round(c_m, 4),
            "a_w": round(cal.a_w, 4), "b_w": round(cal.b_w, 4), "a_h": round(cal.a_h, 4), "b_h": round(cal.b_h, 4),
+           "d_x": round(cal.d_x, 4), "d_y": round(cal.d_y, 4),
            "median_label_over_blob": [round(float(v), 3) for v in np.median(ratio[ok], 0)]}
     print(json.dumps(out, indent=1))
     if args.json:

@@ -61,6 +61,8 @@ class ThermalParams:
     b_w: float = 7.915
     a_h: float = 0.3091  # h' = a_h * h + b_h
     b_h: float = 8.9514
+    d_x: float = 1.3105  # centre offset of the calibrated box (px)
+    d_y: float = 0.8744
     max_detections: int = 300  # keep at most this many, highest confidence first
     stats_stride: int = 4  # robust statistics on every stride-th pixel per direction (speed)
 
@@ -75,7 +77,7 @@ class ThermalParams:
             raise ValueError(f"bg_rate must be in (0, 1), got {self.bg_rate}")
         if self.blur < 0 or self.stats_stride < 1 or self.motion_downscale < 1 or self.m_cap <= 0:
             raise ValueError("need blur >= 0, stats_stride >= 1, motion_downscale >= 1 and m_cap > 0")
-        BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h)  # validates the calibration
+        BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h, self.d_x, self.d_y)  # validates the calibration
 
 
 def _robust(a: np.ndarray, stride: int) -> tuple[float, float]:
@@ -108,7 +110,7 @@ class ThermalDetector:
         self.normalizer = FrameNormalizer()
         self.motion = PhaseCorrelationMotion(downscale=p.motion_downscale)
         self.background = RegisteredBackground(rate=p.bg_rate)
-        self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h)
+        self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h, p.d_x, p.d_y)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
         self.last_shift = (0.0, 0.0)
 
