@@ -49,20 +49,20 @@ class ThermalParams:
     k_grow: float = 3.0  # component pixels: local spatial contrast above k_grow sigmas
     min_area: int = 4  # smallest component (px)
     max_side: int = 64  # largest box side (px) before calibration
-    tile: int = 32  # block side (px, even) of the local noise estimate
+    tile: int = 64  # block side (px, even) of the local noise estimate
     noise_floor: float = 0.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
     bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
-    motion_downscale: int = 2  # phase correlation on a frame this many times smaller
-    c0: float = -8.5475  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
-    c_s: float = 2.4408  # ... weight of log(snr)
-    c_m: float = 0.2712  # ... weight of clip(z, -m_cap, m_cap)
+    motion_downscale: int = 1  # phase correlation on a frame this many times smaller
+    c0: float = -9.131  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
+    c_s: float = 3.7584  # ... weight of log(snr)
+    c_m: float = 0.0937  # ... weight of clip(z, -m_cap, m_cap)
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
-    a_w: float = 0.7365  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
-    b_w: float = 7.915
-    a_h: float = 0.3091  # h' = a_h * h + b_h
-    b_h: float = 8.9514
-    d_x: float = 1.3105  # centre offset of the calibrated box (px)
-    d_y: float = 0.8744
+    a_w: float = 0.7497  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
+    b_w: float = 8.7904
+    a_h: float = 0.3212  # h' = a_h * h + b_h
+    b_h: float = 9.3685
+    d_x: float = 1.2462  # centre offset of the calibrated box (px)
+    d_y: float = 0.9612
     max_detections: int = 300  # keep at most this many, highest confidence first
     stats_stride: int = 4  # robust statistics on every stride-th pixel per direction (speed)
 

@@ -1,0 +1,183 @@
+"""The thermal detector on synthetic clips with known answers, and its parts (normalise, motion, calibration)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from akkf_plugin.detectors import ThermalDetector, load_detector, model_kind
+from akkf_plugin.detectors.thermal import (
+    BoxCalibration,
+    FrameNormalizer,
+    PhaseCorrelationMotion,
+    RegisteredBackground,
+    fit_box_calibration,
+)
+
+H, W = 256, 320
+
+
+def scene(rng, pan=0.0, t=0):
+    """A wide static world: sky gradient, a textured warm tree line (static clutter), noise; the view pans by ``pan``
+    px per frame to the right (the world moves left in the image)."""
+    world_w = W + 200
+    y = np.arange(H)[:, None]
+    world = np.broadcast_to(60 + 0.1 * y, (H, world_w)).astype(np.float32).copy()
+    tex = cv2_blur(np.random.default_rng(7).normal(0, 60, (60, world_w)).astype(np.float32), 1.0)
+    world[190:250] += 60 + tex  # tree line: warm, textured
+    x0 = int(round(pan * t))
+    view = world[:, x0:x0 + W] + rng.normal(0, 1.5, (H, W)).astype(np.float32)
+    return view
+
+
+def add_target(frame, cx, cy, w, h, heat=60.0):
+    x1, y1 = int(cx - w / 2), int(cy - h / 2)
+    frame[y1:y1 + h, x1:x1 + w] += heat
+    return frame
+
+
+def centres(det):
+    return (det[:, :2] + det[:, 2:4]) / 2
+
+
+def near(det, cx, cy, tol):
+    return len(det) and np.min(np.hypot(*(centres(det) - [cx, cy]).T)) <= tol
+
+
+def test_model_names():
+    assert model_kind(None) == "hotspot" and model_kind("hotspot") == "hotspot" and model_kind("tophat") == "tophat"
+    assert isinstance(load_detector("hotspot"), ThermalDetector)
+    with pytest.raises(ValueError, match="unknown thermal detector parameter"):
+        load_detector("hotspot", kernal=3)
+
+
+def test_panning_clip_target_found_clutter_not():
+    rng = np.random.default_rng(0)
+    det = ThermalDetector()
+    shifts = []
+    for t in range(60):  # camera pans 1.5 px/frame; target flies left to right across the sky
+        f = scene(rng, pan=1.5, t=t)
+        cx, cy = 40 + 3 * t, 80 + 0.5 * t
+        out = det(add_target(f, cx, cy, 8, 6).clip(0, 255).astype(np.uint8), conf=0.25)
+        shifts.append(det.last_shift[0])
+        if t >= 10:  # after warm-up
+            assert near(out, cx, cy, 4), t
+            in_trees = out[centres(out)[:, 1] > 185] if len(out) else out
+            assert len(in_trees) == 0, (t, in_trees)
+    assert np.mean(shifts[1:]) == pytest.approx(-1.5, abs=0.3)  # the world moves left in the image
+
+
+def test_hovering_target_stays_detected():
+    """A target that stops keeps its track-continuing score; docs/detectors.md gives the hold time."""
+    rng = np.random.default_rng(1)
+    det = ThermalDetector()
+    scores = []
+    for t in range(200):
+        cx = 60 + 2 * min(t, 40)  # moves for 40 frames, then hovers for 160 (5.3 s at 30 fps)
+        out = det(add_target(scene(rng), cx, 90, 8, 6).clip(0, 255).astype(np.uint8), conf=0.1)
+        assert near(out, cx, 90, 4), t
+        scores.append(out[np.argmin(np.hypot(*(centres(out) - [cx, 90]).T)), 4])
+    assert min(scores[40:]) >= 0.25  # still above track_high_thresh of akkf.yaml while hovering
+    assert scores[39] > scores[-1]  # motion raised the score; hovering lowers it
+
+
+@pytest.mark.parametrize("size", [(26, 20), (44, 30), (60, 40)])
+def test_large_target_detected(size):
+    rng = np.random.default_rng(2)
+    det = ThermalDetector()
+    for t in range(20):
+        cx = 80 + 4 * t
+        out = det(add_target(scene(rng), cx, 100, *size).clip(0, 255).astype(np.uint8), conf=0.25)
+    assert near(out, cx, 100, 4)
+    i = np.argmin(np.hypot(*(centres(out) - [cx, 100]).T))
+    assert out[i, 2] - out[i, 0] >= 0.7 * size[0]
+
+
+def test_uint16_equals_uint8_rescaled():
+    rng = np.random.default_rng(3)
+    d8, d16 = ThermalDetector(), ThermalDetector()
+    for t in range(15):
+        f8 = add_target(scene(rng), 50 + 3 * t, 70, 7, 5).clip(0, 255).astype(np.uint8)
+        f16 = (f8.astype(np.uint16) * 257 + 3000).astype(np.uint16)  # a radiometric-like range
+        a, b = d8(f8), d16(f16)
+        np.testing.assert_allclose(a, b, atol=1e-3)
+    assert len(a)
+
+
+def test_bgr_and_grey_same():
+    rng = np.random.default_rng(4)
+    dg, dc = ThermalDetector(), ThermalDetector()
+    for t in range(12):
+        f = add_target(scene(rng), 50 + 3 * t, 70, 7, 5).clip(0, 255).astype(np.uint8)
+        np.testing.assert_allclose(dg(f), dc(np.repeat(f[..., None], 3, 2)), atol=1e-4)
+
+
+def test_frame_size_change_resets_with_warning():
+    det = ThermalDetector()
+    det(np.full((64, 80), 50, np.uint8))
+    det(np.full((64, 80), 50, np.uint8))
+    with pytest.warns(UserWarning, match="frame size changed"):
+        out = det(np.full((96, 128), 50, np.uint8))
+    assert out.shape == (0, 6)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        det(np.full((96, 128), 50, np.uint8))  # same size again: no warning
+
+
+def test_bad_frames_are_named():
+    det = ThermalDetector()
+    with pytest.raises(ValueError, match="shape"):
+        det(np.zeros((4, 5, 2), np.uint8))
+    with pytest.raises(ValueError, match="uint8, uint16 or float"):
+        det(np.zeros((4, 5), np.int64))
+    with pytest.raises(ValueError, match="NaN"):
+        det(np.full((4, 5), np.nan, np.float32))
+
+
+def test_box_calibration_hand_computed():
+    cal = BoxCalibration(a_w=1.5, b_w=2.0, a_h=1.2, b_h=1.0, d_x=1.0, d_y=-0.5)
+    # blob (10, 20)-(18, 26): centre (14, 23), size 8 x 6 -> size 14 x 8.2, centre (15, 22.5)
+    np.testing.assert_allclose(cal(np.array([[10, 20, 18, 26]])), [[8.0, 18.4, 22.0, 26.6]], atol=1e-5)
+    np.testing.assert_allclose(BoxCalibration()(np.array([[1, 2, 5, 9]])), [[1, 2, 5, 9]])
+    with pytest.raises(ValueError):
+        BoxCalibration(a_w=0)
+
+
+def test_fit_box_calibration_recovers_model():
+    rng = np.random.default_rng(5)
+    blob = np.column_stack([rng.uniform(0, 100, 50), rng.uniform(0, 100, 50)])
+    blob = np.column_stack([blob, blob + rng.uniform(4, 30, (50, 2))])
+    truth = BoxCalibration(1.3, 4.0, 0.8, 3.0, 1.0, 0.5)
+    fit = fit_box_calibration(blob, truth(blob))
+    assert (fit.a_w, fit.b_w, fit.a_h, fit.b_h, fit.d_x, fit.d_y) == pytest.approx((1.3, 4.0, 0.8, 3.0, 1.0, 0.5),
+                                                                                    abs=1e-4)
+    with pytest.raises(ValueError):
+        fit_box_calibration(blob[:1], blob[:1])
+
+
+def test_normalizer_is_affine_invariant():
+    rng = np.random.default_rng(6)
+    g = rng.uniform(0, 255, (40, 50)).astype(np.float32)
+    a, b = FrameNormalizer(), FrameNormalizer()
+    np.testing.assert_allclose(a(g), b(g * 200 + 7000), atol=1e-3)
+
+
+def test_phase_correlation_shift():
+    rng = np.random.default_rng(8)
+    world = cv2_blur(rng.normal(0, 20, (300, 400)).astype(np.float32))
+    m = PhaseCorrelationMotion()
+    m(world[20:276, 20:340])
+    dx, dy = m(world[23:279, 15:335])  # view moved 5 px left and 3 px down: the scene moves +5, -3 in the image
+    assert (dx, dy) == pytest.approx((5, -3), abs=0.5)
+
+
+def cv2_blur(a, sigma=2.0):
+    import cv2
+
+    return cv2.GaussianBlur(a, (0, 0), sigma)
+
+
+def test_background_hold_time():
+    assert RegisteredBackground.hold_frames(0.02, 0.5) == pytest.approx(34.3, abs=0.1)
+    with pytest.raises(ValueError, match="rate"):
+        RegisteredBackground(rate=1.5)
