@@ -67,16 +67,21 @@ def run(args: argparse.Namespace) -> int:
             labels[seq] = read_first_frame_labels(labels_dir / f"{seq}.txt")
         except ValueError as e:
             raise CommandError(str(e)) from None
+    # BSB frames are 640x512 swarms of ~10 px targets: without --model, the single-frame top-hat detector (the thermal
+    # hotspot detector is fitted on single-drone 320x256 footage, and BSB sequences can be short)
+    model = "tophat" if args.model is None else args.model
     try:
-        kind = model_kind(args.model)
+        kind = model_kind(model)
     except ValueError as e:
         raise CommandError(str(e)) from None
-    kw = {"device": args.device} if args.device is not None and kind != "hotspot" else {}
-    detector = load_detector(args.model, imgsz=_imgsz(args.imgsz), **kw)
+    kw = {"device": args.device} if args.device is not None and kind not in ("hotspot", "tophat") else {}
+    detector = load_detector(model, imgsz=_imgsz(args.imgsz), **kw)
     tracker = build_tracker(tracker_path)
     rows = {}
     bar = TQDM(seqs.items(), total=len(seqs), desc="akkf bsb", unit="seq", disable=args.no_progress, file=sys.stderr)
     for seq, path in bar:
+        if callable(getattr(detector, "reset", None)):
+            detector.reset()  # a stateful detector (background model) starts again on every sequence
         frames = (frame for _, frame, _ in iter_source(str(path)))
         rows[seq] = track_sequence(detector, tracker, frames, labels[seq], conf=args.conf)
     for seq, r in rows.items():

@@ -3,7 +3,9 @@
 Generates the seeded clip of :func:`akkf_plugin.synthetic.make_swarm_clip` (small warm targets crossing, an
 occlusion, clutter, noise, camera jitter), detects with the weight-free hot-spot detector once, runs each tracker
 config on those same detections and prints HOTA / MOTA / IDF1 (TrackEval, :func:`akkf_plugin.eval.metrics.score`)
-for the AKKF pipeline next to stock BoT-SORT.
+for the AKKF pipeline next to stock BoT-SORT. Then the same on one real labelled thermal clip shipped in the package
+(``akkf_plugin/data/svanstrom_ir/``, CC0, provenance next to it): the thermal ``hotspot`` detector on its frames, each
+tracker on those detections with the frames for camera-motion compensation, scored against the human labels.
 """
 
 from __future__ import annotations
@@ -16,7 +18,9 @@ import numpy as np
 
 from . import CommandError
 
-__all__ = ("add_parser", "run", "run_demo")
+__all__ = ("REAL_CLIPS", "add_parser", "run", "run_demo", "run_real_demo")
+
+REAL_CLIPS = Path(__file__).resolve().parents[1] / "data" / "svanstrom_ir"
 
 COLUMNS = ("HOTA", "HOTA0", "MOTA", "IDF1", "IDSW", "FP", "FN")
 
@@ -32,6 +36,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--frames", type=int, default=90, help="clip length (default: %(default)s)")
     p.add_argument("--targets", type=int, default=6, help="number of targets (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="clip seed (default: %(default)s)")
+    p.add_argument("--no-real", action="store_true", help="skip the real thermal clip")
     p.add_argument("--save", type=Path, default=None,
                    help="also write the clip (clip.mp4, gt.txt) and each tracker's MOT file and video here")
     p.set_defaults(func=run)
@@ -69,6 +74,18 @@ def run_demo(trackers: list[str], n_frames: int = 90, n_targets: int = 6, seed: 
         clip.write_video(save / "clip.mp4")
         clip.write_gt(save / "gt.txt")
     return metrics
+
+
+def run_real_demo(trackers: list[str], clips: Path = REAL_CLIPS) -> dict[str, dict]:
+    """The shipped real clip(s): hot-spot detector once, every tracker on its detections; ``{tracker: metrics}``."""
+    import tempfile
+
+    from ..eval.evaluate import TrackerSetting, evaluate
+    from ..eval.video import prepare_detections
+
+    with tempfile.TemporaryDirectory(prefix="akkf_demo_") as tmp:
+        det_dir = prepare_detections(clips, Path(tmp), "hotspot", workers=1, progress=False)
+        return evaluate(det_dir, [TrackerSetting.of(t) for t in trackers], workers=1, progress=False)
 
 
 def _save(folder: Path, name: str, clip, res: np.ndarray) -> None:
@@ -109,5 +126,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"synthetic thermal swarm: {args.frames} frames 640x512, {args.targets} targets, seed {args.seed}; "
           "detector: hot-spot (no weights)")
     print(format_table(metrics))
+    if not args.no_real:
+        clips = sorted(p.name for p in REAL_CLIPS.iterdir() if p.is_dir())
+        print(f"\nreal thermal video {', '.join(clips)} (Svanstrom et al., CC0): 320x256, 30 fps, human-labelled "
+              "drone; detector: hotspot (no weights)")
+        print(format_table(run_real_demo(args.trackers)))
     print(f"({time.perf_counter() - t0:.1f} s)" + (f"; files in {args.save}" if args.save else ""))
     return 0

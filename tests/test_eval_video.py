@@ -1,0 +1,94 @@
+"""``akkf eval`` on labelled videos: detector + tracker end to end, ``--results`` scoring, class filter."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from akkf_plugin.eval.video import find_labelled_videos, read_gt
+
+SHARED_VAL = Path(__file__).resolve().parents[2] / "shared" / "data" / "svanstrom_ir" / "val"
+ENV = {**os.environ, "YOLO_OFFLINE": "1"}
+
+
+def make_labelled_video(root: Path, name: str = "clip01", n: int = 40) -> Path:
+    """A 160x128 grey video: one warm 8x6 target moving right over a noisy sky, a static warm post; labels class 1
+    for the target and class 2 for a 'bird' row that the default class filter drops."""
+    seq = root / name
+    (seq / "gt").mkdir(parents=True)
+    rng = np.random.default_rng(0)
+    writer = cv2.VideoWriter(str(seq / f"{name}.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 30, (160, 128))
+    rows = []
+    for t in range(n):
+        f = rng.normal(60, 1.5, (128, 160)).astype(np.float32)
+        f[100:128, 70:74] += 80  # static warm post (clutter)
+        x, y = 20 + 2 * t, 40
+        f[y:y + 6, x:x + 8] += 70
+        writer.write(cv2.cvtColor(f.clip(0, 255).astype(np.uint8), cv2.COLOR_GRAY2BGR))
+        rows.append(f"{t + 1},1,{x - 2},{y - 2},12,10,1,1,1")
+        rows.append(f"{t + 1},2,130,10,5,5,1,2,1")
+    writer.release()
+    (seq / "gt" / "gt.txt").write_text("\n".join(rows) + "\n")
+    (seq / "seqinfo.ini").write_text(f"[Sequence]\nname={name}\nframeRate=30\nseqLength={n}\nimWidth=160\n"
+                                     "imHeight=128\n")
+    return seq
+
+
+def test_read_gt_class_filter(tmp_path):
+    seq = make_labelled_video(tmp_path)
+    assert set(read_gt(seq)[:, 7]) == {1}
+    assert set(read_gt(seq, None)[:, 7]) == {1, 2}
+    assert find_labelled_videos(tmp_path) == [seq]
+
+
+def test_eval_labelled_video_and_results_dir(tmp_path):
+    make_labelled_video(tmp_path / "data")
+    r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(tmp_path / "data"), "--trackers",
+                        "akkf.yaml", "--workers", "1", "--no-progress", "--per-sequence", "--out",
+                        str(tmp_path / "ev")], capture_output=True, text=True, timeout=300, env=ENV)
+    assert r.returncode == 0, r.stderr
+    assert "| akkf.yaml | clip01 |" in r.stdout  # the per-sequence table
+    res = json.loads((tmp_path / "ev" / "results.json").read_text())["akkf.yaml"]
+    assert res["HOTA"] > 0.3 and res["FP"] <= 5  # the target is tracked, the static post is not
+    assert (tmp_path / "ev" / "detections" / "clip01" / "det" / "det.txt").stat().st_size > 0
+
+    # the same pipeline through akkf track, then scored with --results
+    video = tmp_path / "data" / "clip01" / "clip01.mp4"
+    r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "track", "--source", str(video), "--out",
+                        str(tmp_path / "tr"), "--no-video", "--no-progress"], capture_output=True, text=True,
+                       timeout=300, env=ENV)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(tmp_path / "data"), "--results",
+                        str(tmp_path / "tr"), "--out", str(tmp_path / "ev2")], capture_output=True, text=True,
+                       timeout=300, env=ENV)
+    assert r.returncode == 0, r.stderr
+    scored = json.loads((tmp_path / "ev2" / "results.json").read_text())
+    (label, tracked), = scored.items()
+    assert tracked["HOTA"] == pytest.approx(res["HOTA"], abs=0.02)
+
+
+def test_eval_results_dir_unknown_sequence_is_named(tmp_path):
+    make_labelled_video(tmp_path / "data")
+    (tmp_path / "res").mkdir()
+    (tmp_path / "res" / "nosuch.txt").write_text("1,1,0,0,5,5,1,-1,-1,-1\n")
+    r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(tmp_path / "data"), "--results",
+                        str(tmp_path / "res")], capture_output=True, text=True, timeout=120, env=ENV)
+    assert r.returncode == 2 and "nosuch.txt" in r.stderr
+
+
+@pytest.mark.skipif(not SHARED_VAL.is_dir(), reason=f"real thermal videos not found at {SHARED_VAL}")
+def test_eval_on_real_val_video(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "IR_DRONE_004").symlink_to(SHARED_VAL / "IR_DRONE_004", target_is_directory=True)  # read in place
+    r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(data), "--trackers", "akkf.yaml",
+                        "--workers", "1", "--no-progress", "--out", str(tmp_path / "ev")], capture_output=True,
+                       text=True, timeout=300, env=ENV)
+    assert r.returncode == 0, r.stderr
+    res = json.loads((tmp_path / "ev" / "results.json").read_text())["akkf.yaml"]
+    assert res["HOTA"] > 0.4 and res["MOTA"] > 0.5
