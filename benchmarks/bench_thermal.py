@@ -26,7 +26,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=300)
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args()
-    frames = [f for _, f in zip(range(args.frames), read_frames(find_labelled_videos(REAL_CLIPS)[0]))]
+    frames = [f for _, f in zip(range(args.frames), read_frames(find_labelled_videos(REAL_CLIPS)[0]), strict=False)]
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, OpenCV threads "
           f"{cv2.getNumThreads()}")
     for scale in (1, 2):

@@ -49,7 +49,8 @@ def main() -> None:
                            workers=args.workers)
             rows.extend(res.items())
     n_frames = _frames(args.data)
-    lines = [f"Real thermal drone videos: {args.data.name} split of svanstrom_ir, {len(list(_seqs(args.data)))} videos, "
+    n_videos = len(_seqs(args.data))
+    lines = [f"Real thermal drone videos: {args.data.name} split of svanstrom_ir, {n_videos} videos, "
              f"{n_frames} frames, 320x256; drone labels only. Machine: {platform.processor() or platform.machine()}, "
              f"{os.cpu_count()} cores; {time.perf_counter() - t0:.0f} s. `python benchmarks/real_results_table.py`.",
              "", "| pipeline | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN | FP/frame |",

@@ -112,8 +112,9 @@ def test_track_image_folder_and_glob(image_folder, clip, tmp_path):
 
 
 def test_tracked_boxes_follow_the_targets(video, clip, tmp_path):
-    """In process (faster): MOT boxes of the default pipeline sit on the ground-truth targets."""
-    assert main(["track", "--source", str(video), "--out", str(tmp_path), "--no-progress", "--no-video", "--model", "tophat"]) == 0
+    """In process (faster): MOT boxes of the tophat pipeline (built for these synthetic clips) sit on the targets."""
+    assert main(["track", "--source", str(video), "--out", str(tmp_path), "--no-progress", "--no-video",
+                 "--model", "tophat"]) == 0
     rows = read_mot(tmp_path / "swarm.txt")
     g = clip.gt_in_frame(10)
     r = rows[rows[:, 0] == 10]

@@ -32,10 +32,6 @@ def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
                    help="ground-truth classes scored, column 8 of gt.txt (default: 1 = drone); 0 = all")
 
 
-def _has_detections(data_dir: Path) -> bool:
-    return any((p / "det" / "det.txt").is_file() for p in data_dir.iterdir())
-
-
 def require_sequences(data_dir: Path) -> None:
     """Raise ``CommandError`` unless ``data_dir`` holds sequences with detections or labelled videos."""
     from ..eval.evaluate import find_sequences
@@ -55,11 +51,17 @@ def require_sequences(data_dir: Path) -> None:
 
 def sequences_dir(args: argparse.Namespace) -> Path:
     """The folder of det.txt sequences the trackers run on: DATA_DIR itself, or detections made from its videos."""
+    from ..eval.evaluate import find_sequences
     from ..eval.video import prepare_detections
 
     require_sequences(args.data_dir)
-    if args.detector is None and _has_detections(args.data_dir):
-        return args.data_dir
+    if args.detector is None:
+        try:
+            find_sequences(args.data_dir)
+        except FileNotFoundError:
+            pass  # labelled videos without detections: detect first
+        else:
+            return args.data_dir
     classes = None if args.classes == [0] else args.classes
     out = args.out / "detections"
     try:

@@ -43,8 +43,9 @@ RFDETR_SUFFIXES = (".pth", ".ckpt")
 def model_kind(model: str | None) -> str:
     """``'hotspot'``, ``'tophat'``, ``'yolo'`` or ``'rfdetr'`` for a model name or path.
 
-    None / ``hotspot`` -> the thermal detector; ``tophat`` -> the single-frame top-hat detector; ``rfdetr-nano|small|medium|large`` or a ``.pth``/``.ckpt`` checkpoint
-    -> RF-DETR; ``.pt``/``.yaml`` (``yolo26n.pt``, ``yolo26n.yaml``) -> Ultralytics.
+    None / ``hotspot`` -> the thermal detector; ``tophat`` -> the single-frame top-hat detector;
+    ``rfdetr-nano|small|medium|large`` or a ``.pth``/``.ckpt`` checkpoint -> RF-DETR; ``.pt``/``.yaml``
+    (``yolo26n.pt``, ``yolo26n.yaml``) -> Ultralytics.
 
     Raises:
         ValueError: Any other name, with the accepted forms.

@@ -6,11 +6,12 @@ float32 array ``x1, y1, x2, y2, conf, cls`` in pixels of that frame (class indic
 
 from __future__ import annotations
 
-from typing import Protocol, runtime_checkable
+from dataclasses import fields
+from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
-__all__ = ("Detector", "as_bgr", "display_bgr", "empty_detections")
+__all__ = ("Detector", "as_bgr", "display_bgr", "empty_detections", "params_from_kwargs")
 
 
 @runtime_checkable
@@ -29,6 +30,18 @@ class Detector(Protocol):
         ``conf`` is the score threshold (keep scores ``>= conf``); None: the detector's own default.
         """
         ...
+
+
+P = TypeVar("P")
+
+
+def params_from_kwargs(params_cls: type[P], what: str, kwargs: dict[str, Any]) -> P:
+    """A detector's frozen parameter dataclass from keyword arguments; unknown keys are an error naming them."""
+    known = {f.name for f in fields(params_cls)}
+    unknown = sorted(set(kwargs) - known)
+    if unknown:
+        raise ValueError(f"unknown {what} parameter(s) {unknown}; known: {sorted(known)}")
+    return params_cls(**kwargs)
 
 
 def empty_detections() -> np.ndarray:

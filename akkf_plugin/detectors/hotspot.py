@@ -20,12 +20,12 @@ class 0 (``"target"``), boxes in pixel-edge coordinates (a component over column
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
-from .base import empty_detections
+from .base import empty_detections, params_from_kwargs
 
 __all__ = ("HotSpotDetector", "HotSpotParams")
 
@@ -82,11 +82,7 @@ class HotSpotDetector:
     @classmethod
     def from_kwargs(cls, **kwargs) -> HotSpotDetector:
         """Build with :class:`HotSpotParams` fields as keyword arguments (unknown keys are an error)."""
-        known = {f.name for f in fields(HotSpotParams)}
-        unknown = sorted(set(kwargs) - known)
-        if unknown:
-            raise ValueError(f"unknown hot-spot parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(HotSpotParams(**kwargs))
+        return cls(params_from_kwargs(HotSpotParams, "hot-spot", kwargs))
 
     def __call__(self, frame: np.ndarray, conf: float | None = None) -> np.ndarray:
         """Detect hot spots in one frame ((H, W, 3) BGR or (H, W) grey, uint8) -> (N, 6) float32.

@@ -3,9 +3,10 @@
 ``DATA_DIR`` holds one folder per sequence (``<seq>/seqinfo.ini``, ``<seq>/gt/gt.txt``, ``<seq>/det/det.txt``, as
 written by :mod:`akkf_plugin.eval.scenes`, or by :func:`akkf_plugin.eval.video.prepare_detections` from labelled
 videos, whose ``seqinfo.ini`` key ``source`` names the frames: Ultralytics trackers then get each frame's pixels
-for their camera-motion compensation, as in ``akkf track``). Every tracker sees the same detections. Each (tracker, sequence) pair is
-one job; jobs run in ``workers`` spawned processes (``concurrent.futures``), each job builds a fresh tracker and is
-deterministic, and results are collected in job order, so a parallel run equals a serial one. As with any
+for their camera-motion compensation, as in ``akkf track``). Every tracker sees the same detections. Each
+(tracker, sequence) pair is one job; jobs run in ``workers`` spawned processes (``concurrent.futures``), each job
+builds a fresh tracker and is deterministic, and results are collected in job order, so a parallel run equals a
+serial one. As with any
 ``spawn`` pool, a script calling :func:`evaluate` with ``workers > 1`` needs an ``if __name__ == "__main__":`` guard.
 """
 
@@ -14,7 +15,7 @@ from __future__ import annotations
 import configparser
 import pickle
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -27,7 +28,7 @@ from ..runner import mot_rows
 from .metrics import score
 from .trackers import make_tracker
 
-__all__ = ("Sequence", "TrackerSetting", "evaluate", "find_sequences", "load_sequence", "run_sequence")
+__all__ = ("Sequence", "TrackerSetting", "evaluate", "find_sequences", "load_sequence", "run_jobs", "run_sequence")
 
 
 @dataclass(frozen=True)
@@ -128,7 +129,7 @@ def run_sequence(setting: TrackerSetting, seq: Sequence) -> dict[str, Any]:
     """
     tracker = make_tracker(setting.name, dict(setting.overrides), (seq.height, seq.width))
     rows, times = [], np.zeros(len(seq.frames))
-    for i, (dets, image) in enumerate(zip(seq.frames, _images(seq))):
+    for i, (dets, image) in enumerate(zip(seq.frames, _images(seq), strict=False)):  # _images never ends
         prepared = tracker.prepare(dets)
         t0 = time.perf_counter()
         out = tracker.update(prepared, image)
@@ -144,19 +145,19 @@ def _job(setting: TrackerSetting, seq_dir: str) -> dict[str, Any]:
     return run_sequence(setting, load_sequence(seq_dir))
 
 
-def _run_jobs(jobs: list[tuple[TrackerSetting, str]], workers: int, progress: bool) -> list[dict[str, Any]]:
-    """Run all jobs, serially (``workers <= 1``) or in spawned processes; results in job order."""
+def run_jobs(fn: Callable[..., Any], jobs: list[tuple], workers: int, progress: bool, desc: str) -> list[Any]:
+    """``fn(*job)`` for every job, serially (``workers <= 1``) or in spawned processes; results in job order."""
     from tqdm.auto import tqdm
 
-    bar = tqdm(total=len(jobs), desc="tracking", unit="seq", disable=not progress)
+    bar = tqdm(total=len(jobs), desc=desc, unit="seq", disable=not progress)
     if workers <= 1:
         out = []
         for job in jobs:
-            out.append(_job(*job))
+            out.append(fn(*job))
             bar.update()
     else:
         with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_job, *job) for job in jobs]
+            futures = [pool.submit(fn, *job) for job in jobs]
             for f in futures:
                 f.add_done_callback(lambda _: bar.update())
             out = [f.result() for f in futures]
@@ -181,7 +182,7 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
     seq_dirs = find_sequences(data_dir)
     gt = {p.name: load_sequence(p).gt for p in seq_dirs}
     jobs = [(s, str(p)) for s in settings for p in seq_dirs]
-    outs = iter(_run_jobs(jobs, workers, progress))
+    outs = iter(run_jobs(_job, jobs, workers, progress, "tracking"))
     results = {}
     for s in settings:
         runs = {p.name: next(outs) for p in seq_dirs}

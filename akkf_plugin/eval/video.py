@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import configparser
 from collections.abc import Iterator, Sequence
-from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
@@ -147,27 +145,16 @@ def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | N
         conf: Keep detections scored at least this (lower than every tracker's ``track_low_thresh``).
         classes: Label classes to score (column 8 of gt.txt); None keeps all.
         workers: Parallel processes (one sequence each); ``<= 1`` runs in this process.
+        progress: Show a progress bar.
 
     Returns:
         ``out_dir`` as a ``Path``.
     """
-    from tqdm.auto import tqdm
+    from .evaluate import run_jobs
 
     seqs = find_labelled_videos(data_dir)
     out_dir = Path(out_dir)
     jobs = [(str(s), str(out_dir), model, dict(detector_kwargs or {}), float(conf),
              None if classes is None else tuple(classes)) for s in seqs]
-    bar = tqdm(total=len(jobs), desc="detecting", unit="seq", disable=not progress)
-    if workers <= 1:
-        for job in jobs:
-            _detect_job(*job)
-            bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_detect_job, *job) for job in jobs]
-            for f in futures:
-                f.add_done_callback(lambda _: bar.update())
-            for f in futures:
-                f.result()
-    bar.close()
+    run_jobs(_detect_job, jobs, workers, progress, "detecting")
     return out_dir

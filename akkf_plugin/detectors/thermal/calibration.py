@@ -4,8 +4,8 @@ A thermal detector segments the warm core of a drone (body and motors); annotato
 times larger, and their boxes sit about 1 px right of and below the blob's centre. :class:`BoxCalibration` maps a blob
 box of centre ``(cx, cy)`` and size ``(w, h)`` to centre ``(cx + d_x, cy + d_y)`` and size
 ``(a_w * w + b_w, a_h * h + b_h)``: an affine model per side fitted by least squares and the mean centre offset, on
-matched (blob, label) pairs (:func:`fit_box_calibration`); the packaged coefficients were fitted on the ``svanstrom_ir`` train videos by
-``benchmarks/fit_box_calibration.py`` (docs/detectors.md).
+matched (blob, label) pairs (:func:`fit_box_calibration`); the packaged coefficients were fitted on the
+``svanstrom_ir`` train videos by ``benchmarks/fit_thermal_detector.py`` (docs/detectors.md).
 """
 
 from __future__ import annotations

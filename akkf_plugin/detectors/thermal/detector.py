@@ -24,13 +24,12 @@ Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
-from ..base import empty_detections
+from ..base import empty_detections, params_from_kwargs
 from .background import RegisteredBackground
 from .calibration import BoxCalibration
 from .motion import PhaseCorrelationMotion
@@ -64,7 +63,6 @@ class ThermalParams:
     d_x: float = 1.2462  # centre offset of the calibrated box (px)
     d_y: float = 0.9612
     max_detections: int = 300  # keep at most this many, highest confidence first
-    stats_stride: int = 4  # robust statistics on every stride-th pixel per direction (speed)
 
     def __post_init__(self) -> None:
         if self.kernel < 3 or self.kernel % 2 == 0:
@@ -75,15 +73,9 @@ class ThermalParams:
             raise ValueError(f"need min_area >= 1 and max_side >= 1, got {self.min_area}, {self.max_side}")
         if not 0 < self.bg_rate < 1:
             raise ValueError(f"bg_rate must be in (0, 1), got {self.bg_rate}")
-        if self.blur < 0 or self.stats_stride < 1 or self.motion_downscale < 1 or self.m_cap <= 0:
-            raise ValueError("need blur >= 0, stats_stride >= 1, motion_downscale >= 1 and m_cap > 0")
+        if self.blur < 0 or self.motion_downscale < 1 or self.m_cap <= 0:
+            raise ValueError("need blur >= 0, motion_downscale >= 1 and m_cap > 0")
         BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h, self.d_x, self.d_y)  # validates the calibration
-
-
-def _robust(a: np.ndarray, stride: int) -> tuple[float, float]:
-    """``(mu, sigma)``: median and P84 - median of every stride-th pixel (noise sigma of the upper side)."""
-    mu, upper = np.percentile(a[::stride, ::stride], (50.0, 84.13))
-    return float(mu), max(float(upper - mu), 1e-3)
 
 
 @dataclass
@@ -117,11 +109,7 @@ class ThermalDetector:
     @classmethod
     def from_kwargs(cls, **kwargs) -> ThermalDetector:
         """Build with :class:`ThermalParams` fields as keyword arguments (unknown keys are an error)."""
-        known = {f.name for f in fields(ThermalParams)}
-        unknown = sorted(set(kwargs) - known)
-        if unknown:
-            raise ValueError(f"unknown thermal detector parameter(s) {unknown}; known: {sorted(known)}")
-        return cls(ThermalParams(**kwargs))
+        return cls(params_from_kwargs(ThermalParams, "thermal detector", kwargs))
 
     def reset(self) -> None:
         """Start a new stream: forget the background, the previous frame and the intensity map."""
@@ -138,9 +126,12 @@ class ThermalDetector:
         return gray - np.minimum(opened, gray)
 
     def local_noise(self, spatial: np.ndarray) -> np.ndarray:
-        """(H, W) robust noise sigma of ``S`` around each pixel: per ``tile`` x ``tile`` block (every 2nd pixel),
-        ``1.4826 * MAD``, the largest over the 3x3 neighbouring blocks, so a blob inside texture (tree lines, roofs)
-        is judged against that texture and one over sky against the sky; MAD ignores up to half a block of target."""
+        """Robust noise sigma of ``S`` per ``tile`` x ``tile`` block, (ceil(H / tile), ceil(W / tile)).
+
+        Per block (every 2nd pixel) ``1.4826 * MAD + noise_floor``, the largest over the 3x3 neighbouring blocks, so a
+        blob inside texture (tree lines, roofs) is judged against that texture and one over sky against the sky; MAD
+        ignores up to half a block of target.
+        """
         p = self.params
         h, w = spatial.shape
         t = p.tile
@@ -206,7 +197,3 @@ class ThermalDetector:
             out = out[np.argsort(-out[:, 4], kind="stable")[: self.params.max_detections]]
         return out
 
-
-def hover_hold_frames(params: ThermalParams, fraction: float = 0.5) -> float:
-    """Still frames after which a hovering target keeps ``fraction`` of its motion contrast (see background.py)."""
-    return math.log(fraction) / math.log(1.0 - params.bg_rate)

@@ -5,9 +5,9 @@ to bias it. The estimate runs on a ``downscale``-times smaller frame (speed) wit
 edges), ``(dx, dy) = phaseCorrelate(prev, cur)``, scaled back. The window is a Tukey window (flat over the middle,
 cosine tapers over the outer ``taper`` of each side), not a Hann window: a Hann window keeps only the middle of the
 frame, where a lone drone over flat sky would then be all the correlation sees, and the shift of the drone would be
-taken for the camera's; the horizon and tree lines near the frame edges must count. An estimate whose correlation peak ``response`` is
-below ``min_response`` (a flat or changed scene) or larger than ``max_shift`` is not trusted: the motion is then 0
-and :attr:`reliable` is False.
+taken for the camera's; the horizon and tree lines near the frame edges must count. An estimate whose correlation
+peak ``response`` is below ``min_response`` (a flat or changed scene) or larger than ``max_shift`` is not trusted:
+the motion is then 0 and :attr:`reliable` is False.
 """
 
 from __future__ import annotations
