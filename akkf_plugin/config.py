@@ -32,7 +32,7 @@ class ConfigError(ValueError):
 
 
 def _key(default: Any, kind: type, low: float | None = None, high: float | None = None, *, open_low: bool = False,
-         choices: tuple | None = None, doc: str = "") -> Any:
+         choices: tuple | None = None, doc: str = "") -> Any:  # pragma: no mutate block (runs at import)
     """A dataclass field that knows its type, its range ``[low, high]`` (``(low, high]`` if ``open_low``), choices."""
     meta = {"kind": kind, "low": low, "high": high, "open_low": open_low, "choices": choices, "doc": doc}
     return field(default=default, metadata=meta)

@@ -127,11 +127,100 @@ def test_scenes_command(tmp_path):
         args.func(args)
 
 
-def test_ablate_and_tune_parse():
-    a = parser().parse_args(["ablate", "d", "--workers", "1"])
-    assert a.func is ablate.run and a.workers == 1
-    t = parser().parse_args(["tune", "d", "--trials", "3", "--seed", "4"])
-    assert t.func is tune.run and (t.trials, t.seed) == (3, 4)
+def test_eval_command_compares_with_the_baseline(data_dir, tmp_path, capsys):
+    args = parser().parse_args(["eval", str(data_dir), "--trackers", "bytetrack.yaml", "akkf.yaml",
+                                "--baseline", "akkf.yaml", "--bootstrap", "300", "--out", str(tmp_path / "out"),
+                                "--workers", "1", "--no-progress"])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "ΔHOTA vs akkf.yaml [95% CI]" in out
+    row = next(line for line in out.splitlines() if line.startswith("| bytetrack.yaml |"))
+    data = json.loads((tmp_path / "out" / "results.json").read_text())
+    vs = data["bytetrack.yaml"]["vs_baseline"]
+    assert vs["baseline"] == "akkf.yaml" and "vs_baseline" not in data["akkf.yaml"]
+    assert vs["dHOTA"] == pytest.approx(data["bytetrack.yaml"]["HOTA"] - data["akkf.yaml"]["HOTA"])
+    assert vs["dHOTA_low"] <= vs["dHOTA"] <= vs["dHOTA_high"] and vs["n_sequences"] == 2
+    assert f"{100 * vs['dHOTA']:+.2f} [{100 * vs['dHOTA_low']:+.2f}, {100 * vs['dHOTA_high']:+.2f}]" in row
+    assert ("~0" in row) == (not vs["significant"])
+    combined = [r for r in csv.DictReader((tmp_path / "out" / "results.csv").open()) if r["sequence"] == "COMBINED"]
+    assert {r["tracker"]: r["dHOTA"] != "" for r in combined} == {"bytetrack.yaml": True, "akkf.yaml": False}
+
+
+def test_eval_command_rejects_an_unknown_baseline(data_dir, tmp_path):
+    from akkf_plugin.commands import CommandError
+
+    args = parser().parse_args(["eval", str(data_dir), "--trackers", "akkf.yaml", "--baseline", "sort.yaml",
+                                "--out", str(tmp_path), "--no-progress"])
+    with pytest.raises(CommandError, match="--baseline 'sort.yaml' is not one of --trackers: akkf.yaml"):
+        args.func(args)
+
+
+def test_ablate_end_to_end_writes_every_group(data_dir, tmp_path, capsys):
+    from akkf_plugin.eval.ablation import ablation_settings
+
+    out_dir = tmp_path / "ablate"
+    args = parser().parse_args(["ablate", str(data_dir), "--compare", "akkf.yaml", "botsort.yaml", "--bootstrap",
+                                "200", "--workers", "1", "--no-progress", "--out", str(out_dir)])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    groups = ablation_settings(("akkf.yaml", "botsort.yaml"))
+    for group, settings in groups.items():
+        assert f"## {group}" in out
+        data = json.loads((out_dir / f"ablate_{group}.json").read_text())
+        assert list(data) == [s.label for s in settings]  # every row, in order
+        first = settings[0].label
+        assert "vs_baseline" not in data[first]
+        assert all(data[s.label]["vs_baseline"]["baseline"] == first for s in settings[1:])
+        assert all(0 <= data[s.label]["HOTA"] <= 1 for s in settings)
+        rows = list(csv.DictReader((out_dir / f"ablate_{group}.csv").open()))
+        assert len(rows) == 3 * len(settings)  # COMBINED + 2 sequences per row
+    comps = json.loads((out_dir / "ablate_components.json").read_text())
+    # the same setting reached through two groups is run once and reported identically
+    tfps = json.loads((out_dir / "ablate_tfps.json").read_text())
+    assert comps["AKKF[AAMD+PAVB] tau=0"]["overrides"] == {"aamd": True, "pavb": True, "dmne": False,
+                                                          "coast_frames": 0}
+    assert tfps["AKKF tfps=True"]["HOTA"] == json.loads((out_dir / "ablate_comparison.json").read_text())[
+        "akkf.yaml"]["HOTA"]
+    for png in ("hota_vs_coasting.png", "fps_hota_bubble.png"):
+        assert (out_dir / png).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_tune_end_to_end(data_dir, tmp_path, capsys):
+    out_dir = tmp_path / "tune"
+    args = parser().parse_args(["tune", str(data_dir), "--trials", "4", "--seed", "3", "--bootstrap", "200",
+                                "--workers", "1", "--no-progress", "--out", str(out_dir)])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    saved = json.loads((out_dir / "tune.json").read_text())
+    rows = saved["trials"]
+    assert saved["base"] == "akkf.yaml" and saved["seed"] == 3
+    assert sorted(r["trial"] for r in rows) == [0, 1, 2, 3]
+    assert [r["HOTA"] for r in rows] == sorted((r["HOTA"] for r in rows), reverse=True)
+    trials = draw_trials(4, seed=3)
+    assert all(r["overrides"] == trials[r["trial"]] for r in rows)
+    base = next(r for r in rows if r["trial"] == 0)
+    plain = evaluate(data_dir, [TrackerSetting.of("akkf.yaml")], workers=1, progress=False)["akkf.yaml"]
+    assert base["HOTA"] == plain["HOTA"] and "vs_baseline" not in base  # trial 0 is the base config, unchanged
+    for r in rows:
+        if r["trial"]:
+            assert r["vs_baseline"]["dHOTA"] == pytest.approx(r["HOTA"] - base["HOTA"])
+    best = rows[0]
+    assert f"best: trial {best['trial']}" in out and f"HOTA {100 * best['HOTA']:.2f}" in out
+    table = [line for line in out.splitlines() if line.startswith("| ")]
+    assert len(table) == 5 and table[0].startswith("| trial | alpha |")  # header + 4 trials, best first
+    assert [int(line.split("|")[1]) for line in table[1:]] == [r["trial"] for r in rows]
+
+
+def test_combined_hota_from_counts_equals_trackeval(data_dir):
+    from akkf_plugin.eval.metrics import combine_hota
+
+    r = evaluate(data_dir, [TrackerSetting.of("botsort.yaml")], workers=1, progress=False)["botsort.yaml"]
+    parts = r["hota_parts"]
+    assert combine_hota(sum(parts.values())) == pytest.approx(r["HOTA"], abs=1e-12)
+    for seq, p in parts.items():
+        assert combine_hota(p) == pytest.approx(r["per_sequence"][seq]["HOTA"], abs=1e-12)
+    doubled = 2 * parts["train-easy-000"] + parts["train-easy-001"]  # a resample drawing one sequence twice
+    assert combine_hota(doubled) != pytest.approx(r["HOTA"], abs=1e-6)
 
 
 def test_tune_trials_are_seeded():

@@ -166,3 +166,16 @@ def test_bad_parameters_rejected():
         AKKFKalmanFilter(eps=-1.0)
     with pytest.raises(TypeError):
         AKKFKalmanFilter(alpah=0.1)
+
+
+def test_unobserved_aamd_mode_damps_only_the_marked_tracks():
+    kf = AKKFKalmanFilter(aamd=True, aamd_mode="unobserved", pavb=False, dmne=False, alpha=0.2, beta=100.0)
+    mean = np.tile([50.0, 50.0, 10.0, 10.0, 4.0, -2.0, 1.0, 1.0], (3, 1))
+    r = kf.retention(mean, np.array([True, False, True]))
+    np.testing.assert_allclose(r[:, :2], [[0.9, 0.9], [1.0, 1.0], [0.9, 0.9]])  # D = 0.2 * 100 / 200 on marked rows
+    np.testing.assert_allclose(r[:, 2:], 1.0)
+    np.testing.assert_allclose(kf.retention(mean), 1.0)  # no mask given: every track counts as observed
+    new_mean, _ = kf.multi_predict(mean, np.tile(np.eye(8), (3, 1, 1)), unobserved=np.array([False, True, False]))
+    np.testing.assert_allclose(new_mean[:, 4:6], [[4.0, -2.0], [3.6, -1.8], [4.0, -2.0]])
+    always = AKKFKalmanFilter(aamd=True, aamd_mode="always", pavb=False, dmne=False, alpha=0.2, beta=100.0)
+    np.testing.assert_allclose(always.retention(mean, np.array([False, True, False]))[:, :2], 0.9)  # mask ignored

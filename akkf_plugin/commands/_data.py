@@ -14,7 +14,7 @@ from pathlib import Path
 
 from . import CommandError
 
-__all__ = ("add_sequence_args", "require_sequences", "sequences_dir")
+__all__ = ("add_comparison_args", "add_sequence_args", "compare", "require_sequences", "sequences_dir")
 
 
 def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
@@ -71,3 +71,27 @@ def sequences_dir(args: argparse.Namespace) -> Path:
         raise CommandError(str(e)) from None
     print(f"detections ({args.detector or 'hotspot'}) of {args.data_dir} written to {out}")
     return out
+
+
+def add_comparison_args(p: argparse.ArgumentParser, baseline_help: str) -> None:
+    """``--baseline``, ``--bootstrap`` and ``--bootstrap-seed``: the paired bootstrap interval of HOTA differences."""
+    p.add_argument("--baseline", default=None, help=baseline_help)
+    p.add_argument("--bootstrap", type=int, default=2000, metavar="N",
+                   help="resamples of the sequences for the 95%% interval of each HOTA difference; 0 = no "
+                        "comparison (default: %(default)s)")
+    p.add_argument("--bootstrap-seed", type=int, default=0, help="seed of the resampling (default: %(default)s)")
+
+
+def compare(results: dict, baseline: str | None, args: argparse.Namespace) -> tuple[dict | None, str | None]:
+    """``({label: Difference}, baseline label)`` for the table and files, or ``(None, None)`` with nothing to compare.
+
+    ``baseline`` None means the first label; an unknown one is a ``CommandError`` that lists the labels.
+    """
+    from ..eval.compare import compare_to_baseline
+
+    if args.bootstrap <= 0 or len(results) < 2:
+        return None, None
+    base = next(iter(results)) if baseline is None else baseline
+    if base not in results:
+        raise CommandError(f"--baseline {base!r} is not one of the trackers run: {', '.join(results)}")
+    return compare_to_baseline(results, base, n_boot=args.bootstrap, seed=args.bootstrap_seed), base

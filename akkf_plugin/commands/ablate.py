@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._data import add_sequence_args, sequences_dir
+from . import CommandError
+from ._data import add_comparison_args, add_sequence_args, compare, sequences_dir
 
 __all__ = ("add_parser", "run")
 
@@ -21,23 +22,29 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--out", type=Path, default=Path("runs/akkf_ablate"), help="output folder (default: %(default)s)")
     p.add_argument("--compare", nargs="+", default=None,
                    help="trackers of the FPS-HOTA comparison (default: akkf.yaml and stock Ultralytics/BoxMOT)")
+    add_comparison_args(p, "row label every other row of its group is compared with (HOTA difference, paired "
+                           "bootstrap 95%% interval over sequences); groups without it use their first row")
     p.set_defaults(func=run)
     return p
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the ablation groups, print and write them, draw the plots; returns the exit code."""
-    from ..eval.ablation import COMPARISON, run_ablation
+    from ..eval.ablation import COMPARISON, ablation_settings, run_ablation
     from ..eval.plots import plot_bubble, plot_coasting
     from ..eval.report import format_table, write_results
 
+    labels = [s.label for group in ablation_settings(tuple(args.compare or COMPARISON)).values() for s in group]
+    if args.baseline is not None and args.baseline not in labels:
+        raise CommandError(f"--baseline {args.baseline!r} is not a row of the ablation; rows: {', '.join(labels)}")
     data = sequences_dir(args)
     groups = run_ablation(data, workers=args.workers, progress=not args.no_progress,
                           comparison=tuple(args.compare or COMPARISON))
     for group, results in groups.items():
         print(f"\n## {group}\n")
-        print(format_table(results))
-        write_results(results, args.out, stem=f"ablate_{group}")
+        diffs, base = compare(results, args.baseline if args.baseline in results else None, args)
+        print(format_table(results, differences=diffs, baseline=base))
+        write_results(results, args.out, stem=f"ablate_{group}", differences=diffs, baseline=base)
     plot_coasting(groups["coasting"], args.out / "hota_vs_coasting.png")
     plot_bubble(groups["comparison"], args.out / "fps_hota_bubble.png")
     print(f"\nwrote tables (JSON/CSV) and plots to {args.out}")

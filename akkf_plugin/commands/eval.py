@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import CommandError
-from ._data import add_sequence_args, sequences_dir
+from ._data import add_comparison_args, add_sequence_args, compare, sequences_dir
 
 __all__ = ("add_parser", "run", "score_results_dir")
 
@@ -32,6 +32,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--results", type=Path, default=None,
                    help="score existing tracker output instead: a folder of <seq>.txt MOT files (akkf track --out)")
     p.add_argument("--per-sequence", action="store_true", help="also print a per-sequence table")
+    add_comparison_args(p, "tracker every other is compared with: HOTA difference and its paired bootstrap 95%% "
+                           "interval over sequences (default: the first of --trackers)")
     p.add_argument("--out", type=Path, default=Path("runs/akkf_eval"), help="output folder (default: %(default)s)")
     p.set_defaults(func=run)
     return p
@@ -84,18 +86,25 @@ def run(args: argparse.Namespace) -> int:
     from ..eval.evaluate import TrackerSetting, evaluate
     from ..eval.report import format_table, write_results
 
+    diffs = base = None
     if args.results is not None:
         metrics = score_results_dir(args.data_dir, args.results, None if args.classes == [0] else args.classes)
         results = {str(args.results): {**metrics, "fps": None, "ms_per_frame": None, "state_kib": None}}
         print(format_table(results, keys=("HOTA", "HOTA0", "MOTA", "IDF1", "IDSW", "FP", "FN")))
     else:
+        if args.baseline is not None and args.baseline not in args.trackers:
+            raise CommandError(f"--baseline {args.baseline!r} is not one of --trackers: {', '.join(args.trackers)}")
         data = sequences_dir(args)
         results = evaluate(data, [TrackerSetting.of(t) for t in args.trackers], workers=args.workers,
                            progress=not args.no_progress)
-        print(format_table(results))
+        diffs, base = compare(results, args.baseline, args)
+        print(format_table(results, differences=diffs, baseline=base))
+        if diffs:
+            print("ΔHOTA: points of HOTA against the baseline, 95% paired bootstrap interval over the "
+                  f"{len(next(iter(results.values()))['per_sequence'])} sequences; ~0: the interval contains 0")
     if args.per_sequence:
         print()
         print(_per_sequence_table(results))
-    jpath, cpath = write_results(results, args.out)
+    jpath, cpath = write_results(results, args.out, differences=diffs, baseline=base)
     print(f"wrote {jpath} and {cpath}")
     return 0

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ("METRIC_KEYS", "score")
+__all__ = ("METRIC_KEYS", "combine_hota", "hota_parts", "score")
 
 METRIC_KEYS = ("HOTA", "HOTA0", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FP", "FN")
 _CLASS = "pedestrian"  # TrackEval's MOTChallenge class name; with preprocessing off it labels our single class
@@ -107,4 +107,22 @@ def score(gt: dict[str, np.ndarray], res: dict[str, np.ndarray]) -> dict[str, An
 
     result: dict[str, Any] = pick("COMBINED_SEQ")
     result["per_sequence"] = {seq: pick(seq) for seq in gt}
+    result["hota_parts"] = {seq: hota_parts(per[seq][_CLASS]["HOTA"]) for seq in gt}
     return result
+
+
+def hota_parts(hota: dict) -> np.ndarray:
+    """One sequence's HOTA counts, (4, 19): ``HOTA_TP``, ``HOTA_FN``, ``HOTA_FP`` and ``AssA * HOTA_TP`` per alpha.
+
+    These add up over sequences: TrackEval's combined HOTA of any multiset of sequences is :func:`combine_hota` of
+    their sum (it sums the counts and weights AssA by HOTA_TP), which makes a bootstrap over sequences cheap.
+    """
+    return np.stack([hota["HOTA_TP"], hota["HOTA_FN"], hota["HOTA_FP"], hota["AssA"] * hota["HOTA_TP"]]).astype(float)
+
+
+def combine_hota(parts: np.ndarray) -> np.ndarray:
+    """HOTA (mean over the 19 alphas) from summed :func:`hota_parts`, (..., 4, 19) -> (...); TrackEval's formula."""
+    tp, fn, fp, ass_tp = parts[..., 0, :], parts[..., 1, :], parts[..., 2, :], parts[..., 3, :]
+    det_a = tp / np.maximum(1.0, tp + fn + fp)
+    ass_a = ass_tp / np.maximum(1.0, tp)
+    return np.sqrt(det_a * ass_a).mean(axis=-1)

@@ -55,15 +55,34 @@ def draw_trials(n_trials: int, seed: int) -> list[dict[str, Any]]:
 
 
 def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed: int = 0, workers: int = 2,
-         progress: bool = True) -> list[dict[str, Any]]:
+         progress: bool = True, baseline: str | None = None, n_boot: int = 2000,
+         boot_seed: int = 0) -> list[dict[str, Any]]:
     """Evaluate every trial on ``data_dir``.
 
+    Args:
+        baseline: A tracker config name run on the same data as the reference of the comparison; None: trial 0.
+        n_boot: Resamples of the paired bootstrap of each trial's HOTA difference to the baseline; 0: none.
+        boot_seed: Seed of the resampling.
+
     Returns:
-        One dict per trial, best HOTA first: ``{"trial", "overrides", "HOTA", "HOTA0", "MOTA", "IDF1"}``.
+        One dict per trial, best HOTA first: ``{"trial", "overrides", "HOTA", "HOTA0", "MOTA", "IDF1"}``, plus
+        ``"vs_baseline"`` (:meth:`~akkf_plugin.eval.compare.Difference.as_dict` with the baseline's name, absent for
+        the baseline itself) when ``n_boot > 0``.
     """
+    from .compare import paired_bootstrap
+
     trials = draw_trials(n_trials, seed)
     settings = [TrackerSetting.of(base, label=f"trial{i:03d}", **t) for i, t in enumerate(trials)]
+    if baseline is not None:
+        settings.append(TrackerSetting.of(baseline, label=f"baseline:{baseline}"))
     results = evaluate(data_dir, settings, workers=workers, progress=progress)
-    rows = [{"trial": i, "overrides": t, **{k: results[f"trial{i:03d}"][k] for k in ("HOTA", "HOTA0", "MOTA", "IDF1")}}
-            for i, t in enumerate(trials)]
+    ref_label = "trial000" if baseline is None else f"baseline:{baseline}"
+    rows = []
+    for i, t in enumerate(trials):
+        label = f"trial{i:03d}"
+        row = {"trial": i, "overrides": t, **{k: results[label][k] for k in ("HOTA", "HOTA0", "MOTA", "IDF1")}}
+        if n_boot > 0 and label != ref_label:
+            diff = paired_bootstrap(results[label], results[ref_label], n_boot, boot_seed)
+            row["vs_baseline"] = {"baseline": baseline or "trial 0", **diff.as_dict(), "text": str(diff)}
+        rows.append(row)
     return sorted(rows, key=lambda r: (-r["HOTA"], r["trial"]))

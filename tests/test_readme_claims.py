@@ -1,0 +1,215 @@
+"""Behaviour the README promises that no other test pins: each test names the README statement it checks."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+from conftest import box, frames_from
+
+from akkf_plugin.runner import build_tracker, run_tracker, to_boxes
+
+os.environ.setdefault("YOLO_OFFLINE", "1")
+torch = pytest.importorskip("torch")
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "ReID": with_reid uses appearance in the first association, as the stock BoT-SORT does
+# ------------------------------------------------------------------------------------------------------------------
+def crossing_pair(frames_before=5):
+    """Two overlapping 30x24 px targets, A at x=100 and B at x=110, that cross: then A is at 108 and B at 102.
+
+    By overlap alone the track at 100 takes the detection at 102 (B); by appearance it takes A's detection at 108.
+    Returns the detections and per-frame (N, 2) appearance features (A = [1, 0], B = [0, 1]).
+    """
+    dets, feats = [], []
+    for _ in range(frames_before):
+        dets.append([box(100, 200, 30, 24), box(110, 200, 30, 24)])
+        feats.append([[1.0, 0.0], [0.0, 1.0]])
+    dets.append([box(108, 200, 30, 24), box(102, 200, 30, 24)])
+    feats.append([[1.0, 0.0], [0.0, 1.0]])
+    return frames_from(dets), [torch.tensor(f) for f in feats]
+
+
+@pytest.mark.parametrize("association", [{}, {"iou_buffer": 0.0, "iou_buffer_lost": 0.0}],
+                         ids=["buffered", "stock-stages"])
+def test_reid_changes_the_assignment(association):
+    frames, feats = crossing_pair()
+
+    def ids_by_detection(with_reid):
+        """Track ID per detection index, in the first frame and in the crossing frame."""
+        tracker = build_tracker("akkf.yaml", gmc_method="none", with_reid=with_reid, **association)
+        outs = [tracker.update(to_boxes(d), None, feats=f if with_reid else None) for d, f in zip(frames, feats,
+                                                                                                   strict=True)]
+        return [{int(r[7]): int(r[4]) for r in outs[k]} for k in (0, -1)]
+
+    first, crossing = ids_by_detection(with_reid=True)
+    assert crossing[0] == first[0] and crossing[1] == first[1]  # appearance: A (detection 0) keeps its identity
+    first, crossing = ids_by_detection(with_reid=False)
+    assert crossing[0] == first[1] and crossing[1] == first[0]  # overlap alone: the identities swap
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "rows with NaN/inf values are dropped with a warning ... and never reach a track"
+# ------------------------------------------------------------------------------------------------------------------
+def test_nan_rows_are_dropped_with_a_warning_naming_them():
+    import logging
+
+    from ultralytics.utils import LOGGER
+
+    tracker = build_tracker("akkf.yaml", gmc_method="none")
+    clean = frames_from([[box(100, 100, 20, 20)]] * 3)
+    reference = [o.copy() for o in run_tracker(build_tracker("akkf.yaml", gmc_method="none"), clean)]
+    dirty = [np.vstack([f, [[np.nan, 5, 30, 30, 0.9, 0], [10, 10, 40, 40, np.inf, 0]]]).astype(np.float32)
+             for f in clean]
+    messages = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = lambda record: messages.append(record.getMessage())
+    LOGGER.addHandler(handler)
+    try:
+        outs = list(run_tracker(tracker, dirty))
+    finally:
+        LOGGER.removeHandler(handler)
+    warnings = [m for m in messages if "NaN/inf" in m]
+    assert len(warnings) == 3 and "dropped 2 detection(s)" in warnings[0] and "rows [1, 2]" in warnings[0]
+    for a, b in zip(outs, reference, strict=True):
+        np.testing.assert_array_equal(a, b)  # the same tracks as without the bad rows
+    assert all(np.isfinite(t.mean).all() for t in tracker.tracked_stracks)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "coasted rows ... have an all-zero mask and zero keypoints" (pose models)
+# ------------------------------------------------------------------------------------------------------------------
+def test_coasted_row_of_a_pose_result_has_zero_keypoints():
+    from types import SimpleNamespace
+
+    from ultralytics.engine.results import Results
+
+    from akkf_plugin.integrations.ultralytics_callbacks import on_predict_postprocess_end
+
+    tracker = build_tracker("akkf.yaml", gmc_method="none", coast_frames=1)
+    img = np.zeros((512, 640, 3), np.uint8)
+    predictor = SimpleNamespace(trackers=[tracker], vid_path=["f.png"], args=SimpleNamespace(mode="track", task="pose"),
+                                dataset=SimpleNamespace(mode="video"))
+    outs = []
+    for k in range(4):
+        dets = [] if k == 3 else [[100.0 + 3 * k, 100, 130 + 3 * k, 124, 0.9, 0]]
+        kpts = torch.tensor([[[110.0 + 3 * k, 110, 0.9]] * 17]) if dets else torch.zeros((0, 17, 3))
+        predictor.results = [Results(img, path="f.png", names={0: "uav"}, boxes=torch.tensor(dets).reshape(-1, 6),
+                                     keypoints=kpts)]
+        on_predict_postprocess_end(predictor, persist=True)
+        outs.append(predictor.results[0])
+    last = outs[3]
+    assert len(last.boxes) == 1 and last.boxes.is_track and last.coasted.tolist() == [True]
+    assert last.keypoints.data.shape == (1, 17, 3) and float(last.keypoints.data.abs().sum()) == 0.0
+    assert outs[2].coasted.tolist() == [False]
+    np.testing.assert_allclose(outs[2].keypoints.data[0, :, 0].numpy(), 116.0)  # matched: its detection's keypoints
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "with match_metric: iou and both buffers 0 the stock stages run unchanged" (Ultralytics side)
+# ------------------------------------------------------------------------------------------------------------------
+def seeded_scene(seed=0, n=10, frames=50):
+    rng = np.random.default_rng(seed)
+    pos, vel, size = rng.uniform(60, 500, (n, 2)), rng.uniform(-4, 4, (n, 2)), rng.uniform(8, 30, (n, 2))
+    out = []
+    for f in range(frames):
+        keep = rng.random(n) > 0.15
+        c = pos + vel * f + rng.normal(0, 0.7, (n, 2))
+        rows = np.c_[c - size / 2, c + size / 2, rng.uniform(0.05, 0.95, n), np.zeros(n)][keep]
+        out.append(rows.astype(np.float32))
+    return out
+
+
+def test_plain_iou_runs_the_stock_stages_of_botsort():
+    """AKKF terms off, plain IoU, no coasting: exactly Ultralytics' BOTSORT on a seeded scene (incl. low scores)."""
+    from ultralytics.trackers.bot_sort import BOTSORT
+
+    frames = seeded_scene()
+    ours = build_tracker("akkf.yaml", gmc_method="none", aamd=False, pavb=False, dmne=False, coast_frames=0,
+                         match_metric="iou", iou_buffer=0.0, iou_buffer_lost=0.0)
+    assert ours._plain_iou
+    stock = build_tracker("botsort.yaml", gmc_method="none")
+    assert type(stock) is BOTSORT
+    rows = 0
+    for a, b in zip(run_tracker(ours, frames), run_tracker(stock, frames), strict=True):
+        np.testing.assert_array_equal(a, b)
+        rows += len(a)
+    assert rows > 200
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "Stock trackers are unchanged": the same tracks with the plugin loaded as in an interpreter where it never loads
+# ------------------------------------------------------------------------------------------------------------------
+STOCK_RUN = textwrap.dedent("""
+    import json, sys
+    import numpy as np
+    from ultralytics.engine.results import Boxes
+    from ultralytics.trackers.track import TRACKER_MAP
+    from ultralytics.utils import YAML, IterableSimpleNamespace
+    from ultralytics.utils.checks import check_yaml
+    assert "akkf" not in TRACKER_MAP and "akkf_plugin" not in sys.modules, "the plugin was loaded"
+    data = np.load(sys.argv[1])
+    out = {}
+    for name in ("botsort.yaml", "bytetrack.yaml"):
+        cfg = IterableSimpleNamespace(**YAML.load(check_yaml(name)))
+        tracker = TRACKER_MAP[cfg.tracker_type](args=cfg)
+        out[name] = [tracker.update(Boxes(data[f"f{k}"], (256, 320)), data[f"i{k}"]).tolist()
+                     for k in range(int(data["n"]))]
+    print(json.dumps(out))
+""")
+
+
+@pytest.mark.slow
+def test_stock_trackers_equal_an_unpatched_interpreter(tmp_path):
+    frames = seeded_scene(3, frames=25)
+    rng = np.random.default_rng(5)
+    texture = np.repeat(np.repeat((rng.random((40, 48, 3)) * 255).astype(np.uint8), 8, 0), 8, 1)
+    images = [np.ascontiguousarray(np.roll(texture, (k, 2 * k), (0, 1))[:256, :320]) for k in range(len(frames))]
+    np.savez(tmp_path / "scene.npz", n=len(frames), **{f"f{k}": f for k, f in enumerate(frames)},
+             **{f"i{k}": im for k, im in enumerate(images)})
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AKKF_")}
+    env.update(AKKF_PLUGIN_AUTOLOAD="0", YOLO_OFFLINE="1")
+    r = subprocess.run([sys.executable, "-c", STOCK_RUN, str(tmp_path / "scene.npz")], capture_output=True,
+                       text=True, env=env, timeout=120, check=False)
+    assert r.returncode == 0, r.stderr
+    unpatched = json.loads(r.stdout.strip().splitlines()[-1])
+    import akkf_plugin  # noqa: F401  (registers: patches TRACKER_MAP and the tracking callbacks)
+
+    for name in ("botsort.yaml", "bytetrack.yaml"):
+        tracker = build_tracker(name)
+        assert type(tracker).__module__.startswith("ultralytics.")
+        outs = list(run_tracker(tracker, frames, (256, 320), images))
+        assert sum(len(o) for o in outs) > 100
+        for k, (a, b) in enumerate(zip(outs, unpatched[name], strict=True)):
+            np.testing.assert_array_equal(a, np.asarray(b, dtype=np.float32).reshape(a.shape), err_msg=f"{name} {k}")
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# BoxMOT: second_match_thresh is BoxMOT's low-score stage threshold (0.5, Ultralytics' fixed value)
+# ------------------------------------------------------------------------------------------------------------------
+def test_boxmot_second_match_thresh_decides_the_low_score_match():
+    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+    from boxmot.trackers import TrackerSpec, create_tracker
+
+    high = [np.array([[85.0, 188, 115, 212, 0.9, 0]])] * 4
+    # a low-score detection (0.15: between track_low_thresh and track_high_thresh) shifted 9 px: plain IoU
+    # 21 x 24 / (2 * 720 - 504) = 0.54, so the low-score stage's cost is 0.46 (that stage fuses no score)
+    low = [np.array([[94.0, 188, 124, 212, 0.15, 0]])]
+
+    def matched(thresh):
+        opts = {"use_cmc": False, "second_match_thresh": thresh, "iou_buffer": 0.0, "iou_buffer_lost": 0.0,
+                "coast_frames": 1}
+        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted(opts.items()))))
+        for f in high:
+            tracker.update(f)
+        out = tracker.update(low[0])
+        return out[:, 7].tolist()
+
+    assert matched(0.5) == [0.0]  # cost 0.46 < 0.5: the low-score detection continues the track
+    assert matched(0.4) == [-1.0]  # cost above the threshold: no match, the track coasts

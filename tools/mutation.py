@@ -1,0 +1,147 @@
+"""Mutation testing of the core with mutmut: run it, then print the score per module and every survivor.
+
+    pip install -e ".[dev]"          # mutmut
+    python tools/mutation.py          # mutate and test (about 25 min on 2 cores), then report
+    python tools/mutation.py --report # report the last run only
+
+What is mutated and which tests run is configured once, in ``[tool.mutmut]`` of ``pyproject.toml``: the AKKF
+filter (``kalman.py``), the output decision (``pipeline.py``), the association costs (``association.py``), config
+validation (``config.py``) and the two integrations' tracker classes; the fast tests that exercise them (the
+``slow`` subprocess tests are left out, and mutmut runs only the tests that reach a mutated function).
+
+Score = killed / (all - equivalent), over every mutant mutmut made, "no tests" mutants counted as not killed. An
+equivalent mutant changes the code but not what it computes; each is listed in :data:`EQUIVALENT` with the function,
+the mutated line and a one-line reason, so the list is checked against every run (an entry that no longer matches a
+survivor is reported as stale). Exit status 1 when the score is below ``--target`` (default 90 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import shutil
+import subprocess
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+# (mutated function, the line as mutated, reason). The function is mutmut's name without the __mutmut_N suffix.
+EQUIVALENT: list[tuple[str, str, str]] = []
+
+
+def mutmut(*args: str, capture: bool = True) -> subprocess.CompletedProcess:
+    """Run the mutmut CLI of this interpreter's environment in the repository root."""
+    exe = shutil.which("mutmut", path=str(Path(sys.executable).parent)) or shutil.which("mutmut")
+    if exe is None:
+        sys.exit("mutmut is not installed: pip install -e \".[dev]\"")
+    env = dict(os.environ, YOLO_OFFLINE="1")
+    return subprocess.run([exe, *args], cwd=REPO, env=env, text=True, capture_output=capture, check=False)
+
+
+def results() -> dict[str, str]:
+    """``{mutant name: status}`` of the last run (killed, survived, no tests, timeout, ...)."""
+    out = mutmut("results", "--all", "true").stdout
+    status = {}
+    for line in out.splitlines():
+        name, sep, state = line.strip().rpartition(": ")
+        if sep and "__mutmut_" in name:
+            status[name] = state.strip()
+    return status
+
+
+def mutated_line(name: str) -> str:
+    """The first added line of the mutant's diff, stripped (what the mutant changed the code to)."""
+    diff = mutmut("show", name).stdout
+    added = [ln[1:].strip() for ln in diff.splitlines() if ln.startswith("+") and not ln.startswith("+++")]
+    return added[0] if added else ""
+
+
+def function_of(name: str) -> str:
+    return re.sub(r"__mutmut_\d+$", "", name)
+
+
+def module_of(name: str) -> str:
+    """``akkf_plugin.kalman`` from ``akkf_plugin.kalman.xǁAKKFKalmanFilterǁupdate__mutmut_3``."""
+    head = function_of(name)
+    parts = head.split(".")
+    return ".".join(p for p in parts if not p.startswith("x"))
+
+
+def report(target: float, show: bool) -> int:
+    """Print the score per module and in all, the survivors and stale equivalents; return the exit status."""
+    status = results()
+    if not status:
+        print("no mutmut results: run `python tools/mutation.py` first")
+        return 1
+    detected = {"killed", "timeout"}
+    survivors = [n for n, s in status.items() if s not in detected]
+    equivalent: dict[str, str] = {}
+    used: set[int] = set()
+    for name in survivors:
+        line = mutated_line(name)
+        for i, (func, mline, reason) in enumerate(EQUIVALENT):
+            if function_of(name).endswith(func) and line == mline:
+                equivalent[name], _ = reason, used.add(i)
+                break
+    per_module: dict[str, Counter] = defaultdict(Counter)
+    for name, s in status.items():
+        per_module[module_of(name)]["equivalent" if name in equivalent else s] += 1
+    print("| module | mutants | killed | equivalent | survived | no tests | score |")
+    print("|---|---:|---:|---:|---:|---:|---:|")
+    total = Counter()
+    for module in sorted(per_module):
+        c = per_module[module]
+        total.update(c)
+        print(_row(module, c))
+    print(_row("all", total))
+    score = _score(total)
+    print(f"\nmutation score {100 * score:.1f}% = killed / (all - equivalent); target {100 * target:.0f}%")
+    left = [n for n in survivors if n not in equivalent]
+    if left:
+        print(f"\n{len(left)} surviving mutants (`mutmut show NAME` for the diff):")
+        for name in left:
+            print(f"  {name} [{status[name]}]" + (f": {mutated_line(name)}" if show else ""))
+    if equivalent:
+        print(f"\n{len(equivalent)} equivalent mutants:")
+        for name, reason in equivalent.items():
+            print(f"  {name}: {reason}")
+    stale = [EQUIVALENT[i] for i in range(len(EQUIVALENT)) if i not in used]
+    for func, line, _ in stale:
+        print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
+    return 0 if score >= target else 1
+
+
+def _score(c: Counter) -> float:
+    all_ = sum(c.values())
+    return (c["killed"] + c["timeout"]) / max(1, all_ - c["equivalent"])
+
+
+def _row(module: str, c: Counter) -> str:
+    all_ = sum(c.values())
+    return (f"| {module} | {all_} | {c['killed'] + c['timeout']} | {c['equivalent']} | {c['survived']} | "
+            f"{c['no tests']} | {100 * _score(c):.1f}% |")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--report", action="store_true", help="only report the last run")
+    ap.add_argument("--workers", type=int, default=os.cpu_count() or 2, help="parallel mutants (default: cores)")
+    ap.add_argument("--target", type=float, default=0.90, help="required score (default: %(default)s)")
+    ap.add_argument("--lines", action="store_true", help="print each survivor's mutated line")
+    ap.add_argument("--fresh", action="store_true", help="delete mutmut's cache (mutants/) first")
+    args = ap.parse_args()
+    if not args.report:
+        if args.fresh:
+            shutil.rmtree(REPO / "mutants", ignore_errors=True)
+        run = mutmut("run", "--max-children", str(args.workers), capture=False)
+        if run.returncode not in (0, 1):
+            print(f"mutmut run failed with exit status {run.returncode}", file=sys.stderr)
+            return run.returncode
+    return report(args.target, args.lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
