@@ -9,8 +9,9 @@ vectorized over all (track, detection) pairs:
 - a scale-aware gate that can match boxes which do not overlap at all, judged relative to size and uncertainty:
   ``centre``: ``c = d / (g * s)`` with ``d`` the centre distance and ``s = sqrt(w h)`` of the track's box;
   ``maha``: ``c = d^T S^-1 d / g`` with ``S = P_xy + R_xy`` the filter's position-innovation covariance.
-  The gate cost is combined with the (buffered) IoU cost as ``min(1 - BIoU, c)`` and clipped to [0, 1], so a pair
-  is matched when either its overlap or its size-normalized distance is good enough.
+  The gate cost is combined with the (buffered) IoU cost as ``min(1 - BIoU, c)``, which lies in [0, 1] because
+  ``1 - BIoU`` does and ``c >= 0``, so a pair is matched when either its overlap or its size-normalized distance is
+  good enough.
 
 All costs are in [0, 1] like Ultralytics' ``iou_distance``, so ``match_thresh``, ``fuse_score`` and BoT-SORT's
 ReID proximity mask keep their meaning.
@@ -98,7 +99,7 @@ def match_cost(
         cost = np.minimum(cost, mahalanobis_gate_cost(tracks_xywh, tracks_cov, dets_xywh, gate))
     else:
         raise ValueError(f"unknown match_metric {metric!r}; expected one of {MATCH_METRICS}")
-    return np.clip(cost, 0.0, 1.0)
+    return cost  # min(1 - BIoU in [0, 1], gate cost >= 0): in [0, 1]
 
 
 def pool_cost(

@@ -33,8 +33,10 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     """Exception types reported as one-line user errors."""
     from .commands import CommandError
     from .config import ConfigError
+    from .eval.backends import MissingExtraError
 
-    return CommandError, ConfigError, FileNotFoundError, NotADirectoryError, IsADirectoryError, ConnectionError
+    return (CommandError, ConfigError, MissingExtraError, FileNotFoundError, NotADirectoryError, IsADirectoryError,
+            ConnectionError)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import difflib
 import math
 from collections.abc import Mapping
-from dataclasses import MISSING, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 from .association import MATCH_METRICS
@@ -34,6 +34,8 @@ class ConfigError(ValueError):
 def _key(default: Any, kind: type, low: float | None = None, high: float | None = None, *, open_low: bool = False,
          choices: tuple | None = None, doc: str = "") -> Any:  # pragma: no mutate block (runs at import)
     """A dataclass field that knows its type, its range ``[low, high]`` (``(low, high]`` if ``open_low``), choices."""
+    if high is not None and low is None:
+        raise TypeError("a key with an upper bound needs a lower bound")
     meta = {"kind": kind, "low": low, "high": high, "open_low": open_low, "choices": choices, "doc": doc}
     return field(default=default, metadata=meta)
 
@@ -46,7 +48,7 @@ def describe(f) -> str:
     kind = m["kind"].__name__
     if m["low"] is None and m["high"] is None:
         return kind
-    lo = "-inf" if m["low"] is None else f"{m['low']:g}"
+    lo = f"{m['low']:g}"  # a bounded key always has a lower bound (_key)
     hi = "inf" if m["high"] is None else f"{m['high']:g}"
     return f"{kind} in {'(' if m['open_low'] else '['}{lo}, {hi}{')' if m['high'] is None else ']'}"
 
@@ -118,10 +120,7 @@ class _Validated:
                 hint = f" (did you mean '{close[0]}'?)" if close else ""
                 raise ConfigError(f"{source}: unknown key '{key}'{hint}; valid keys are: {', '.join(known)}")
             values[key] = value
-        missing = [f.name for f in fields(cls) if f.default is MISSING and f.name not in values]
-        if missing:
-            raise ConfigError(f"{source}: missing keys {missing}")
-        try:
+        try:  # every key has a default, so a partial mapping is complete
             return cls(**values)
         except ConfigError as e:
             raise ConfigError(f"{source}: {e}") from None

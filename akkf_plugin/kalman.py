@@ -76,7 +76,8 @@ class AKKFKalmanFilter:
         Since ``alpha`` is in [0, 1] and ``A / (A + beta)`` in (0, 1), the retention stays in [0, 1].
 
         PAVB (Sec. 3.1.2): ``D_w = gamma / max(w, eps)``, ``D_h = gamma / max(h, eps)``;
-        ``F[6,6] = 1 - D_w``, ``F[7,7] = 1 - D_h``, clipped to [0, 1] (``gamma / eps`` may exceed 1). The paper
+        ``F[6,6] = 1 - D_w``, ``F[7,7] = 1 - D_h``, floored at 0 (``gamma / eps`` may exceed 1; ``gamma >= 0``
+        keeps them at most 1). The paper
         motivates PAVB by shrinking boxes (``v_w, v_h < 0``) but defines it as a retention term that "reduces
         excessive scale variation"; we brake both signs, which keeps ``F_k`` a function of the box size only (not
         of the velocity's sign), so the same ``F_k`` serves mean and covariance and growth drift is braked too.
@@ -92,7 +93,7 @@ class AKKFKalmanFilter:
         if self.pavb:
             r[:, 2] = 1.0 - self.gamma / np.maximum(w, self.eps)
             r[:, 3] = 1.0 - self.gamma / np.maximum(h, self.eps)
-            np.clip(r[:, 2:], 0.0, 1.0, out=r[:, 2:])
+            np.maximum(r[:, 2:], 0.0, out=r[:, 2:])  # at most 1 already: gamma >= 0
         return r
 
     def noise_scale(self, mean: np.ndarray, measurement: np.ndarray) -> float:

@@ -1,15 +1,18 @@
-"""Choose the defaults of ``trackers_cfg/akkf.yaml``: tune on train scenes, check every choice on val scenes.
+"""Choose the defaults of ``trackers_cfg/akkf.yaml``: tune on train scenes, decide on val with confidence intervals.
 
-1. Builds Anti-UAV410 **train** swarm scenes (easy + hard profiles) and runs ``akkf tune``'s seeded random search
-   over the filter (alpha, beta, gamma, kappa, eps, aamd_mode), association (match_metric, iou_buffer,
+1. Builds Anti-UAV410 **train** swarm scenes (easy + hard profiles) and runs ``akkf tune``'s seeded search
+   (Optuna TPE) over the filter (alpha, beta, gamma, kappa, eps, aamd_mode), association (match_metric, iou_buffer,
    iou_buffer_lost, gate_thresh) and coast_frames, starting from the paper's pipeline (``akkf_paper.yaml``).
-2. On **val** scenes (both profiles, other seed) evaluates the best trial against variants that remove one choice
-   at a time: each AKKF component off, the other AAMD mode, plain IoU association, the Mahalanobis gate; plus the
-   paper's pipeline and stock trackers. A component earns its place only if removing it lowers val HOTA.
-3. Greedy rounds on val: the variant that raises the mean val HOTA of the two profiles most is applied, and the
-   variants of the new configuration are evaluated again, until no variant helps (at most ``--rounds``); the result
-   is printed as the YAML defaults.
-4. Writes the tables to ``docs/defaults.md`` (nothing there is typed by hand).
+2. On **val** scenes (both profiles, other seed) evaluates the shipped configuration against candidates that change
+   one choice: the best train trial, each AKKF component flipped, the other AAMD mode, coasting one frame shorter or
+   longer, plain IoU association, the Mahalanobis gate; plus the paper's pipeline and stock trackers.
+3. Each candidate's HOTA difference to the current configuration gets a paired bootstrap 95 % interval over the val
+   scenes (resampled within each profile; the statistic is the mean over the two profiles,
+   :func:`akkf_plugin.eval.compare.paired_bootstrap`). **A choice changes only on an interval that excludes 0**: the
+   candidate with the largest significant gain is applied and the candidates of the new configuration are evaluated
+   again (at most ``--rounds``). A candidate whose interval contains 0 changes nothing: the shipped value stays,
+   because a default changes only on evidence; one whose interval is below 0 shows the current choice earns its place.
+4. Writes every table, interval and decision to ``docs/defaults.md`` (nothing there is typed by hand).
 
     python benchmarks/choose_defaults.py [--trials 60] [--seed 0]
 """
@@ -25,6 +28,8 @@ from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
+from akkf_plugin.config import AKKFConfig  # noqa: E402
+from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 from akkf_plugin.eval.tune import SEARCH_SPACE, tune  # noqa: E402
@@ -41,43 +46,64 @@ def scenes(root: Path, data: Path, split: str, n: int, frames: int, seed: int) -
     return out
 
 
-def variants(best: dict, name: str = "tuned", stock: bool = True) -> list[TrackerSetting]:
-    """The tuned config and the one-choice-removed variants evaluated on val."""
-    tuned = dict(best)
-    rows = [(name, tuned)]
+def candidates(current: dict, train_best: dict | None, name: str, stock: bool) -> list[tuple[str, dict]]:
+    """``(label, full config)`` of the current configuration, then the candidates that change one choice."""
+    rows = [(name, dict(current))]
+    if train_best is not None:
+        rows.append(("best train trial", {**current, **train_best}))
     for comp in ("aamd", "pavb", "dmne"):
-        rows.append((f"tuned, {comp} off", {**tuned, comp: False}))
-    rows.append(("tuned, AKKF off (stock-equivalent filter)", {**tuned, "aamd": False, "pavb": False, "dmne": False}))
-    other = "always" if tuned.get("aamd_mode", "always") == "unobserved" else "unobserved"
-    rows.append((f"tuned, aamd_mode {other}", {**tuned, "aamd_mode": other}))
-    rows.append(("tuned, plain IoU association", {**tuned, "match_metric": "iou", "iou_buffer": 0.0,
-                                                  "iou_buffer_lost": 0.0}))
-    rows.append(("tuned, maha gate (gate_thresh 50)", {**tuned, "match_metric": "maha", "gate_thresh": 50.0}))
-    settings = [TrackerSetting.of("akkf_paper.yaml", label=label.replace("tuned", name, 1), **ov) for label, ov in rows]
+        rows.append((f"{comp} {'off' if current[comp] else 'on'}", {**current, comp: not current[comp]}))
+    other = "always" if current["aamd_mode"] == "unobserved" else "unobserved"
+    rows.append((f"aamd_mode {other}", {**current, "aamd_mode": other}))
+    for tau in (current["coast_frames"] - 1, current["coast_frames"] + 1):
+        if tau >= 0:
+            rows.append((f"coast_frames {tau}", {**current, "coast_frames": tau}))
+    if (current["match_metric"], current["iou_buffer"], current["iou_buffer_lost"]) != ("iou", 0.0, 0.0):
+        rows.append(("plain IoU association", {**current, "match_metric": "iou", "iou_buffer": 0.0,
+                                               "iou_buffer_lost": 0.0}))
+    if current["match_metric"] != "maha":
+        rows.append(("maha gate (gate_thresh 50)", {**current, "match_metric": "maha", "gate_thresh": 50.0}))
+    rows = [(label, cfg) for label, cfg in rows if label == name or cfg != current]
+    return rows
+
+
+def settings_of(rows: list[tuple[str, dict]], stock: bool) -> list[TrackerSetting]:
+    """Tracker settings: every row as ``akkf.yaml`` with its full config, plus the references when ``stock``."""
+    out = [TrackerSetting.of("akkf.yaml", label=label, **cfg) for label, cfg in rows]
     if stock:
-        settings += [TrackerSetting.of(n, label=n) for n in ("akkf_paper.yaml", "botsort_tfps_coast.yaml",
-                                                              "botsort.yaml", "bytetrack.yaml")]
-    return settings
+        out += [TrackerSetting.of(n, label=n) for n in ("akkf_paper.yaml", "botsort_tfps_coast.yaml", "botsort.yaml",
+                                                         "bytetrack.yaml")]
+    return out
 
 
-def decide(current: dict, results: dict, name: str) -> tuple[dict | None, list[str]]:
-    """The variant with the largest mean val HOTA gain over ``current`` (None if none), and a note per variant."""
-    mean = {label: sum(results[p][label]["HOTA"] for p in PROFILES) / len(PROFILES) for label in results[PROFILES[0]]}
-    best_gain, best_overrides, notes = 0.0, None, []
-    for s in variants(current, name, stock=False)[1:]:
-        gain = mean[s.label] - mean[name]
-        notes.append(f"- `{s.label}`: mean val HOTA {100 * gain:+.2f}")
-        if gain > best_gain:
-            best_gain, best_overrides = gain, dict(s.overrides)
-    return best_overrides, notes
+def decide(rows: list[tuple[str, dict]], results: dict) -> tuple[dict | None, dict, list[str]]:
+    """The candidate with the largest gain whose interval excludes 0 (None if none), the intervals, a note each."""
+    name = rows[0][0]
+    base = [results[p][name] for p in PROFILES]
+    best_gain, best_cfg, diffs, notes = 0.0, None, {}, []
+    for label, cfg in rows[1:]:
+        d = paired_bootstrap([results[p][label] for p in PROFILES], base, seed=0)
+        diffs[label] = d
+        if d.low > 0:
+            verdict = "gain established"
+            if d.diff > best_gain:
+                best_gain, best_cfg = d.diff, cfg
+        elif d.high < 0:
+            verdict = "loss established: the current choice earns its place"
+        else:
+            verdict = "no established difference (interval contains 0): the current value stays"
+        notes.append(f"- `{label}`: ΔHOTA {d} ({verdict})")
+    return best_cfg, diffs, notes
 
 
-def table(results: dict, keys=("HOTA", "HOTA0", "MOTA", "IDF1", "IDSW")) -> str:
-    """Markdown table, metrics in percent."""
-    lines = ["| tracker | " + " | ".join(keys) + " |", "|---|" + "---:|" * len(keys)]
+def table(results: dict, name: str, keys=("HOTA", "HOTA0", "MOTA", "IDF1", "IDSW")) -> str:
+    """Markdown table, metrics in percent, with each row's HOTA difference to ``name`` and its 95 % interval."""
+    lines = ["| tracker | " + " | ".join(keys) + f" | ΔHOTA vs {name} [95% CI] |",
+             "|---|" + "---:|" * len(keys) + "---|"]
     for label, r in results.items():
         vals = [f"{r[k]:.0f}" if k == "IDSW" else f"{100 * r[k]:.2f}" for k in keys]
-        lines.append(f"| {label} | " + " | ".join(vals) + " |")
+        diff = "-" if label == name else str(paired_bootstrap(r, results[name], seed=0))
+        lines.append(f"| {label} | " + " | ".join(vals) + f" | {diff} |")
     return "\n".join(lines)
 
 
@@ -90,24 +116,27 @@ def main() -> None:
     ap.add_argument("--val-scenes", type=int, default=8, help="per profile")
     ap.add_argument("--frames", type=int, default=400)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--rounds", type=int, default=4, help="greedy val rounds at most")
+    ap.add_argument("--rounds", type=int, default=4, help="val rounds at most")
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "defaults.md")
     args = ap.parse_args()
     t0 = time.time()
+    shipped = {k: getattr(AKKFConfig(), k) for k in SEARCH_SPACE} | {k: getattr(AKKFConfig(), k)
+                                                                    for k in ("aamd", "pavb", "dmne")}
     with tempfile.TemporaryDirectory() as tmp:
         train = scenes(Path(tmp), args.data, "train", args.train_scenes, args.frames, args.seed)
-        rows = tune(train, "akkf_paper.yaml", args.trials, args.seed, args.workers, progress=False)
-        best = rows[0]["overrides"]
-        base = next(r for r in rows if r["trial"] == 0)
+        trials = tune(train, "akkf_paper.yaml", args.trials, args.seed, args.workers, progress=False).rows
+        train_best = trials[0]["overrides"]
+        base = next(r for r in trials if r["trial"] == 0)
         for profile in PROFILES:
             generate_scenes(Path(tmp) / f"val-{profile}", args.data / "val", profile, n_scenes=args.val_scenes,
                             seed=args.seed + 1, n_frames=args.frames)
-        current, rounds = dict(best), []
+        current, rounds = dict(shipped), []
         for r in range(1, args.rounds + 1):
-            name = "tuned" if r == 1 else f"round {r}"
-            results = {p: evaluate(Path(tmp) / f"val-{p}", variants(current, name, stock=r == 1),
-                                   workers=args.workers, progress=False) for p in PROFILES}
-            change, notes = decide(current, results, name)
+            name = "shipped" if r == 1 else f"round {r}"
+            rows = candidates(current, train_best if r == 1 else None, name, stock=r == 1)
+            results = {p: evaluate(Path(tmp) / f"val-{p}", settings_of(rows, stock=r == 1), workers=args.workers,
+                                   progress=False) for p in PROFILES}
+            change, _, notes = decide(rows, results)
             rounds.append((name, dict(current), results, notes, change))
             if change is None:
                 break
@@ -119,30 +148,40 @@ def main() -> None:
         f"({platform.machine()}, {os.cpu_count()} cores, {time.time() - t0:.0f} s). Do not edit by hand.",
         "",
         f"Train: {args.train_scenes} easy + {args.train_scenes} hard Anti-UAV410 train scenes x {args.frames} frames; "
-        f"random search of {args.trials} trials (trial 0 = `akkf_paper.yaml`) over {', '.join(SEARCH_SPACE)}.",
+        f"Optuna TPE search of {args.trials} trials (trial 0 = `akkf_paper.yaml`) over {', '.join(SEARCH_SPACE)}.",
         "",
         f"- trial 0 (paper pipeline): train HOTA {100 * base['HOTA']:.2f}",
-        f"- best trial {rows[0]['trial']}: train HOTA {100 * rows[0]['HOTA']:.2f}, overrides:",
+        f"- best trial {trials[0]['trial']}: train HOTA {100 * trials[0]['HOTA']:.2f}"
+        + (f", {trials[0]['vs_baseline']['text']} against trial 0" if "vs_baseline" in trials[0] else "")
+        + ", overrides:",
         "",
         "```yaml",
-        *[f"{k}: {v}" for k, v in best.items()],
+        *[f"{k}: {v}" for k, v in train_best.items()],
         "```",
         "",
-        "Top 5 trials (train HOTA): " + ", ".join(f"#{r['trial']} {100 * r['HOTA']:.2f}" for r in rows[:5]),
+        "Top 5 trials (train HOTA): " + ", ".join(f"#{r['trial']} {100 * r['HOTA']:.2f}" for r in trials[:5]),
+        "",
+        "Decision rule: on val, a candidate replaces the current configuration only if its HOTA difference (mean of "
+        "the two profiles) has a paired bootstrap 95 % interval over the val scenes that excludes 0 (2000 resamples "
+        "within each profile, seed 0); ~0 marks an interval containing 0. Otherwise the shipped value stays: a "
+        "default changes only on evidence.",
     ]
     for name, config, results, notes, change in rounds:
         lines += ["", f"## Val, {name}: {args.val_scenes} scenes x {args.frames} frames per profile, seed "
                   f"{args.seed + 1}", ""]
-        if name != "tuned":
-            lines += ["Configuration: " + ", ".join(f"`{k}: {v}`" for k, v in config.items() if best.get(k) != v)
-                      + " changed from the tuned trial.", ""]
+        if name != "shipped":
+            lines += ["Configuration: " + ", ".join(f"`{k}: {v}`" for k, v in config.items() if shipped.get(k) != v)
+                      + " changed from the shipped one.", ""]
         for profile in PROFILES:
-            lines += [f"{profile} profile:", "", table(results[profile]), ""]
-        lines += [f"Variants against `{name}` (mean of the two profiles):", "", *notes, "",
+            lines += [f"{profile} profile:", "", table(results[profile], name), ""]
+        lines += [f"Candidates against `{name}` (mean of the two profiles, 95 % interval):", "", *notes, "",
                   "Applied: " + (", ".join(f"`{k}: {v}`" for k, v in change.items() if config.get(k) != v)
-                                 if change else "nothing (no variant helps): final."), ""]
-    lines += ["## Final defaults", "", "Written to `akkf_plugin/config.py` (and by `tools/write_configs.py` to "
-              "`akkf.yaml`):", "", "```yaml", *[f"{k}: {v}" for k, v in current.items()], "```"]
+                                 if change else "nothing (no established gain): final."), ""]
+    lines += ["## Final defaults", "", "In `akkf_plugin/config.py` (and by `tools/write_configs.py` in `akkf.yaml`):",
+              "", "```yaml", *[f"{k}: {v}" for k, v in current.items()], "```"]
+    if current != shipped:
+        lines += ["", "These differ from the shipped defaults: update `akkf_plugin/config.py` and run "
+                  "`python tools/write_configs.py`."]
     args.out.write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

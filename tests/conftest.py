@@ -20,6 +20,28 @@ def frames_from(rows_per_frame: list[list[list[float]]]) -> list[np.ndarray]:
     return [np.asarray(rows, dtype=np.float32).reshape(-1, 6) for rows in rows_per_frame]
 
 
+def make_split(root, n: int = 5, length: int = 80):
+    """A tiny fake Anti-UAV410 split of smooth 30x24 px trajectories under ``root/train``; returns its path."""
+    split = root / "train"
+    split.mkdir(parents=True)
+    t = np.arange(length)
+    for i in range(n):
+        rows = np.column_stack([200 + 40 * np.sin(t / 20 + i), 200 + 30 * np.cos(t / 25 + i),
+                                np.full(length, 30.0), np.full(length, 24.0)])
+        np.savetxt(split / f"seq{i}.txt", rows, fmt="%.2f", delimiter=",")
+    return split
+
+
+@pytest.fixture(scope="session")
+def tiny_scenes(tmp_path_factory):
+    """Two generated easy scenes of 40 frames (MOTChallenge folders with det.txt and gt.txt)."""
+    from akkf_plugin.eval.scenes import generate_scenes
+
+    root = tmp_path_factory.mktemp("tiny_scenes")
+    generate_scenes(root / "data", make_split(root), "easy", 2, seed=0, n_frames=40)
+    return root / "data"
+
+
 @pytest.fixture
 def make_tracker():
     """Build a tracker from a packaged/stock config name with key overrides (GMC off: no images here)."""

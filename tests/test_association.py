@@ -90,3 +90,67 @@ def test_tiny_fast_target_loses_its_id_with_plain_iou(make_tracker):
 def test_association_keys_validated(key, value):
     with pytest.raises(ConfigError, match=key):
         AKKFConfig.from_mapping({key: value})
+
+
+def test_costs_are_float64_whatever_the_input_precision():
+    t32 = np.array([[100.3, 50.7, 10.1, 9.3]], np.float32)
+    d32 = np.array([[103.9, 52.2, 9.7, 9.9], [90.0, 40.0, 12.0, 12.0]], np.float32)
+    exact = buffered_iou(t32.astype(np.float64), d32.astype(np.float64), 0.3)
+    got = buffered_iou(t32, d32, 0.3)
+    assert got.dtype == np.float64
+    np.testing.assert_array_equal(got, exact)  # computed in float64, not in float32
+
+
+def test_sub_pixel_boxes_keep_exact_iou():
+    a = np.array([[5.0, 5.0, 0.1, 0.1]])
+    assert buffered_iou(a, a)[0, 0] == pytest.approx(1.0)
+    b = np.array([[5.05, 5.0, 0.1, 0.1]])  # half overlap: 0.005 / (0.01 + 0.01 - 0.005)
+    assert buffered_iou(a, b)[0, 0] == pytest.approx(1 / 3)
+
+
+def test_centre_gate_per_pair_and_tiny_boxes():
+    t = np.array([[0.0, 0.0, 10.0, 10.0], [100.0, 0.0, 0.5, 0.5]])
+    d = np.array([[3.0, 4.0, 10.0, 10.0], [100.0, 6.0, 1.0, 1.0]])
+    cost = centre_gate_cost(t, d, 2.0)
+    expected = [[5 / 20, np.hypot(100, 6) / 20], [np.hypot(97, 4) / 1.0, 6 / 1.0]]  # sqrt(0.5 * 0.5) = 0.5
+    np.testing.assert_allclose(cost, expected)
+    # default gate 1: distance in box sizes
+    np.testing.assert_allclose(match_cost("centre", t[:1], d[:1]), [[min(1 - buffered_iou(t[:1], d[:1])[0, 0],
+                                                                         0.5)]])
+
+
+def test_mahalanobis_gate_off_the_origin_and_with_a_tiny_covariance():
+    t = np.array([[10.0, 20.0, 2.0, 2.0]])
+    cov = np.zeros((1, 8, 8))
+    cov[0, 0, 0], cov[0, 1, 1] = 0.01, 0.04
+    d = np.array([[10.3, 19.6, 2.0, 2.0]])
+    # S = diag(0.01 + 0.01, 0.04 + 0.01) (R = (2/20)^2): det 0.001 < 1, used as is
+    expected = 0.3**2 / 0.02 + 0.4**2 / 0.05
+    assert mahalanobis_gate_cost(t, cov, d, 1.0)[0, 0] == pytest.approx(expected)
+
+
+def test_empty_pools_give_empty_costs_for_every_metric():
+    boxes = np.array([[0.0, 0.0, 5.0, 5.0], [9.0, 9.0, 5.0, 5.0]])
+    for metric in ("iou", "centre", "maha"):
+        assert match_cost(metric, np.zeros((0, 4)), boxes).shape == (0, 2)
+        assert match_cost(metric, boxes, np.zeros((0, 4))).shape == (2, 0)
+
+
+def test_bad_metric_and_missing_covariance_messages():
+    t = np.array([[0.0, 0.0, 5.0, 5.0]])
+    with pytest.raises(ValueError, match=r"^match_metric 'maha' needs the tracks' state covariances$"):
+        match_cost("maha", t, t)
+    with pytest.raises(ValueError, match=r"^unknown match_metric 'giou'; expected one of \('iou', 'centre', 'maha'\)$"):
+        match_cost("giou", t, t)
+
+
+def test_pool_cost_reads_covariances_only_for_the_mahalanobis_gate():
+    from types import SimpleNamespace
+
+    from akkf_plugin.association import pool_cost
+
+    tracks = [SimpleNamespace(state=1)]  # no covariance attribute: not needed by iou / centre
+    t = np.array([[0.0, 0.0, 10.0, 10.0]])
+    d = np.array([[4.0, 0.0, 10.0, 10.0]])
+    assert pool_cost(tracks, t, d, "iou", 0.0, 0.0, 1.0, 1)[0, 0] == pytest.approx(1 - 60 / 140)
+    assert pool_cost(tracks, t, d, "centre", 0.0, 0.0, 1.0, 1)[0, 0] == pytest.approx(0.4)

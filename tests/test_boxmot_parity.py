@@ -69,6 +69,7 @@ SETTINGS = [
     {"aamd_mode": "unobserved", "alpha": 0.5, "beta": 10.0, "coast_frames": 2},
     {"match_metric": "centre", "gate_thresh": 2.0, "iou_buffer": 0.3, "iou_buffer_lost": 0.6},
     {"match_metric": "maha", "gate_thresh": 5.99},
+    {"dmne": True, "kappa": 4.0, "iou_buffer": 0.3, "iou_buffer_lost": 0.0},  # DMNE on; only the tracked buffer
 ]
 
 

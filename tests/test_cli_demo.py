@@ -27,6 +27,17 @@ def test_demo_prints_metrics_for_akkf_and_botsort():
     assert re.search(r"\(\d+\.\d s\)", r.stdout)
 
 
+def test_akkf_beats_stock_botsort_on_both_demo_clips():
+    """The README's demo claim: on the synthetic swarm and on the shipped real clip, same detector, AKKF wins."""
+    from akkf_plugin.commands.demo import run_demo, run_real_demo
+
+    synthetic = run_demo(["akkf.yaml", "botsort.yaml"])
+    assert synthetic["akkf.yaml"]["HOTA"] > synthetic["botsort.yaml"]["HOTA"] + 0.02, synthetic
+    real = run_real_demo(["akkf.yaml", "botsort.yaml"])
+    assert real["akkf.yaml"]["HOTA"] > real["botsort.yaml"]["HOTA"], {k: v["HOTA"] for k, v in real.items()}
+    assert real["akkf.yaml"]["IDF1"] >= real["botsort.yaml"]["IDF1"]
+
+
 def test_demo_is_deterministic_and_saves_files(tmp_path):
     from akkf_plugin.commands.demo import run_demo
 

@@ -100,6 +100,26 @@ def test_track_video_writes_mot_and_annotated_video(video, clip, tmp_path):
 
 
 @pytest.mark.slow
+def test_batch_track_of_a_video_folder_equals_one_video_at_a_time(tmp_path):
+    """--backend process: each video one job; the files equal those of tracking each video alone, in process."""
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    for seed in (3, 4):
+        make_swarm_clip(n_frames=12, n_targets=3, seed=seed).write_video(folder / f"clip{seed}.mp4")
+    (folder / "notes.txt").write_text("not a video")
+    opts = ["--model", "tophat", "--no-video", "--no-progress"]
+    assert main(["track", "--source", str(folder), "--out", str(tmp_path / "batch"), "--backend", "process",
+                 "--workers", "2", *opts]) == 0
+    for seed in (3, 4):
+        assert main(["track", "--source", str(folder / f"clip{seed}.mp4"), "--out", str(tmp_path / "one"),
+                     *opts]) == 0
+        batch, one = read_mot(tmp_path / "batch" / f"clip{seed}.txt"), read_mot(tmp_path / "one" / f"clip{seed}.txt")
+        assert len(one) > 10
+        np.testing.assert_array_equal(batch, one)
+    assert sorted(p.name for p in (tmp_path / "batch").iterdir()) == ["clip3.txt", "clip4.txt"]
+
+
+@pytest.mark.slow
 def test_track_image_folder_and_glob(image_folder, clip, tmp_path):
     r = akkf("track", "--source", image_folder, "--out", tmp_path / "a", "--tracker", "botsort.yaml", "--no-video")
     assert r.returncode == 0, r.stderr

@@ -123,3 +123,32 @@ def test_readme_key_table_is_current():
     spec.loader.exec_module(module)
     readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     assert module.key_table() in readme, "README key table is stale: run python tools/write_configs.py"
+
+
+def test_error_messages_name_the_class_key_value_and_range():
+    with pytest.raises(ConfigError, match=r"^AKKFConfig: invalid value 3 for key 'alpha'; allowed: float in \[0, 1\]$"):
+        AKKFConfig(alpha=3)
+    with pytest.raises(ConfigError, match=r"^FilterParams: invalid value 'big' for key 'beta'; allowed: float in \(0, inf\)$"):
+        FilterParams(beta="big")  # a string for a number is refused, not converted
+    with pytest.raises(ConfigError, match=r"^akkf.yaml: AKKFConfig: invalid value 1.5 for key 'coast_frames'"):
+        AKKFConfig.from_mapping({"coast_frames": 1.5}, source="akkf.yaml")
+
+
+def test_unknown_key_without_a_close_match_lists_the_valid_keys():
+    with pytest.raises(ConfigError) as e:
+        ByteTrackHooksConfig.from_mapping({"zzzz": 1})
+    assert str(e.value) == ("tracker config: unknown key 'zzzz'; valid keys are: "
+                            + ", ".join(ByteTrackHooksConfig.keys()))
+
+
+def test_coasting_as_long_as_the_track_lives_is_allowed():
+    assert ByteTrackHooksConfig(coast_frames=30, track_buffer=30).coast_frames == 30
+    with pytest.raises(ConfigError) as e:
+        ByteTrackHooksConfig(coast_frames=31, track_buffer=30)
+    assert str(e.value) == ("coast_frames (31) must be <= track_buffer (30): a track is removed after track_buffer "
+                            "missed frames and cannot coast longer")
+
+
+def test_partial_mapping_takes_the_defaults_for_the_rest():
+    cfg = AKKFConfig.from_mapping({"alpha": 0.2})
+    assert cfg.alpha == 0.2 and cfg.beta == AKKFConfig().beta and cfg.tracker_type == "akkf"

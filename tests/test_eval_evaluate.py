@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import make_split
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 pytest.importorskip("trackeval")
@@ -18,27 +19,11 @@ from akkf_plugin.commands import ablate, scenes, tune  # noqa: E402
 from akkf_plugin.commands import eval as eval_cmd  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate, load_sequence, run_sequence  # noqa: E402
 from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
-from akkf_plugin.eval.tune import draw_trials  # noqa: E402
 
 
-def make_split(root: Path, n: int = 5, length: int = 80) -> Path:
-    """A tiny fake Anti-UAV410 split of smooth 30x24 px trajectories."""
-    split = root / "train"
-    split.mkdir(parents=True)
-    t = np.arange(length)
-    for i in range(n):
-        rows = np.column_stack([200 + 40 * np.sin(t / 20 + i), 200 + 30 * np.cos(t / 25 + i),
-                                np.full(length, 30.0), np.full(length, 24.0)])
-        np.savetxt(split / f"seq{i}.txt", rows, fmt="%.2f", delimiter=",")
-    return split
-
-
-@pytest.fixture(scope="module")
-def data_dir(tmp_path_factory):
-    root = tmp_path_factory.mktemp("scenes")
-    split = make_split(root)
-    generate_scenes(root / "data", split, "easy", 2, seed=0, n_frames=40)
-    return root / "data"
+@pytest.fixture
+def data_dir(tiny_scenes):
+    return tiny_scenes
 
 
 def parser():
@@ -196,8 +181,7 @@ def test_tune_end_to_end(data_dir, tmp_path, capsys):
     assert saved["base"] == "akkf.yaml" and saved["seed"] == 3
     assert sorted(r["trial"] for r in rows) == [0, 1, 2, 3]
     assert [r["HOTA"] for r in rows] == sorted((r["HOTA"] for r in rows), reverse=True)
-    trials = draw_trials(4, seed=3)
-    assert all(r["overrides"] == trials[r["trial"]] for r in rows)
+    assert all(r["overrides"] == r["params"] for r in rows if r["trial"])
     base = next(r for r in rows if r["trial"] == 0)
     plain = evaluate(data_dir, [TrackerSetting.of("akkf.yaml")], workers=1, progress=False)["akkf.yaml"]
     assert base["HOTA"] == plain["HOTA"] and "vs_baseline" not in base  # trial 0 is the base config, unchanged
@@ -221,13 +205,6 @@ def test_combined_hota_from_counts_equals_trackeval(data_dir):
         assert combine_hota(p) == pytest.approx(r["per_sequence"][seq]["HOTA"], abs=1e-12)
     doubled = 2 * parts["train-easy-000"] + parts["train-easy-001"]  # a resample drawing one sequence twice
     assert combine_hota(doubled) != pytest.approx(r["HOTA"], abs=1e-6)
-
-
-def test_tune_trials_are_seeded():
-    assert draw_trials(5, seed=1) == draw_trials(5, seed=1)
-    assert draw_trials(5, seed=1) != draw_trials(5, seed=2)
-    trials = draw_trials(20, seed=0)
-    assert trials[0] == {} and all(0 <= t["coast_frames"] <= 5 and 0.005 <= t["alpha"] <= 0.3 for t in trials[1:])
 
 
 def test_ablation_groups_match_the_paper():

@@ -179,3 +179,63 @@ def test_unobserved_aamd_mode_damps_only_the_marked_tracks():
     np.testing.assert_allclose(new_mean[:, 4:6], [[4.0, -2.0], [3.6, -1.8], [4.0, -2.0]])
     always = AKKFKalmanFilter(aamd=True, aamd_mode="always", pavb=False, dmne=False, alpha=0.2, beta=100.0)
     np.testing.assert_allclose(always.retention(mean, np.array([False, True, False]))[:, :2], 0.9)  # mask ignored
+
+
+def test_constant_parts_of_f_and_h_are_exposed_as_in_the_reference():
+    """``_motion_mat`` / ``_update_mat``: the constant-velocity F and H (BoxMOT's Kalman tuning reads _motion_mat)."""
+    ours, ref = AKKFKalmanFilter(), KalmanFilterXYWH()
+    np.testing.assert_array_equal(ours._motion_mat, ref._motion_mat)
+    np.testing.assert_array_equal(ours._update_mat, ref._update_mat)
+    assert ours._update_mat.shape == (4, 8)
+
+
+@pytest.mark.parametrize(("only_position", "metric"), [(True, "maha"), (False, "gaussian"), (True, "gaussian")])
+def test_gating_distance_variants_equal_the_reference(only_position, metric):
+    rng = np.random.default_rng(4)
+    mean, cov = random_states(rng, 1)
+    z = mean[:, :4] + rng.normal(0, 2, (6, 4))
+    ours = AKKFKalmanFilter(**OFF).gating_distance(mean[0], cov[0], z, only_position, metric)
+    ref = KalmanFilterXYWH().gating_distance(mean[0], cov[0], z, only_position, metric)
+    np.testing.assert_allclose(ours, ref, rtol=1e-9)
+    assert ours.shape == (6,)
+    with pytest.raises(ValueError, match=r"^invalid gating metric 'l1'; expected 'maha' or 'gaussian'$"):
+        AKKFKalmanFilter().gating_distance(mean[0], cov[0], z, metric="l1")
+
+
+def test_integer_and_float32_inputs_are_computed_in_float64():
+    kf = AKKFKalmanFilter(alpha=0.3, beta=50.0, gamma=1.0)
+    mean_i, cov_i = kf.initiate(np.array([50, 40, 10, 9]))
+    mean_f, cov_f = kf.initiate(np.array([50.0, 40.0, 10.0, 9.0]))
+    assert mean_i.dtype == np.float64
+    np.testing.assert_array_equal(mean_i, mean_f)
+    np.testing.assert_array_equal(cov_i, cov_f)
+    mean, cov = random_states(np.random.default_rng(8), 5)
+    m32, c32 = mean.astype(np.float32), cov.astype(np.float32)
+    got = kf.multi_predict(m32, c32)
+    exact = kf.multi_predict(m32.astype(np.float64), c32.astype(np.float64))
+    for a, b in zip(got, exact, strict=True):
+        assert a.dtype == np.float64
+        np.testing.assert_array_equal(a, b)
+    z32 = np.array([51.3, 40.2, 10.4, 9.1], np.float32)
+    dmne = AKKFKalmanFilter(dmne=True, kappa=4.0)  # the aspect ratio of a float32 box, taken in float64
+    up = dmne.update(mean_f, cov_f, z32)
+    np.testing.assert_array_equal(up[0], dmne.update(mean_f, cov_f, z32.astype(np.float64))[0])
+
+
+def test_dmne_scale_uses_the_predicted_aspect_ratio():
+    kf = AKKFKalmanFilter(aamd=False, pavb=False, dmne=True, kappa=4.0)
+    mean = np.array([0, 0, 20.0, 10.0, 0, 0, 0, 0])  # a_pred = 2
+    assert kf.noise_scale(mean, np.array([0, 0, 30.0, 10.0])) == pytest.approx(1 + 4 * 0.5**2)  # a_meas = 3
+    assert kf.noise_scale(mean, np.array([0, 0, 10.0, 10.0])) == pytest.approx(1 + 4 * 0.5**2)  # a_meas = 1
+
+
+def test_update_with_confidence_scales_the_measurement_noise():
+    kf = AKKFKalmanFilter(**OFF)
+    mean, cov = random_states(np.random.default_rng(2), 1)
+    mean, cov = mean[0], cov[0]
+    z = mean[:4] + np.array([2.0, -1.0, 0.5, 0.3])
+    _, s = kf.project(mean, cov, confidence=0.9)  # R scaled by 1 - 0.9
+    gain = np.linalg.solve(s, cov[:4]).T
+    expected = mean + gain @ (z - mean[:4])
+    np.testing.assert_allclose(kf.update(mean, cov, z, confidence=0.9)[0], expected, rtol=1e-9)
+    assert not np.allclose(kf.update(mean, cov, z)[0], expected)

@@ -63,10 +63,11 @@ def test_nan_rows_are_dropped_with_a_warning_naming_them():
     from ultralytics.utils import LOGGER
 
     tracker = build_tracker("akkf.yaml", gmc_method="none")
-    clean = frames_from([[box(100, 100, 20, 20)]] * 3)
+    # two targets; the second is seen with a high score once, then with low scores (kept by the low-score stage)
+    clean = frames_from([[box(100, 100, 20, 20), box(300, 200, 20, 20, conf=c)] for c in (0.9, 0.15, 0.15)])
     reference = [o.copy() for o in run_tracker(build_tracker("akkf.yaml", gmc_method="none"), clean)]
-    dirty = [np.vstack([f, [[np.nan, 5, 30, 30, 0.9, 0], [10, 10, 40, 40, np.inf, 0]]]).astype(np.float32)
-             for f in clean]
+    dirty = [np.vstack([f[:1], [[np.nan, 5, 30, 30, 0.9, 0]], f[1:], [[10, 10, 40, 40, np.inf, 0]],
+                        [[10, 10, 40, np.nan, 0.15, 0]]]).astype(np.float32) for f in clean]
     messages = []
     handler = logging.Handler(logging.WARNING)
     handler.emit = lambda record: messages.append(record.getMessage())
@@ -76,8 +77,11 @@ def test_nan_rows_are_dropped_with_a_warning_naming_them():
     finally:
         LOGGER.removeHandler(handler)
     warnings = [m for m in messages if "NaN/inf" in m]
-    assert len(warnings) == 3 and "dropped 2 detection(s)" in warnings[0] and "rows [1, 2]" in warnings[0]
+    assert len(warnings) == 3 and "dropped 3 detection(s)" in warnings[0] and "rows [1, 3, 4]" in warnings[0]
+    assert sum(len(o) for o in reference) >= 4  # both targets tracked (the low-score one through stage two)
     for a, b in zip(outs, reference, strict=True):
+        a = a.copy()
+        a[:, 7] = np.where(a[:, 7] == 2, 1, a[:, 7])  # detection indices refer to the dirty rows: 2 was clean row 1
         np.testing.assert_array_equal(a, b)  # the same tracks as without the bad rows
     assert all(np.isfinite(t.mean).all() for t in tracker.tracked_stracks)
 

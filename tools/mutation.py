@@ -60,6 +60,7 @@ def mutated_line(name: str) -> str:
 
 
 def function_of(name: str) -> str:
+    """The mutated function's mutmut name: the mutant name without ``__mutmut_N``."""
     return re.sub(r"__mutmut_\d+$", "", name)
 
 
@@ -126,6 +127,7 @@ def _row(module: str, c: Counter) -> str:
 
 
 def main() -> int:
+    """Run mutmut (unless ``--report``) and print the report; returns the exit status."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--report", action="store_true", help="only report the last run")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2, help="parallel mutants (default: cores)")

@@ -14,7 +14,8 @@ from pathlib import Path
 
 from . import CommandError
 
-__all__ = ("add_comparison_args", "add_sequence_args", "compare", "require_sequences", "sequences_dir")
+__all__ = ("add_backend_args", "add_comparison_args", "add_sequence_args", "backend_of", "compare", "require_sequences",
+           "sequences_dir")
 
 
 def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
@@ -49,7 +50,27 @@ def require_sequences(data_dir: Path) -> None:
                                "videos (<seq>/gt/gt.txt with <seq>/<seq>.mp4 or <seq>/img1/)") from None
 
 
-def sequences_dir(args: argparse.Namespace) -> Path:
+def add_backend_args(p: argparse.ArgumentParser) -> None:
+    """``--backend`` (serial, process, ray) and ``--address`` (a Ray cluster)."""
+    p.add_argument("--backend", choices=("serial", "process", "ray"), default=None,
+                   help="where the (tracker, sequence) jobs run: serial, a local process pool of --workers, or Ray "
+                        "tasks (pip install 'akkf-plugin[ray]') (default: process, serial for --workers 1)")
+    p.add_argument("--address", default=None,
+                   help="Ray cluster to join (auto, or ray://host:port); default: start a local Ray with --workers "
+                        "CPUs")
+
+
+def backend_of(args: argparse.Namespace):
+    """The backend of ``--backend``, ``--address`` and ``--workers``; a missing Ray is a ``CommandError``."""
+    from ..eval.backends import MissingExtraError, make_backend
+
+    try:
+        return make_backend(getattr(args, "backend", None), args.workers, getattr(args, "address", None))
+    except (MissingExtraError, ValueError) as e:
+        raise CommandError(str(e)) from None
+
+
+def sequences_dir(args: argparse.Namespace, backend=None) -> Path:
     """The folder of det.txt sequences the trackers run on: DATA_DIR itself, or detections made from its videos."""
     from ..eval.evaluate import find_sequences
     from ..eval.video import prepare_detections
@@ -66,7 +87,7 @@ def sequences_dir(args: argparse.Namespace) -> Path:
     out = args.out / "detections"
     try:
         prepare_detections(args.data_dir, out, args.detector, conf=args.det_conf, classes=classes,
-                           workers=args.workers, progress=not args.no_progress)
+                           workers=args.workers, progress=not args.no_progress, backend=backend)
     except (FileNotFoundError, ValueError) as e:
         raise CommandError(str(e)) from None
     print(f"detections ({args.detector or 'hotspot'}) of {args.data_dir} written to {out}")

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from . import CommandError
-from ._data import add_comparison_args, add_sequence_args, compare, sequences_dir
+from ._data import add_backend_args, add_comparison_args, add_sequence_args, backend_of, compare, sequences_dir
 
 __all__ = ("add_parser", "run")
 
@@ -19,6 +19,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "the coasting sweep tau = 0..5 for the stock filter and AKKF, TFPS on/off, and a comparison "
                     "with stock trackers; print tables, write JSON/CSV and PNG plots.")
     add_sequence_args(p, "folder with one sub-folder per sequence")
+    add_backend_args(p)
     p.add_argument("--out", type=Path, default=Path("runs/akkf_ablate"), help="output folder (default: %(default)s)")
     p.add_argument("--compare", nargs="+", default=None,
                    help="trackers of the FPS-HOTA comparison (default: akkf.yaml and stock Ultralytics/BoxMOT)")
@@ -37,9 +38,10 @@ def run(args: argparse.Namespace) -> int:
     labels = [s.label for group in ablation_settings(tuple(args.compare or COMPARISON)).values() for s in group]
     if args.baseline is not None and args.baseline not in labels:
         raise CommandError(f"--baseline {args.baseline!r} is not a row of the ablation; rows: {', '.join(labels)}")
-    data = sequences_dir(args)
-    groups = run_ablation(data, workers=args.workers, progress=not args.no_progress,
-                          comparison=tuple(args.compare or COMPARISON))
+    with backend_of(args) as backend:
+        data = sequences_dir(args, backend)
+        groups = run_ablation(data, workers=args.workers, progress=not args.no_progress,
+                              comparison=tuple(args.compare or COMPARISON), backend=backend)
     for group, results in groups.items():
         print(f"\n## {group}\n")
         diffs, base = compare(results, args.baseline if args.baseline in results else None, args)

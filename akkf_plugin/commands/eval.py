@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import CommandError
-from ._data import add_comparison_args, add_sequence_args, compare, sequences_dir
+from ._data import add_backend_args, add_comparison_args, add_sequence_args, backend_of, compare, sequences_dir
 
 __all__ = ("add_parser", "run", "score_results_dir")
 
@@ -27,6 +27,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                     "print a table and write JSON and CSV. Trackers: Ultralytics config names or YAML paths "
                     "(akkf.yaml, botsort.yaml, bytetrack.yaml, ...) and BoxMOT trackers as bm:<name>.")
     add_sequence_args(p, "folder with one sub-folder per sequence")
+    add_backend_args(p)
     p.add_argument("--trackers", nargs="+", default=["akkf.yaml", "botsort.yaml", "bytetrack.yaml"],
                    help="tracker names (default: %(default)s)")
     p.add_argument("--results", type=Path, default=None,
@@ -94,9 +95,10 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.baseline is not None and args.baseline not in args.trackers:
             raise CommandError(f"--baseline {args.baseline!r} is not one of --trackers: {', '.join(args.trackers)}")
-        data = sequences_dir(args)
-        results = evaluate(data, [TrackerSetting.of(t) for t in args.trackers], workers=args.workers,
-                           progress=not args.no_progress)
+        with backend_of(args) as backend:
+            data = sequences_dir(args, backend)
+            results = evaluate(data, [TrackerSetting.of(t) for t in args.trackers], workers=args.workers,
+                               progress=not args.no_progress, backend=backend)
         diffs, base = compare(results, args.baseline, args)
         print(format_table(results, differences=diffs, baseline=base))
         if diffs:

@@ -23,7 +23,8 @@ import numpy as np
 
 from . import CommandError
 
-__all__ = ("add_parser", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length")
+__all__ = ("add_parser", "batch_videos", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length",
+           "track_source")
 
 MOT_FMT = ["%d", "%d", "%.2f", "%.2f", "%.2f", "%.2f", "%.4f", "%d", "%d", "%d"]
 
@@ -41,6 +42,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--trail", type=int, default=30, help="trail length in frames (default: %(default)s)")
     p.add_argument("--no-video", action="store_true", help="write only the MOT text files")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--backend", choices=("serial", "process", "ray"), default=None,
+                   help="batch mode for a folder or glob of videos: each video is one job, tracked independently, "
+                        "in --workers local processes or as Ray tasks (default: one stream in this process)")
+    p.add_argument("--workers", type=int, default=2, help="parallel jobs of --backend (default: %(default)s)")
+    p.add_argument("--address", default=None, help="Ray cluster to join with --backend ray (auto, ray://host:port)")
     p.set_defaults(func=run)
     return p
 
@@ -191,8 +197,55 @@ def _sequence_name(result_path: str, source: str, kind: str) -> str:
     return "images" if kind == "glob" else Path(result_path).stem or "stream"
 
 
+def batch_videos(source: str, kind: str) -> list[Path]:
+    """The videos of a folder or glob source, sorted; two with the same file stem are an error (same output)."""
+    from ultralytics.data.utils import VID_FORMATS
+
+    files = sorted(Path(source).iterdir()) if kind == "images" else sorted(Path(f) for f in glob.glob(source))
+    videos = [f for f in files if f.is_file() and f.suffix[1:].lower() in VID_FORMATS]
+    stems = [v.stem for v in videos]
+    clash = sorted({s for s in stems if stems.count(s) > 1})
+    if clash:
+        raise CommandError(f"videos with the same name would write the same output files: {', '.join(clash)}")
+    return videos
+
+
+def _track_job(options: dict, video: str) -> list[str]:
+    """Worker entry point of batch mode: track one video with the command's options; returns its summary lines."""
+    args = argparse.Namespace(**{**options, "source": video, "no_progress": True})
+    return track_source(args)
+
+
 def run(args: argparse.Namespace) -> int:
-    """Track the source, write ``<seq>.txt`` and ``<seq>.mp4`` per sequence, print where they are."""
+    """Track the source, write ``<seq>.txt`` and ``<seq>.mp4`` per sequence, print where they are.
+
+    With ``--backend`` and a folder or glob holding videos, each video is a job (batch mode).
+    """
+    backend_name = getattr(args, "backend", None)
+    if backend_name is not None:
+        kind = check_source(args.source)
+        videos = batch_videos(args.source, kind) if kind in ("images", "glob") else []
+        if videos:
+            from ..eval.backends import MissingExtraError, make_backend
+
+            resolve_tracker_arg(args.tracker)  # a bad config fails once, here, not in every worker
+            options = {k: v for k, v in vars(args).items() if k != "func"}
+            try:
+                with make_backend(backend_name, args.workers, args.address) as backend:
+                    lines = backend.map(_track_job, [(options, str(v)) for v in videos], not args.no_progress,
+                                        "akkf track")
+            except (MissingExtraError, ValueError) as e:
+                raise CommandError(str(e)) from None
+            for line in (x for per_video in lines for x in per_video):
+                print(line)
+            return 0
+    for line in track_source(args):
+        print(line)
+    return 0
+
+
+def track_source(args: argparse.Namespace) -> list[str]:
+    """Track ``args.source`` in this process; write the files and return one summary line per sequence."""
     import cv2
     from ultralytics.utils import TQDM
 
@@ -231,11 +284,12 @@ def run(args: argparse.Namespace) -> int:
             sink.close()
     if not rows:
         raise CommandError(f"the source {args.source} gave no frames")
+    lines = []
     for seq, per_frame in rows.items():
         mot = np.concatenate(per_frame) if per_frame else np.zeros((0, 10))
         path = args.out / f"{seq}.txt"
         np.savetxt(path, mot, fmt=MOT_FMT, delimiter=",")
         video = f", {args.out / (seq + '.mp4')}" if seq in sinks else ""
         n_ids = len(np.unique(mot[:, 1]))
-        print(f"{seq}: {len(per_frame)} frames, {n_ids} track IDs, {len(mot)} boxes -> {path}{video}")
-    return 0
+        lines.append(f"{seq}: {len(per_frame)} frames, {n_ids} track IDs, {len(mot)} boxes -> {path}{video}")
+    return lines

@@ -45,8 +45,8 @@ def ablation_settings(comparison: tuple[str, ...] = COMPARISON) -> dict[str, lis
 
 
 def run_ablation(data_dir: str | Path, workers: int = 2, progress: bool = True,
-                 comparison: tuple[str, ...] = COMPARISON) -> dict[str, dict[str, dict[str, Any]]]:
-    """Run every group once (identical settings shared between groups are run once).
+                 comparison: tuple[str, ...] = COMPARISON, backend: Any = None) -> dict[str, dict[str, dict[str, Any]]]:
+    """Run every group once (identical settings shared between groups are run once), on ``backend`` if given.
 
     Returns:
         ``{group: {label: result}}`` with the results of :func:`~akkf_plugin.eval.evaluate.evaluate`.
@@ -56,6 +56,6 @@ def run_ablation(data_dir: str | Path, workers: int = 2, progress: bool = True,
     for settings in groups.values():
         for s in settings:
             unique.setdefault((s.name, s.overrides), s)
-    results = evaluate(data_dir, list(unique.values()), workers=workers, progress=progress)
+    results = evaluate(data_dir, list(unique.values()), workers=workers, progress=progress, backend=backend)
     return {g: {s.label: results[unique[(s.name, s.overrides)].label] for s in settings}
             for g, settings in groups.items()}

@@ -99,7 +99,8 @@ def paired_bootstrap(
         point += float(combine_hota(pa.sum(0)) - combine_hota(pb.sum(0)))
         # resample counts: how often each sequence is drawn in each of the n_boot resamples, (n_boot, S)
         weights = rng.multinomial(len(seqs), np.full(len(seqs), 1 / len(seqs)), size=n_boot).astype(float)
-        boot += combine_hota(np.einsum("bs,sij->bij", weights, pa)) - combine_hota(np.einsum("bs,sij->bij", weights, pb))
+        resampled = [combine_hota(np.einsum("bs,sij->bij", weights, p)) for p in (pa, pb)]
+        boot += resampled[0] - resampled[1]
         n_total += len(seqs)
     k = len(strata_a)
     if n_total < 2:  # one sequence: every resample is that sequence, an interval would claim false certainty

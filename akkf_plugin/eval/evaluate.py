@@ -4,10 +4,10 @@
 written by :mod:`akkf_plugin.eval.scenes`, or by :func:`akkf_plugin.eval.video.prepare_detections` from labelled
 videos, whose ``seqinfo.ini`` key ``source`` names the frames: Ultralytics trackers then get each frame's pixels
 for their camera-motion compensation, as in ``akkf track``). Every tracker sees the same detections. Each
-(tracker, sequence) pair is one job; jobs run in ``workers`` spawned processes (``concurrent.futures``), each job
-builds a fresh tracker and is deterministic, and results are collected in job order, so a parallel run equals a
-serial one. As with any
-``spawn`` pool, a script calling :func:`evaluate` with ``workers > 1`` needs an ``if __name__ == "__main__":`` guard.
+(tracker, sequence) pair is one job; jobs run serially, in ``workers`` spawned processes or as Ray tasks
+(:mod:`akkf_plugin.eval.backends`); each job builds a fresh tracker and is deterministic, and results are collected in
+job order, so a parallel run equals a serial one. As with any ``spawn`` pool, a script calling :func:`evaluate` with
+``workers > 1`` needs an ``if __name__ == "__main__":`` guard.
 """
 
 from __future__ import annotations
@@ -16,15 +16,14 @@ import configparser
 import pickle
 import time
 from collections.abc import Callable, Iterable
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..runner import mot_rows
+from .backends import Backend, make_backend
 from .metrics import score
 from .trackers import make_tracker
 
@@ -145,29 +144,25 @@ def _job(setting: TrackerSetting, seq_dir: str) -> dict[str, Any]:
     return run_sequence(setting, load_sequence(seq_dir))
 
 
-def run_jobs(fn: Callable[..., Any], jobs: list[tuple], workers: int, progress: bool, desc: str) -> list[Any]:
-    """``fn(*job)`` for every job, serially (``workers <= 1``) or in spawned processes; results in job order."""
-    from tqdm.auto import tqdm
+def run_jobs(fn: Callable[..., Any], jobs: list[tuple], workers: int, progress: bool, desc: str,
+             backend: Backend | None = None) -> list[Any]:
+    """``fn(*job)`` for every job, results in job order.
 
-    bar = tqdm(total=len(jobs), desc=desc, unit="seq", disable=not progress)
-    if workers <= 1:
-        out = []
-        for job in jobs:
-            out.append(fn(*job))
-            bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(fn, *job) for job in jobs]
-            for f in futures:
-                f.add_done_callback(lambda _: bar.update())
-            out = [f.result() for f in futures]
-    bar.close()
-    return out
+    On ``backend``, or (None) serially for ``workers <= 1`` and in a pool of spawned processes otherwise (started
+    and shut down for this call).
+    """
+    if backend is not None:
+        return backend.map(fn, jobs, progress, desc)
+    with make_backend(None, workers) as own:
+        return own.map(fn, jobs, progress, desc)
 
 
 def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: int = 2,
-             progress: bool = True) -> dict[str, dict[str, Any]]:
+             progress: bool = True, backend: Backend | None = None) -> dict[str, dict[str, Any]]:
     """Run every tracker setting on every sequence of ``data_dir`` and score it.
+
+    The jobs run on ``backend`` (:mod:`akkf_plugin.eval.backends`: serial, process pool or Ray), by default a
+    process pool of ``workers`` (serial for 1); every backend gives the same result.
 
     Returns:
         ``{label: {HOTA, HOTA0, DetA, AssA, MOTA, IDF1, IDSW, FP, FN, fps, ms_per_frame, state_kib, name,
@@ -182,7 +177,7 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
     seq_dirs = find_sequences(data_dir)
     gt = {p.name: load_sequence(p).gt for p in seq_dirs}
     jobs = [(s, str(p)) for s in settings for p in seq_dirs]
-    outs = iter(run_jobs(_job, jobs, workers, progress, "tracking"))
+    outs = iter(run_jobs(_job, jobs, workers, progress, "tracking", backend))
     results = {}
     for s in settings:
         runs = {p.name: next(outs) for p in seq_dirs}

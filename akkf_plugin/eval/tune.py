@@ -1,88 +1,321 @@
-"""Seeded random search of the AKKF filter, association and coasting parameters, maximizing combined HOTA.
+"""``akkf tune`` on Optuna: seeded TPE (or random) search of the AKKF parameters, persisted, resumable, prunable.
 
-Trial 0 is the base config unchanged (the package defaults); trials 1..n-1 draw every parameter independently from
-:data:`SEARCH_SPACE` with ``numpy.random.default_rng(seed)``, so the same seed gives the same trials and, as the
-evaluation is deterministic, the same ranking. Run it on **train** scenes; report on val scenes.
+- **Search space**, from one source: the ``range`` / ``options`` of each searched key in the packaged BoxMOT config
+  ``trackers_cfg/boxmot/akkf.yaml`` (the space ``boxmot tune`` searches too), checked against the key's allowed range
+  in :mod:`akkf_plugin.config` (:func:`search_space`).
+- **Trial 0** is the base config unchanged (its values of the searched keys are enqueued), so every study contains
+  the starting point and every trial can be compared with it.
+- **Seeded and resumable**: the sampler of the k-th finished trial is seeded with ``(seed, k)``, so a study
+  interrupted after k trials and resumed (``storage`` + ``study_name``) draws the same trials as an uninterrupted one.
+  Ctrl-C marks the running trial failed and keeps every finished one.
+- **Objectives**: ``("HOTA",)`` or ``("HOTA", "fps")`` (multi-objective; the Pareto front is reported).
+- **Pruning** (single objective): sequences are run in chunks of the backend's workers; after each chunk the combined
+  HOTA of the sequences so far is reported and Optuna's median pruner stops trials that are clearly worse.
+
+Evaluation is deterministic (the same trial gives the same HOTA), so the search is reproducible apart from ``fps``.
+Run it on **train** scenes; report on val scenes.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .evaluate import TrackerSetting, evaluate
+from .backends import Backend, make_backend, require
+from .evaluate import TrackerSetting, _job, evaluate, find_sequences, load_sequence
 
-__all__ = ("SEARCH_SPACE", "draw_trials", "tune")
+__all__ = ("SEARCH_KEYS", "SEARCH_SPACE", "SAMPLERS", "TuneInterrupted", "TuneResult", "search_space", "tune")
 
-# name: (kind, low, high) or ("choice", options). "log" draws log-uniformly, "uniform" uniformly, "int" an integer
-# in [low, high], "choice" one of the options. The association keys are the tiny-target options (README).
-SEARCH_SPACE: dict[str, tuple] = {
-    "alpha": ("log", 0.005, 0.3),
-    "beta": ("log", 10.0, 1000.0),
-    "gamma": ("uniform", 0.0, 1.5),
-    "kappa": ("uniform", 0.0, 8.0),
-    "eps": ("uniform", 0.5, 3.0),
-    "coast_frames": ("int", 0, 5),
-    "aamd_mode": ("choice", ("always", "unobserved")),
-    "match_metric": ("choice", ("iou", "centre")),
-    "iou_buffer": ("uniform", 0.0, 0.6),
-    "iou_buffer_lost": ("uniform", 0.0, 1.2),
-    "gate_thresh": ("uniform", 0.5, 3.0),
-}
+# the searched keys: the AKKF filter, association and coasting (the booleans aamd / pavb / dmne stay as in the base)
+SEARCH_KEYS = ("alpha", "beta", "gamma", "kappa", "eps", "coast_frames", "aamd_mode", "match_metric", "iou_buffer",
+               "iou_buffer_lost", "gate_thresh")
+SAMPLERS = ("tpe", "random")
+OBJECTIVES = ("HOTA", "fps")
+_KINDS = ("uniform", "loguniform", "randint", "choice")
 
 
-def draw_trials(n_trials: int, seed: int) -> list[dict[str, Any]]:
-    """``n_trials`` override dicts: an empty one (the base config) followed by ``n_trials - 1`` random draws."""
-    rng = np.random.default_rng(seed)
-    trials: list[dict[str, Any]] = [{}]
-    for _ in range(n_trials - 1):
-        t: dict[str, Any] = {}
-        for name, (kind, *bounds) in SEARCH_SPACE.items():
-            if kind == "choice":
-                t[name] = str(bounds[0][int(rng.integers(len(bounds[0])))])
-                continue
-            lo, hi = bounds
-            if kind == "log":
-                t[name] = float(round(np.exp(rng.uniform(np.log(lo), np.log(hi))), 4))
-            elif kind == "int":
-                t[name] = int(rng.integers(int(lo), int(hi) + 1))
-            else:
-                t[name] = float(round(rng.uniform(lo, hi), 4))
-        trials.append(t)
-    return trials
+def _flatten(spec: dict) -> dict[str, dict]:
+    """Every key of a BoxMOT tracker YAML, ``activates`` children included."""
+    out = {}
+    for key, entry in spec.items():
+        if isinstance(entry, dict):
+            out[key] = entry
+            out.update(_flatten(entry.get("activates") or {}))
+    return out
+
+
+def search_space(keys: Sequence[str] = SEARCH_KEYS) -> dict[str, tuple]:
+    """``{key: (kind, low, high)}`` or ``{key: ("choice", options)}`` from the packaged BoxMOT ``akkf.yaml``.
+
+    ``randint`` is ``[low, high)`` as in BoxMOT / Ray Tune. Each range must lie inside the key's allowed range in
+    :class:`akkf_plugin.config.AKKFConfig` (and each option be an allowed value), else ``ValueError``.
+    """
+    import yaml
+
+    from ..config import AKKFConfig
+    from ..configs import CONFIG_DIR
+
+    spec = _flatten(yaml.safe_load((Path(CONFIG_DIR) / "boxmot" / "akkf.yaml").read_text()))
+    meta = {f.name: f.metadata for f in fields(AKKFConfig)}
+    space: dict[str, tuple] = {}
+    for key in keys:
+        entry = spec.get(key)
+        if entry is None or entry.get("type") not in _KINDS:
+            raise ValueError(f"boxmot/akkf.yaml has no search range for '{key}' (type one of {_KINDS})")
+        m = meta[key]
+        if entry["type"] == "choice":
+            options = tuple(entry["options"])
+            if m["choices"] is not None and not set(options) <= set(m["choices"]):
+                raise ValueError(f"boxmot/akkf.yaml: options of '{key}' {options} not all allowed: {m['choices']}")
+            space[key] = ("choice", options)
+            continue
+        low, high = (float(v) for v in entry["range"])
+        top = high - 1 if entry["type"] == "randint" else high
+        if (m["low"] is not None and low < m["low"]) or (m["high"] is not None and top > m["high"]) or low >= high:
+            raise ValueError(f"boxmot/akkf.yaml: range of '{key}' [{low}, {high}] is outside the allowed values")
+        space[key] = (entry["type"], low, high)
+    return space
+
+
+SEARCH_SPACE = search_space()
+
+
+def _suggest(trial: Any, space: dict[str, tuple]) -> dict[str, Any]:
+    params: dict[str, Any] = {}
+    for key, (kind, *bounds) in space.items():
+        if kind == "choice":
+            params[key] = trial.suggest_categorical(key, list(bounds[0]))
+        elif kind == "randint":
+            params[key] = trial.suggest_int(key, int(bounds[0]), int(bounds[1]) - 1)
+        else:
+            params[key] = trial.suggest_float(key, bounds[0], bounds[1], log=kind == "loguniform")
+    return params
+
+
+def _sampler(kind: str, seed: int, index: int, n_objectives: int) -> Any:
+    """The sampler of the ``index``-th finished trial: seeded by ``(seed, index)`` so resuming draws the same."""
+    optuna = require("optuna", "tune", "akkf tune")
+    trial_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+    if kind == "random":
+        return optuna.samplers.RandomSampler(seed=trial_seed)
+    if kind == "tpe":
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # multivariate TPE
+            return optuna.samplers.TPESampler(seed=trial_seed, n_startup_trials=8, multivariate=True)
+    raise ValueError(f"unknown sampler {kind!r}; expected one of {SAMPLERS}")
+
+
+@dataclass
+class TuneResult:
+    """The outcome of :func:`tune`.
+
+    Attributes:
+        rows: One dict per finished trial, best HOTA first: ``trial, overrides, HOTA, HOTA0, MOTA, IDF1, fps`` and,
+            when compared, ``vs_baseline``; pruned trials have ``pruned: True`` and their partial HOTA.
+        study: The Optuna study (with its storage, if one was given).
+        pareto: For two objectives, the trial numbers of the Pareto front (HOTA and fps); else empty.
+        interrupted: True when Ctrl-C stopped the search (the rows hold what finished).
+    """
+
+    rows: list[dict[str, Any]]
+    study: Any
+    pareto: list[int] = field(default_factory=list)
+    interrupted: bool = False
+
+
+class TuneInterrupted(KeyboardInterrupt):
+    """Ctrl-C during :func:`tune`; ``.result`` holds the finished trials."""
+
+    def __init__(self, result: TuneResult) -> None:
+        super().__init__("tuning interrupted")
+        self.result = result
+
+
+def _base_values(base: str, space: dict[str, tuple]) -> dict[str, Any]:
+    from ..runner import load_tracker_config
+
+    cfg = dict(load_tracker_config(base))
+    from ..config import AKKFConfig
+
+    defaults = AKKFConfig()
+    return {k: cfg.get(k, getattr(defaults, k)) for k in space}
+
+
+class _Objective:
+    """Runs one trial's configuration on every sequence, with pruning on the partial HOTA."""
+
+    def __init__(self, base: str, seq_dirs: list[Path], backend: Backend, prune: bool) -> None:
+        from .metrics import score
+
+        self.base, self.seq_dirs, self.backend, self.prune = base, seq_dirs, backend, prune
+        self.gt = {p.name: load_sequence(p).gt for p in seq_dirs}
+        self.score = score
+
+    def __call__(self, trial: Any, params: dict[str, Any]) -> dict[str, Any]:
+        from .metrics import combine_hota
+
+        setting = TrackerSetting.of(self.base, label=f"trial{trial.number}", **params)
+        step = self.backend.workers if self.prune else len(self.seq_dirs)
+        res, frames, seconds, parts = {}, 0, 0.0, {}
+        for start in range(0, len(self.seq_dirs), step):
+            chunk = self.seq_dirs[start:start + step]
+            outs = self.backend.map(_job, [(setting, str(p)) for p in chunk])
+            for p, o in zip(chunk, outs, strict=True):
+                res[p.name] = o["res"]
+                frames += len(o["update_s"])
+                seconds += float(o["update_s"].sum())
+            if self.prune and start + step < len(self.seq_dirs):
+                partial = self.score({p.name: self.gt[p.name] for p in chunk}, {p.name: res[p.name] for p in chunk})
+                parts.update(partial["hota_parts"])
+                trial.report(float(combine_hota(sum(parts.values()))), step=len(parts))
+                if trial.should_prune():
+                    return {"pruned": True, "HOTA": float(combine_hota(sum(parts.values())))}
+        metrics = self.score(self.gt, res)
+        return {**{k: metrics[k] for k in ("HOTA", "HOTA0", "MOTA", "IDF1", "IDSW")},
+                "fps": frames / seconds if seconds > 0 else math.inf,
+                "hota_parts": {k: v.tolist() for k, v in metrics["hota_parts"].items()}}
+
+
+def _check_options(objectives: tuple[str, ...], prune: bool, sampler: str) -> None:
+    if not objectives or any(o not in OBJECTIVES for o in objectives) or objectives[0] != "HOTA":
+        raise ValueError(f"objectives must be ('HOTA',) or ('HOTA', 'fps'); got {objectives}")
+    if prune and len(objectives) > 1:
+        raise ValueError("pruning needs a single objective (Optuna cannot prune multi-objective trials)")
+    if sampler not in SAMPLERS:
+        raise ValueError(f"unknown sampler {sampler!r}; expected one of {SAMPLERS}")
+
+
+def _tell(study: Any, trial: Any, out: dict[str, Any], objectives: tuple[str, ...]) -> None:
+    """Record a finished trial: its metrics as user attributes, then its values (or PRUNED)."""
+    from optuna.trial import TrialState
+
+    for k, v in out.items():
+        if k != "pruned":
+            trial.set_user_attr(k, v)
+    if out.get("pruned"):
+        study.tell(trial, state=TrialState.PRUNED)
+    else:
+        study.tell(trial, [out[o] for o in objectives])
 
 
 def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed: int = 0, workers: int = 2,
-         progress: bool = True, baseline: str | None = None, n_boot: int = 2000,
-         boot_seed: int = 0) -> list[dict[str, Any]]:
-    """Evaluate every trial on ``data_dir``.
+         progress: bool = True, baseline: str | None = None, n_boot: int = 2000, boot_seed: int = 0,
+         sampler: str = "tpe", storage: str | None = None, study_name: str | None = None,
+         objectives: Sequence[str] = ("HOTA",), prune: bool = False, backend: Backend | None = None) -> TuneResult:
+    """Search the AKKF parameters for the best combined HOTA on ``data_dir`` (Optuna; see the module docstring).
 
     Args:
-        baseline: A tracker config name run on the same data as the reference of the comparison; None: trial 0.
+        data_dir: Folder of MOTChallenge sequences with detections (train scenes).
+        base: Tracker config the trials override; trial 0 is it unchanged.
+        n_trials: Trials in the study in all (finished ones of a resumed study count), trial 0 included.
+        seed: Search seed.
+        workers: Parallel jobs when no ``backend`` is given (a process pool; 1: serial).
+        progress: Show a progress bar over the trials.
+        baseline: A tracker config run on the same data as the reference of the comparison; None: trial 0.
         n_boot: Resamples of the paired bootstrap of each trial's HOTA difference to the baseline; 0: none.
         boot_seed: Seed of the resampling.
+        sampler: ``"tpe"`` (default) or ``"random"``.
+        storage: Optuna storage URL (``sqlite:///study.db``) to persist the study; None keeps it in memory.
+        study_name: Name of the study in ``storage`` (default ``akkf-tune``); an existing one is resumed.
+        objectives: ``("HOTA",)`` or ``("HOTA", "fps")``, all maximized.
+        prune: Stop hopeless trials early on their partial HOTA (single objective only).
+        backend: Where the jobs run (:func:`akkf_plugin.eval.backends.make_backend`).
 
-    Returns:
-        One dict per trial, best HOTA first: ``{"trial", "overrides", "HOTA", "HOTA0", "MOTA", "IDF1"}``, plus
-        ``"vs_baseline"`` (:meth:`~akkf_plugin.eval.compare.Difference.as_dict` with the baseline's name, absent for
-        the baseline itself) when ``n_boot > 0``.
+    Raises:
+        TuneInterrupted: On Ctrl-C, carrying the :class:`TuneResult` of the finished trials.
     """
+    optuna = require("optuna", "tune", "akkf tune")
+    from optuna.trial import TrialState
+
+    objectives = tuple(objectives)
+    _check_options(objectives, prune, sampler)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space = SEARCH_SPACE
+    seq_dirs = find_sequences(data_dir)
+    study = optuna.create_study(
+        storage=storage, study_name=study_name or "akkf-tune", load_if_exists=True,
+        directions=["maximize"] * len(objectives), sampler=_sampler(sampler, seed, 0, len(objectives)),
+        pruner=optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=0) if prune else None,
+    )
+    if len(study.directions) != len(objectives):
+        raise ValueError(f"study '{study.study_name}' in {storage} has {len(study.directions)} objective(s), "
+                         f"not {len(objectives)}; use another --study-name")
+    if not study.trials:
+        study.enqueue_trial(_base_values(base, space))
+    done_states = (TrialState.COMPLETE, TrialState.PRUNED)
+    own = backend is None
+    backend = backend or make_backend(None, workers)
+    objective = _Objective(base, seq_dirs, backend, prune)
+    from tqdm.auto import tqdm
+
+    finished = len(study.get_trials(deepcopy=False, states=done_states))
+    bar = tqdm(total=n_trials, initial=min(finished, n_trials), desc="tune", unit="trial", disable=not progress)
+    interrupted = False
+    try:
+        while finished < n_trials:
+            study.sampler = _sampler(sampler, seed, finished, len(objectives))
+            trial = study.ask()
+            try:
+                params = _suggest(trial, space)
+                out = objective(trial, params)
+            except BaseException:
+                study.tell(trial, state=TrialState.FAIL)
+                raise
+            _tell(study, trial, out, objectives)
+            finished += 1
+            bar.update()
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        bar.close()
+        if own:
+            backend.close()
+    result = _result(study, base, data_dir, baseline, n_boot, boot_seed, workers, objectives, interrupted)
+    if interrupted:
+        raise TuneInterrupted(result)
+    return result
+
+
+def _result(study: Any, base: str, data_dir: str | Path, baseline: str | None, n_boot: int, boot_seed: int,
+            workers: int, objectives: tuple[str, ...], interrupted: bool) -> TuneResult:
+    """Rows of the finished trials, best HOTA first, with the bootstrap comparison against the baseline."""
+    from optuna.trial import TrialState
+
     from .compare import paired_bootstrap
 
-    trials = draw_trials(n_trials, seed)
-    settings = [TrackerSetting.of(base, label=f"trial{i:03d}", **t) for i, t in enumerate(trials)]
-    if baseline is not None:
-        settings.append(TrackerSetting.of(baseline, label=f"baseline:{baseline}"))
-    results = evaluate(data_dir, settings, workers=workers, progress=progress)
-    ref_label = "trial000" if baseline is None else f"baseline:{baseline}"
+    trials = study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED))
+    first = min((t.number for t in trials), default=None)
     rows = []
-    for i, t in enumerate(trials):
-        label = f"trial{i:03d}"
-        row = {"trial": i, "overrides": t, **{k: results[label][k] for k in ("HOTA", "HOTA0", "MOTA", "IDF1")}}
-        if n_boot > 0 and label != ref_label:
-            diff = paired_bootstrap(results[label], results[ref_label], n_boot, boot_seed)
-            row["vs_baseline"] = {"baseline": baseline or "trial 0", **diff.as_dict(), "text": str(diff)}
+    for t in trials:
+        a = t.user_attrs
+        row = {"trial": t.number, "overrides": {} if t.number == first else dict(t.params),
+               "params": dict(t.params), "pruned": t.state == TrialState.PRUNED,
+               **{k: a.get(k) for k in ("HOTA", "HOTA0", "MOTA", "IDF1", "fps")}}
         rows.append(row)
-    return sorted(rows, key=lambda r: (-r["HOTA"], r["trial"]))
+    ref = None
+    if n_boot > 0 and not interrupted and rows:
+        if baseline is not None:
+            ref = evaluate(data_dir, [TrackerSetting.of(baseline)], workers=workers, progress=False)[baseline]
+        else:
+            ref = next((_as_result(t) for t in trials if t.number == first and "hota_parts" in t.user_attrs), None)
+    if ref is not None:
+        for t, row in zip(trials, rows, strict=True):
+            if row["pruned"] or (baseline is None and t.number == first):
+                continue
+            diff = paired_bootstrap(_as_result(t), ref, n_boot, boot_seed)
+            row["vs_baseline"] = {"baseline": baseline or "trial 0", **diff.as_dict(), "text": str(diff)}
+    rows.sort(key=lambda r: (r["pruned"], -(r["HOTA"] or 0.0), r["trial"]))
+    pareto = [t.number for t in study.best_trials] if len(objectives) > 1 and rows else []
+    return TuneResult(rows, study, pareto, interrupted)
+
+
+def _as_result(trial: Any) -> dict[str, Any]:
+    """A trial as an :func:`evaluate`-style result for :func:`~akkf_plugin.eval.compare.paired_bootstrap`."""
+    return {"hota_parts": {k: np.asarray(v) for k, v in trial.user_attrs["hota_parts"].items()}}

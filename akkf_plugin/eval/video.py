@@ -134,7 +134,8 @@ def _detect_job(seq_dir: str, out_dir: str, model: str | None, detector_kwargs: 
 
 def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | None = None,
                        detector_kwargs: dict[str, Any] | None = None, conf: float = 0.05,
-                       classes: Sequence[int] | None = (1,), workers: int = 2, progress: bool = True) -> Path:
+                       classes: Sequence[int] | None = (1,), workers: int = 2, progress: bool = True,
+                       backend: Any = None) -> Path:
     """Detect on every labelled video of ``data_dir``; write the shared MOTChallenge tree into ``out_dir``.
 
     Args:
@@ -146,6 +147,7 @@ def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | N
         classes: Label classes to score (column 8 of gt.txt); None keeps all.
         workers: Parallel processes (one sequence each); ``<= 1`` runs in this process.
         progress: Show a progress bar.
+        backend: Where the per-sequence jobs run (:mod:`akkf_plugin.eval.backends`); None: ``workers`` processes.
 
     Returns:
         ``out_dir`` as a ``Path``.
@@ -156,5 +158,5 @@ def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | N
     out_dir = Path(out_dir)
     jobs = [(str(s), str(out_dir), model, dict(detector_kwargs or {}), float(conf),
              None if classes is None else tuple(classes)) for s in seqs]
-    run_jobs(_detect_job, jobs, workers, progress, "detecting")
+    run_jobs(_detect_job, jobs, workers, progress, "detecting", backend)
     return out_dir

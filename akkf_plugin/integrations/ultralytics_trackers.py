@@ -28,11 +28,6 @@ from ..pipeline import select_output_tracks
 __all__ = ("AKKF", "BoTSORTHooks", "ByteTrackHooks")
 
 
-def _as_mapping(args: Any) -> dict:
-    """The key/value pairs of an Ultralytics ``IterableSimpleNamespace`` (or any namespace / mapping)."""
-    return dict(args) if isinstance(args, dict) else dict(vars(args))
-
-
 class PipelineHooks:
     """Mixin for Ultralytics' BYTETracker family: config validation, input sanitizing, TFPS and coasting.
 
@@ -44,11 +39,12 @@ class PipelineHooks:
     marks_coasted = True  # tells akkf_plugin's Ultralytics callbacks that det_idx = -1 rows are coasted boxes
 
     def __init__(self, args: Any) -> None:
-        self.config = self.config_class.from_mapping(_as_mapping(args), source=f"{type(self).__name__} config")
+        # args: Ultralytics' IterableSimpleNamespace of the YAML keys (the stock trackers read them as attributes)
+        self.config = self.config_class.from_mapping(vars(args), source=f"{type(self).__name__} config")
         super().__init__(args)
 
     @classmethod
-    def setup_predictor(cls, predictor: Any) -> None:
+    def setup_predictor(cls, predictor: Any) -> None:  # pragma: no mutate block (predictor wiring, not the core)
         """Set up ReID features for ``with_reid: True``, as Ultralytics does for its own BoT-SORT.
 
         Ultralytics' ``on_predict_start`` only wires ReID for tracker types it knows by name; it calls this hook

@@ -118,14 +118,14 @@ aamd:  # area-adaptive motion damping: F[4,4] = F[5,5] = 1 - alpha * A / (A + be
       type: choice
       default: always
       options: [always, unobserved]
-    alpha:
-      type: uniform
+    alpha:  # log scale: alpha >= 0.1 clearly hurts on swarm scenes (docs/defaults.md)
+      type: loguniform
       default: 0.0162
-      range: [0.0, 0.5]
+      range: [0.005, 0.3]
     beta:
       type: loguniform
       default: 28.7279
-      range: [10.0, 10000.0]
+      range: [10.0, 1000.0]
 
 pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F[7,7] with h
   type: choice
