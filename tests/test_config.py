@@ -128,7 +128,8 @@ def test_readme_key_table_is_current():
 def test_error_messages_name_the_class_key_value_and_range():
     with pytest.raises(ConfigError, match=r"^AKKFConfig: invalid value 3 for key 'alpha'; allowed: float in \[0, 1\]$"):
         AKKFConfig(alpha=3)
-    with pytest.raises(ConfigError, match=r"^FilterParams: invalid value 'big' for key 'beta'; allowed: float in \(0, inf\)$"):
+    beta = r"^FilterParams: invalid value 'big' for key 'beta'; allowed: float in \(0, inf\)$"
+    with pytest.raises(ConfigError, match=beta):
         FilterParams(beta="big")  # a string for a number is refused, not converted
     with pytest.raises(ConfigError, match=r"^akkf.yaml: AKKFConfig: invalid value 1.5 for key 'coast_frames'"):
         AKKFConfig.from_mapping({"coast_frames": 1.5}, source="akkf.yaml")

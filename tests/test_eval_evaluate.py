@@ -6,7 +6,6 @@ import argparse
 import csv
 import json
 import os
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +17,6 @@ pytest.importorskip("trackeval")
 from akkf_plugin.commands import ablate, scenes, tune  # noqa: E402
 from akkf_plugin.commands import eval as eval_cmd  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate, load_sequence, run_sequence  # noqa: E402
-from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 
 
 @pytest.fixture

@@ -217,3 +217,83 @@ def test_boxmot_second_match_thresh_decides_the_low_score_match():
 
     assert matched(0.5) == [0.0]  # cost 0.46 < 0.5: the low-score detection continues the track
     assert matched(0.4) == [-1.0]  # cost above the threshold: no match, the track coasts
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "a test checks the shipped files match" (tools/write_configs.py writes them from the dataclasses)
+# ------------------------------------------------------------------------------------------------------------------
+def test_shipped_configs_are_what_write_configs_renders():
+    import importlib.util
+    from pathlib import Path
+
+    from akkf_plugin.configs import CONFIG_DIR
+
+    spec = importlib.util.spec_from_file_location("write_configs", Path(__file__).parents[1] / "tools" /
+                                                  "write_configs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    for name, (cls, overrides, title) in module.CONFIGS.items():
+        assert (Path(CONFIG_DIR) / name).read_text() == module.render(cls, overrides, title), name
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "Ultralytics 8.4's stock trackers already hide unconfirmed tracks, so stock botsort.yaml behaves like
+# botsort_tfps.yaml"; "each tracker instance owns its filter and its ID counter"
+# ------------------------------------------------------------------------------------------------------------------
+def test_stock_botsort_behaves_like_botsort_tfps():
+    frames = seeded_scene(7)
+    stock = list(run_tracker(build_tracker("botsort.yaml", gmc_method="none"), frames))
+    hooked = list(run_tracker(build_tracker("botsort_tfps.yaml", gmc_method="none"), frames))
+    for a, b in zip(stock, hooked, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert sum(map(len, stock)) > 200
+
+
+def test_each_tracker_has_its_own_id_counter():
+    a = build_tracker("akkf.yaml", gmc_method="none")
+    b = build_tracker("akkf.yaml", gmc_method="none")
+    frames = frames_from([[box(100, 100, 20, 20), box(300, 100, 20, 20)]] * 2)
+    ids_a = [o[:, 4].tolist() for o in run_tracker(a, frames)]
+    ids_b = [o[:, 4].tolist() for o in run_tracker(b, frames)]  # a second live tracker starts again at 1
+    assert ids_a == ids_b and sorted(ids_b[-1]) == [1.0, 2.0]
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "the configured cost is used in the low-score stage too" (both integrations)
+# ------------------------------------------------------------------------------------------------------------------
+@pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
+@pytest.mark.parametrize(("buffer", "matched"), [(0.3, True), (0.0, False)])
+def test_low_score_stage_uses_the_buffered_cost(side, buffer, matched):
+    """A low-score (0.15) detection 12 px off a 30 px wide track: buffered IoU 0.6 (cost 0.4 < 0.5) matches in the
+    low-score stage; plain IoU 18 / 42 = 0.43 (cost 0.57) does not, and the track coasts."""
+    frames = [np.asarray([box(200, 200, 30, 24)], np.float64)] * 4 + [np.asarray([box(212, 200, 30, 24, conf=0.15)])]
+    opts = dict(match_metric="iou", iou_buffer=buffer, iou_buffer_lost=buffer, coast_frames=1)
+    if side == "ultralytics":
+        outs = list(run_tracker(build_tracker("akkf.yaml", gmc_method="none", **opts), frames))
+    else:
+        pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+        from boxmot.trackers import TrackerSpec, create_tracker
+
+        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted({"use_cmc": False, **opts}.items()))))
+        outs = [tracker.update(f) for f in frames]
+    assert len(outs[4]) == 1 and outs[4][0, 7] == (0 if matched else -1)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "Ctrl-C stops the workers"
+# ------------------------------------------------------------------------------------------------------------------
+def interrupting_job(k):
+    if k == 1:
+        raise KeyboardInterrupt
+    return k
+
+
+def test_interrupt_in_a_job_stops_the_process_pool():
+    from akkf_plugin.eval.backends import make_backend
+
+    backend = make_backend("process", 2)
+    with pytest.raises(KeyboardInterrupt):
+        backend.map(interrupting_job, [(0,), (1,), (2,), (3,)])
+    assert backend._pool is None  # shut down, queued jobs cancelled
+    assert backend.map(interrupting_job, [(0,), (2,)]) == [0, 2]  # a new pool on the next call
+    backend.close()

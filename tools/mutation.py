@@ -71,7 +71,33 @@ def module_of(name: str) -> str:
     return ".".join(p for p in parts if not p.startswith("x"))
 
 
-def report(target: float, show: bool) -> int:
+def match_equivalents(survivors: list[str]) -> tuple[dict[str, str], set[int]]:
+    """``{survivor: reason}`` for the survivors listed in :data:`EQUIVALENT`, and the indices of the entries used."""
+    equivalent: dict[str, str] = {}
+    used: set[int] = set()
+    for name in survivors:
+        line = mutated_line(name)
+        for i, (func, mline, reason) in enumerate(EQUIVALENT):
+            if function_of(name).endswith(func) and line == mline:
+                equivalent[name] = reason
+                used.add(i)
+                break
+    return equivalent, used
+
+
+README = REPO / "README.md"
+BEGIN, END = "<!-- mutation -->", "<!-- /mutation -->"
+
+
+def write_readme(table: str) -> None:
+    """Put the score table between the README's mutation markers."""
+    text = README.read_text()
+    if BEGIN in text and END in text:
+        head, rest = text.split(BEGIN, 1)
+        README.write_text(head + BEGIN + "\n" + table + "\n" + END + rest.split(END, 1)[1])
+
+
+def report(target: float, show: bool, readme: bool = False) -> int:
     """Print the score per module and in all, the survivors and stale equivalents; return the exit status."""
     status = results()
     if not status:
@@ -79,27 +105,24 @@ def report(target: float, show: bool) -> int:
         return 1
     detected = {"killed", "timeout"}
     survivors = [n for n, s in status.items() if s not in detected]
-    equivalent: dict[str, str] = {}
-    used: set[int] = set()
-    for name in survivors:
-        line = mutated_line(name)
-        for i, (func, mline, reason) in enumerate(EQUIVALENT):
-            if function_of(name).endswith(func) and line == mline:
-                equivalent[name], _ = reason, used.add(i)
-                break
+    equivalent, used = match_equivalents(survivors)
     per_module: dict[str, Counter] = defaultdict(Counter)
     for name, s in status.items():
         per_module[module_of(name)]["equivalent" if name in equivalent else s] += 1
-    print("| module | mutants | killed | equivalent | survived | no tests | score |")
-    print("|---|---:|---:|---:|---:|---:|---:|")
+    table = ["| module | mutants | killed | equivalent | survived | no tests | score |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
     total = Counter()
     for module in sorted(per_module):
         c = per_module[module]
         total.update(c)
-        print(_row(module, c))
-    print(_row("all", total))
+        table.append(_row(module, c))
+    table.append(_row("all", total))
     score = _score(total)
-    print(f"\nmutation score {100 * score:.1f}% = killed / (all - equivalent); target {100 * target:.0f}%")
+    summary = f"mutation score {100 * score:.1f}% = killed / (all - equivalent); target {100 * target:.0f}%"
+    print("\n".join(table) + "\n\n" + summary)
+    if readme:
+        write_readme("`python tools/mutation.py` (mutmut " + _mutmut_version() + "):\n\n" + "\n".join(table)
+                     + "\n\n" + summary + ".")
     left = [n for n in survivors if n not in equivalent]
     if left:
         print(f"\n{len(left)} surviving mutants (`mutmut show NAME` for the diff):")
@@ -113,6 +136,12 @@ def report(target: float, show: bool) -> int:
     for func, line, _ in stale:
         print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
     return 0 if score >= target else 1
+
+
+def _mutmut_version() -> str:
+    from importlib.metadata import version
+
+    return version("mutmut")
 
 
 def _score(c: Counter) -> float:
@@ -134,6 +163,7 @@ def main() -> int:
     ap.add_argument("--target", type=float, default=0.90, help="required score (default: %(default)s)")
     ap.add_argument("--lines", action="store_true", help="print each survivor's mutated line")
     ap.add_argument("--fresh", action="store_true", help="delete mutmut's cache (mutants/) first")
+    ap.add_argument("--no-readme", action="store_true", help="do not write the score table into README.md")
     args = ap.parse_args()
     if not args.report:
         if args.fresh:
@@ -142,7 +172,7 @@ def main() -> int:
         if run.returncode not in (0, 1):
             print(f"mutmut run failed with exit status {run.returncode}", file=sys.stderr)
             return run.returncode
-    return report(args.target, args.lines)
+    return report(args.target, args.lines, readme=not args.no_readme)
 
 
 if __name__ == "__main__":
