@@ -77,13 +77,28 @@ def test_nan_rows_are_dropped_with_a_warning_naming_them():
     finally:
         LOGGER.removeHandler(handler)
     warnings = [m for m in messages if "NaN/inf" in m]
-    assert len(warnings) == 3 and "dropped 3 detection(s)" in warnings[0] and "rows [1, 3, 4]" in warnings[0]
+    expected = "AKKF: dropped 3 detection(s) with NaN/inf coordinates or score at rows [1, 3, 4]"
+    assert len(warnings) == 3 and all(w.endswith(expected) for w in warnings)
     assert sum(len(o) for o in reference) >= 4  # both targets tracked (the low-score one through stage two)
     for a, b in zip(outs, reference, strict=True):
         a = a.copy()
         a[:, 7] = np.where(a[:, 7] == 2, 1, a[:, 7])  # detection indices refer to the dirty rows: 2 was clean row 1
         np.testing.assert_array_equal(a, b)  # the same tracks as without the bad rows
     assert all(np.isfinite(t.mean).all() for t in tracker.tracked_stracks)
+
+
+def test_dropped_rows_leave_both_score_stages_as_without_them():
+    """A high-score detection that the first stage rejects (fused cost 0.835 > 0.8) must not reach the low-score stage
+    (plain IoU cost 0.45 < 0.5 would match it) because of the NaN row next to it."""
+    shifted = box(208.7, 200, 30, 24, conf=0.3)  # IoU 0.55 with the still track; score 0.3 >= track_high_thresh
+    clean = frames_from([[box(200, 200, 30, 24)]] * 4 + [[shifted]])
+    dirty = [np.vstack([f, [[np.nan, 0, 10, 10, 0.9, 0]]]).astype(np.float32) for f in clean]
+    plain = dict(gmc_method="none", match_metric="iou", iou_buffer=0.0, iou_buffer_lost=0.0, coast_frames=1)
+    a = list(run_tracker(build_tracker("akkf.yaml", **plain), clean))
+    b = list(run_tracker(build_tracker("akkf.yaml", **plain), dirty))
+    assert a[4][:, [4, 7]].tolist() == [[1, -1]]  # not matched in either stage: the track coasts
+    for x, y in zip(a, b, strict=True):
+        np.testing.assert_array_equal(x, y)
 
 
 # ------------------------------------------------------------------------------------------------------------------

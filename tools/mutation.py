@@ -1,7 +1,7 @@
 """Mutation testing of the core with mutmut: run it, then print the score per module and every survivor.
 
     pip install -e ".[dev]"          # mutmut
-    python tools/mutation.py          # mutate and test (about 25 min on 2 cores), then report
+    python tools/mutation.py          # mutate and test (about 12 min on 2 cores), then report
     python tools/mutation.py --report # report the last run only
 
 What is mutated and which tests run is configured once, in ``[tool.mutmut]`` of ``pyproject.toml``: the AKKF
@@ -29,7 +29,105 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 # (mutated function, the line as mutated, reason). The function is mutmut's name without the __mutmut_N suffix.
-EQUIVALENT: list[tuple[str, str, str]] = []
+PROMOTED = "float32 / int inputs are promoted exactly to float64 by the next float64 operand"
+NEG_DIM = "numpy reads any negative reshape dimension as 'the rest', like -1"
+FOUR_COLS = "the array has exactly 4 columns, so the slice 2:5 is 2:4"
+MASK_DTYPE = "a float 0/1 mask selects and multiplies like a bool one"
+COUNT_HINT = "the count of np.fromiter is only a preallocation hint"
+TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
+EQUIVALENT: list[tuple[str, str, str]] = [
+    # association.py
+    ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
+    ("x_buffered_iou", "t = np.asarray(tracks_xywh, ).reshape(-1, 4)", PROMOTED),
+    ("x_buffered_iou", "d = np.asarray(dets_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
+    ("x_buffered_iou", "d = np.asarray(dets_xywh, ).reshape(-1, 4)", PROMOTED),
+    ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_buffered_iou", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_buffered_iou", "half = 0.5 + np.reshape(buffer, (-2, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered "
+     "side, per unit side", NEG_DIM),
+    ("x_buffered_iou", "t_half = t[:, None, 2:5] * half  # (N, 1, 2)", FOUR_COLS),
+    ("x_buffered_iou", "d_half = d[None, :, 2:5] * half  # (N or 1, M, 2)", FOUR_COLS),
+    ("x_mahalanobis_gate_cost", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
+    ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), None, len(tracks))", MASK_DTYPE),
+    ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    # config.py
+    ("xǁ_Validatedǁfrom_mapping", "close = difflib.get_close_matches(str(key), known, )",
+     "only the closest match is shown, whatever the number asked for"),
+    ("xǁ_Validatedǁfrom_mapping", "close = difflib.get_close_matches(str(key), known, n=2)",
+     "only the closest match is shown, whatever the number asked for"),
+    # kalman.py
+    ("xǁAKKFKalmanFilterǁgating_distance", "measurements = np.asarray(measurements, dtype=None)", PROMOTED),
+    ("xǁAKKFKalmanFilterǁgating_distance", "measurements = np.asarray(measurements, )", PROMOTED),
+    ("xǁAKKFKalmanFilterǁinitiate", "wh = np.r_[measurement[2:5], measurement[2:4]]", FOUR_COLS),
+    ("xǁAKKFKalmanFilterǁinitiate", "wh = np.r_[measurement[2:4], measurement[2:5]]", FOUR_COLS),
+    ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), None) if unobserved is None else "
+     "unobserved)", MASK_DTYPE),
+    ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), ) if unobserved is None else "
+     "unobserved)", MASK_DTYPE),
+    # integrations/boxmot_tracker.py
+    ("xǁAKKFBotSortǁ__init__", 'self._mark_unobserved = self.filter_params.aamd or self.filter_params.aamd_mode == '
+     '"unobserved"', "the filter uses the mask only with aamd on and aamd_mode unobserved, and ignores it otherwise"),
+    ("xǁAKKFBotSortǁ_first_association", "dets, None, active_tracks, unconfirmed, img, detections, activated_stracks, "
+     "refind_stracks,", "BoxMOT 25's BotSort._first_association does not read dets_first"),
+    ("xǁAKKFBotSortǁ_first_association", "dets, dets_first, None, unconfirmed, img, detections, activated_stracks, "
+     "refind_stracks,", "BoxMOT 25's BotSort._first_association does not read active_tracks"),
+    ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), None, len(strack_pool)",
+     MASK_DTYPE),
+    ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), bool, )", COUNT_HINT),
+    ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, dtype=None)])",
+     "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
+    ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, )])",
+     "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
+    ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
+     "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
+    ("xǁAKKFBotSortǁassociation_distance", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=None)",
+     "BoxMOT's boxes (the track mean) are float64 already"),
+    ("xǁAKKFBotSortǁassociation_distance", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], )",
+     "BoxMOT's boxes (the track mean) are float64 already"),
+    ("xǁAKKFBotSortǁassociation_distance", "d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], dtype=None)",
+     "BoxMOT's boxes (the track mean) are float64 already"),
+    ("xǁAKKFBotSortǁassociation_distance", "d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], )",
+     "BoxMOT's boxes (the track mean) are float64 already"),
+    # integrations/ultralytics_trackers.py
+    ("xǁAKKFǁmulti_predict", "untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, )",
+     COUNT_HINT),
+    ("xǁAKKFǁmulti_predict", "mean[untracked, 6:9] = 0.0", "the state has 8 columns, so 6:9 is 6:8"),
+    ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=None):",
+     "the three sequences have the same length by construction"),
+    ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, ):",
+     "the three sequences have the same length by construction"),
+    ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=False):",
+     "the three sequences have the same length by construction"),
+    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t "
+     "in tracks], )", "the track states are float64 already"),
+    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t "
+     "in tracks], None)", "the track states are float64 already"),
+    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if (self.xywh_state) and False else "
+     "[t.xywh for t in tracks], float)", "BOTrack.xywh of a predicted track is its mean[:4]; the shortcut only saves "
+     "the property call"),
+    ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
+     "len(rows[0]))", NEG_DIM),
+    ("xǁPipelineHooksǁ_second_association", "self._apply_matches(matches, remaining, detections_second, activated, "
+     "None)", "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+    ("xǁPipelineHooksǁ_second_association", "return super()._second_association(strack_pool, u_track, "
+     "detections_second, activated, None, lost)",
+     "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+    ("xǁPipelineHooksǁget_dists", 'far = dists >= (1 - getattr(self, "proximity_thresh", 0.0))', TIE),
+    ("xǁPipelineHooksǁget_dists", "emb[emb >= (1 - self.appearance_thresh)] = 1.0", TIE),
+    ("xǁPipelineHooksǁget_dists", 'far = dists > (1 - getattr(self, "proximity_thresh", 1.0))',
+     "the default only applies to ByteTrack, which has no ReID, so `far` is never used there"),
+    ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", False) or getattr(self, "encoder", None) is not '
+     'None:', "BoT-SORT builds an encoder only with with_reid on; ByteTrack has none"),
+    ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", None) and getattr(self, "encoder", None) is not '
+     'None:', "None and False are both false"),
+    ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", True) and getattr(self, "encoder", None) is not '
+     'None:', "the default only applies to ByteTrack, which has no encoder"),
+    ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", False) and getattr(self, "encoder", ) is not '
+     'None:', "reached only with with_reid on, i.e. on BoT-SORT, which always has an encoder attribute"),
+    ("xǁPipelineHooksǁget_dists", "emb[emb > (1 - self.appearance_thresh)] = 2.0",
+     "the fused cost is at most 1, so min(cost, 1) == min(cost, 2)"),
+    ("xǁPipelineHooksǁget_dists", "emb[far] = 2.0", "the fused cost is at most 1, so min(cost, 1) == min(cost, 2)"),
+]
 
 
 def mutmut(*args: str, capture: bool = True) -> subprocess.CompletedProcess:
