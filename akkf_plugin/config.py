@@ -130,8 +130,9 @@ class _Validated:
 class FilterParams(_Validated):
     """Parameters of the Adaptive Kinematic Kalman Filter (paper Sec. 3.1).
 
-    Defaults: tuned on Anti-UAV410 train swarm scenes, checked on val (``benchmarks/choose_defaults.py``,
-    ``docs/defaults.md``); DMNE did not improve val HOTA and is off by default.
+    Defaults: tuned on Anti-UAV410 train swarm scenes, checked on val with bootstrap intervals
+    (``benchmarks/choose_defaults.py``, ``docs/defaults.md``); DMNE's effect on val HOTA is within noise, so it stays
+    off by default.
     """
 
     aamd: bool = _key(True, bool, doc="Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)")

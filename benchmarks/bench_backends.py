@@ -13,12 +13,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
+
+from _provenance import provenance  # noqa: E402
 
 from akkf_plugin.cli import main as akkf  # noqa: E402
 from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
@@ -53,8 +54,8 @@ def main() -> None:
     ref = args.backends[0]
     lines = [f"`python benchmarks/bench_backends.py --n-scenes {args.n_scenes} --frames {args.frames} --workers "
              f"{args.workers}`: `akkf eval` of {len(TRACKERS)} trackers on {args.n_scenes} hard val scenes x "
-             f"{args.frames} frames, {args.workers} workers ({platform.machine()}, {os.cpu_count()} cores; Ray's "
-             "start-up included).", "",
+             f"{args.frames} frames, {args.workers} workers ({provenance(sum(times.values()))}; Ray's start-up "
+             "included).", "",
              f"| backend | wall s | vs {ref} | metrics identical to {ref} |", "|---|---:|---:|---|"]
     for b in args.backends:
         lines.append(f"| {b} | {times[b]:.1f} | {times[b] / times[ref]:.2f}x | {metrics[b] == metrics[ref]} |")

@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import tempfile
 import time
 from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
+
+from _provenance import provenance  # noqa: E402
 
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.video import prepare_detections  # noqa: E402
@@ -51,8 +52,8 @@ def main() -> None:
     n_frames = _frames(args.data)
     n_videos = len(_seqs(args.data))
     lines = [f"Real thermal drone videos: {args.data.name} split of svanstrom_ir, {n_videos} videos, "
-             f"{n_frames} frames, 320x256; drone labels only. Machine: {platform.processor() or platform.machine()}, "
-             f"{os.cpu_count()} cores; {time.perf_counter() - t0:.0f} s. `python benchmarks/real_results_table.py`.",
+             f"{n_frames} frames, 320x256; drone labels only ({provenance(time.perf_counter() - t0)}). "
+             "`python benchmarks/real_results_table.py`.",
              "", "| pipeline | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN | FP/frame |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for label, r in rows:

@@ -135,10 +135,10 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--prune needs a single objective (Optuna cannot prune multi-objective trials)")
     if args.trials < 1:
         raise CommandError(f"--trials must be at least 1; got {args.trials}")
-    data = sequences_dir(args)
     code = 0
     try:
         with backend_of(args) as backend:
+            data = sequences_dir(args, backend)
             result = tune(data, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress,
                           baseline=args.baseline, n_boot=args.bootstrap, boot_seed=args.bootstrap_seed,
                           sampler=args.sampler, storage=args.storage, study_name=args.study_name,
@@ -150,7 +150,7 @@ def run(args: argparse.Namespace) -> int:
                  if args.storage else ""), file=sys.stderr)
     except (MissingExtraError, ValueError) as e:
         raise CommandError(str(e)) from None
-    rows = [r for r in result.rows]
+    rows = result.rows
     if not rows:
         return code or 1
     ref = None if args.bootstrap <= 0 or code else (args.baseline or "trial 0")
