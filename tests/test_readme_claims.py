@@ -312,3 +312,114 @@ def test_interrupt_in_a_job_stops_the_process_pool():
     assert backend._pool is None  # shut down, queued jobs cancelled
     assert backend.map(interrupting_job, [(0,), (2,)]) == [0, 2]  # a new pool on the next call
     backend.close()
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "16-bit PNG/TIFF folders are read unchanged"
+# ------------------------------------------------------------------------------------------------------------------
+def test_uint16_image_folder_is_read_unchanged(tmp_path):
+    import cv2
+
+    from akkf_plugin.detectors import iter_source
+
+    rng = np.random.default_rng(1)
+    frames = [(rng.random((64, 80)) * 60000 + 1000).astype(np.uint16) for _ in range(3)]
+    for i, f in enumerate(frames):
+        assert cv2.imwrite(str(tmp_path / f"{i:04d}.png"), f)
+    read = [frame for _, frame, _ in iter_source(str(tmp_path))]
+    assert len(read) == 3 and all(r.dtype == np.uint16 for r in read)
+    for a, b in zip(read, frames, strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "akkf eval ... --trackers akkf.yaml botsort.yaml: the detector runs once" per sequence, for all trackers
+# ------------------------------------------------------------------------------------------------------------------
+def test_eval_on_labelled_video_detects_once_for_all_trackers(tmp_path, monkeypatch):
+    from akkf_plugin.cli import main
+    from akkf_plugin.eval import video
+    from akkf_plugin.synthetic import make_swarm_clip
+
+    clip = make_swarm_clip(n_frames=12, n_targets=3, seed=5)
+    seq = tmp_path / "data" / "clip"
+    (seq / "gt").mkdir(parents=True)
+    clip.write_video(seq / "clip.mp4")
+    clip.write_gt(seq / "gt" / "gt.txt")
+    calls = []
+    real = video._detect_job
+    monkeypatch.setattr(video, "_detect_job", lambda *a: calls.append(a[0]) or real(*a))
+    assert main(["eval", str(tmp_path / "data"), "--detector", "tophat", "--classes", "0", "--trackers", "akkf.yaml",
+                 "botsort.yaml", "bytetrack.yaml", "--workers", "1", "--no-progress", "--out", str(tmp_path / "o")]) == 0
+    assert calls == [str(seq)]  # one detection pass, shared by the three trackers
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "pip install akkf-plugin alone (without extras) gives the Ultralytics tracker, the akkf command and evaluation"
+# ------------------------------------------------------------------------------------------------------------------
+def test_eval_runs_without_any_extra(tiny_scenes, tmp_path, monkeypatch):
+    from akkf_plugin.cli import main
+
+    for extra in ("boxmot", "rfdetr", "optuna", "ray"):
+        monkeypatch.setitem(sys.modules, extra, None)
+    assert main(["eval", str(tiny_scenes), "--trackers", "akkf.yaml", "botsort.yaml", "--workers", "1",
+                 "--no-progress", "--out", str(tmp_path)]) == 0
+    assert set(json.loads((tmp_path / "results.json").read_text())) == {"akkf.yaml", "botsort.yaml"}
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# BoxMOT's unconfirmed_match_thresh (0.7, Ultralytics' fixed value) decides whether a newborn track is confirmed
+# ------------------------------------------------------------------------------------------------------------------
+def test_boxmot_unconfirmed_match_thresh_decides_confirmation():
+    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+    from boxmot.trackers import TrackerSpec, create_tracker
+
+    a = box(100, 100, 30, 24)
+    frames = [np.array([a]), np.array([a]), np.array([a, box(400, 400, 30, 24)]),
+              np.array([a, box(406, 400, 30, 24)])]  # B born in frame 3; frame 4: IoU 24/36, fused cost 0.4
+
+    def rows_in_frame_4(thresh):
+        opts = {"use_cmc": False, "unconfirmed_match_thresh": thresh, "iou_buffer": 0.0, "iou_buffer_lost": 0.0}
+        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted(opts.items()))))
+        return [len(tracker.update(f.astype(np.float64))) for f in frames][-1]
+
+    assert rows_in_frame_4(0.7) == 2  # matched: B confirmed and output
+    assert rows_in_frame_4(0.3) == 1  # cost 0.4 above the threshold: B stays unconfirmed (a new birth), hidden
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# "A changed table in a future BoxMOT is a RuntimeError naming it (reported as a warning by the start-up hook)"
+# ------------------------------------------------------------------------------------------------------------------
+def test_start_up_hook_reports_a_failed_registration_as_a_warning(monkeypatch):
+    import _akkf_plugin_startup
+
+    from akkf_plugin import registry
+
+    def broken(module):
+        raise RuntimeError("boxmot.trackers.registry.TRACKER_MAP changed")
+
+    monkeypatch.setattr(registry, "register_boxmot", broken)
+    with pytest.warns(RuntimeWarning, match="could not register its trackers with boxmot.trackers.registry: "
+                                            "RuntimeError: boxmot.trackers.registry.TRACKER_MAP changed"):
+        _akkf_plugin_startup._run("boxmot.trackers.registry", object(), strict=False)
+    with pytest.raises(RuntimeError, match="TRACKER_MAP changed"):
+        _akkf_plugin_startup._run("boxmot.trackers.registry", object(), strict=True)  # import akkf_plugin: strict
+
+
+# ------------------------------------------------------------------------------------------------------------------
+# The examples run as documented (offline)
+# ------------------------------------------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("args", [["examples/boxmot_swap.py"], ["examples/ultralytics_track.py"]],
+                         ids=["boxmot_swap", "ultralytics_track"])
+def test_examples_run_offline(args):
+    if "boxmot" in args[0]:
+        pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+    from pathlib import Path
+
+    repo = Path(__file__).parents[1]
+    env = {k: v for k, v in os.environ.items() if not k.startswith("AKKF_")}
+    env["YOLO_OFFLINE"] = "1"
+    r = subprocess.run([sys.executable, *args], cwd=repo, capture_output=True, text=True, env=env, timeout=300,
+                       check=False)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert r.stdout.strip()

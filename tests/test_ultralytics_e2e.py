@@ -59,6 +59,9 @@ def test_model_track_uses_akkf_and_returns_ids():
     results = [model.track(f, tracker="akkf.yaml", persist=True, verbose=False, imgsz=320)[0] for f in frames()]
     tracker = model.predictor.trackers[0]
     assert isinstance(tracker, AKKF) and isinstance(tracker.kalman_filter, AKKFKalmanFilter)
+    # the bare name was resolved for building the tracker, but the user's argument is left as given (Ultralytics
+    # would rebuild the predictor, and lose the tracks, if it changed between calls)
+    assert model.predictor.args.tracker == "akkf.yaml"
     assert results[0].boxes.is_track and sorted(results[0].boxes.id.int().tolist()) == [1, 2]
     # frame 6 (index 5): target 1 missed -> coasted, still output with its ID, marked in Results.coasted
     r = results[5]
@@ -198,9 +201,10 @@ def test_local_file_wins_over_packaged(tmp_path, monkeypatch):
     assert resolve_tracker("botsort.yaml") == "botsort.yaml"  # stock names are left to Ultralytics
 
 
-def test_with_reid_uses_detector_features(tmp_path):
-    cfg = tmp_path / "akkf_reid.yaml"
-    text = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / "akkf.yaml").read_text()
+@pytest.mark.parametrize(("name", "cls"), [("akkf.yaml", "AKKF"), ("botsort_tfps_coast.yaml", "BoTSORTHooks")])
+def test_with_reid_uses_detector_features(tmp_path, name, cls):
+    cfg = tmp_path / "reid.yaml"
+    text = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / name).read_text()
     for key in ("track_high_thresh", "track_low_thresh", "new_track_thresh"):  # random weights: low scores
         text = re.sub(rf"{key}: [0-9.]+", f"{key}: 0.0", text)
     cfg.write_text(text.replace("with_reid: False", "with_reid: True"))
@@ -208,7 +212,7 @@ def test_with_reid_uses_detector_features(tmp_path):
     for f in frames(3):
         model.track(f, tracker=str(cfg), persist=True, verbose=False, imgsz=320, conf=0.0001)
     tracker = model.predictor.trackers[0]
-    assert isinstance(tracker, AKKF) and tracker.encoder is not None
+    assert type(tracker).__name__ == cls and tracker.encoder is not None
     assert model.predictor._feats is not None
     tracks = tracker.tracked_stracks + tracker.lost_stracks
     assert tracks and all(t.smooth_feat is not None for t in tracks)
