@@ -391,7 +391,6 @@ def test_boxmot_unconfirmed_match_thresh_decides_confirmation():
 # ------------------------------------------------------------------------------------------------------------------
 def test_start_up_hook_reports_a_failed_registration_as_a_warning(monkeypatch):
     import _akkf_plugin_startup
-
     from akkf_plugin import registry
 
     def broken(module):
