@@ -348,8 +348,9 @@ def test_eval_on_labelled_video_detects_once_for_all_trackers(tmp_path, monkeypa
     calls = []
     real = video._detect_job
     monkeypatch.setattr(video, "_detect_job", lambda *a: calls.append(a[0]) or real(*a))
-    assert main(["eval", str(tmp_path / "data"), "--detector", "tophat", "--classes", "0", "--trackers", "akkf.yaml",
-                 "botsort.yaml", "bytetrack.yaml", "--workers", "1", "--no-progress", "--out", str(tmp_path / "o")]) == 0
+    args = ["eval", str(tmp_path / "data"), "--detector", "tophat", "--classes", "0", "--trackers", "akkf.yaml",
+            "botsort.yaml", "bytetrack.yaml", "--workers", "1", "--no-progress", "--out", str(tmp_path / "o")]
+    assert main(args) == 0
     assert calls == [str(seq)]  # one detection pass, shared by the three trackers
 
 
