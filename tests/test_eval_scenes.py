@@ -182,3 +182,68 @@ def test_every_profile_parameter_is_documented():
         for f in fields(cls):
             assert f"`{f.name}`" in doc, f"{cls.__name__}.{f.name} missing from docs/eval.md"
             assert f.name in (cls.__doc__ or ""), f"{cls.__name__}.{f.name} missing from the docstring"
+
+
+def test_formation_keys_off_draw_nothing(split):
+    """Formation parameters only act with formation_fraction > 0: easy and hard scenes are unchanged by them."""
+    hard = PROFILES["hard"].scene
+    other = replace(hard, formation_size=(2, 3), formation_spacing=(5.0, 6.0), formation_wobble=1.0)
+    traj = load_trajectories(split)
+    a, _ = build_scene(np.random.default_rng(4), traj, hard, 8)
+    b, _ = build_scene(np.random.default_rng(4), traj, other, 8)
+    np.testing.assert_array_equal(a, b)
+
+
+def test_dense_profile_flies_80_plus_targets_in_formations(tmp_path):
+    split = make_split(tmp_path, n=10, length=320)
+    names = generate_scenes(tmp_path / "out", split, "dense", 1, seed=2, n_frames=300)
+    gt = np.loadtxt(tmp_path / "out" / names[0] / "gt" / "gt.txt", delimiter=",")
+    per_frame = np.bincount(gt[:, 0].astype(int))[1:]
+    assert len(per_frame) == 300 and per_frame.min() >= 80  # at least 80 targets in every frame
+    meta = json.loads((tmp_path / "out" / names[0] / "scene.json").read_text())["targets"]
+    formations = {}
+    for tid, t in enumerate(meta, start=1):
+        if "formation" in t:
+            formations.setdefault(t["formation"]["index"], []).append((tid, t["formation"]))
+    in_formation = sum(len(v) for v in formations.values())
+    assert in_formation >= 0.6 * len(meta) and {f["kind"] for v in formations.values() for _, f in v} == {"grid",
+                                                                                                         "line"}
+    # members keep the pattern spacing, squeezed linearly over time: neighbours about spacing * factor apart
+    centres = {}
+    for f, tid, x, y, w, h in gt[:, :6]:
+        centres[(int(f), int(tid))] = (x + w / 2, y + h / 2)
+    checked = 0
+    for members in formations.values():
+        spacing, squeeze = members[0][1]["spacing_px"], members[0][1]["squeeze"]
+        for frame in (1, 300):
+            pts = np.array([centres[(frame, tid)] for tid, _ in members if (frame, tid) in centres])
+            if len(pts) < 2:
+                continue
+            d = np.linalg.norm(pts[:, None] - pts[None], axis=2) + np.eye(len(pts)) * 1e9
+            expected = spacing * (1 + (squeeze - 1) * (frame - 1) / 299)
+            assert np.median(d.min(axis=1)) == pytest.approx(expected, rel=0.35)
+            checked += 1
+    assert checked >= 4
+    # merging and splitting both occur, and boxes are about 10 px
+    squeezes = [v[0][1]["squeeze"] for v in formations.values()]
+    assert min(squeezes) < 1 < max(squeezes)
+    assert 8 <= np.median(np.sqrt(gt[:, 4] * gt[:, 5])) <= 12
+
+
+def test_dense_profile_has_crossing_streams_and_close_pairs(tmp_path):
+    split = make_split(tmp_path, n=10, length=320)
+    names = generate_scenes(tmp_path / "out", split, "dense", 1, seed=3, n_frames=300)
+    meta = json.loads((tmp_path / "out" / names[0] / "scene.json").read_text())["targets"]
+    offsets = [tuple(t["offset"]) for t in meta if "formation" in t]
+    n_formations = len({t["formation"]["index"] for t in meta if "formation" in t})
+    assert len(set(offsets)) == n_formations  # one translation per formation: it moves as a unit
+    gt = np.loadtxt(tmp_path / "out" / names[0] / "gt" / "gt.txt", delimiter=",")
+    free = [tid for tid, t in enumerate(meta, start=1) if "formation" not in t]
+    by_frame = {}
+    for f, tid, x, y, w, h in gt[:, :6]:
+        if int(tid) in free:
+            by_frame.setdefault(int(f), []).append((x + w / 2, y + h / 2, np.sqrt(w * h)))
+    closest = min(np.min(np.linalg.norm(np.array(p)[:, None, :2] - np.array(p)[None, :, :2], axis=2)
+                         + np.eye(len(p)) * 1e9) / np.median(np.array(p)[:, 2]) for p in by_frame.values()
+                  if len(p) > 1)
+    assert closest < 2  # crossing pairs pass within 2 box sides of each other

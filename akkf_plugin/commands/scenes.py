@@ -1,4 +1,4 @@
-"""``akkf scenes OUT --split train|val --profile easy|hard``: build swarm scenes from Anti-UAV410 trajectories."""
+"""``akkf scenes OUT --split train|val --profile easy|hard|dense``: build swarm scenes from Anti-UAV410 trajectories."""
 
 from __future__ import annotations
 

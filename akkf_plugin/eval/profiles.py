@@ -35,6 +35,16 @@ class SceneModel:
         cross_spread_px: Standard deviation (px) of the member centres about the crossing point at the crossing frame.
         late_start: Fraction of the scene in which a target's first frame is drawn uniformly (0: all start at 1).
         frame_rate: Written to ``seqinfo.ini`` (the source gives none; 25 is typical for this footage).
+        formation_fraction: Fraction of targets (after the crossing groups) flown in formations: the members of a
+            formation follow one leader's real path, offset by a ``grid`` or ``line``-abreast pattern, each with a
+            small wobble from its own real trajectory; 0 means no formations (the easy and hard profiles).
+        formation_size: Inclusive range of formation sizes.
+        formation_spacing: Inclusive range of the spacing between neighbouring members, in box sides.
+        formation_squeeze: Inclusive range of the factor the spacing reaches at the end of the scene (linearly from
+            1 at the formation's first frame): below 1 the formation merges, above 1 it splits.
+        formation_wobble: Scale of each member's own (shrunk) real trajectory added to the leader's path.
+        stream_fraction: Fraction of formations paired into crossing streams: two formations whose leaders pass
+            within ``cross_spread_px`` of a common point at one common frame.
     """
 
     n_frames: int = 300
@@ -49,6 +59,12 @@ class SceneModel:
     cross_spread_px: float = 4.0
     late_start: float = 0.3
     frame_rate: int = 25
+    formation_fraction: float = 0.0
+    formation_size: tuple[int, int] = (4, 9)
+    formation_spacing: tuple[float, float] = (1.5, 3.0)
+    formation_squeeze: tuple[float, float] = (0.5, 1.5)
+    formation_wobble: float = 0.15
+    stream_fraction: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -125,11 +141,23 @@ PROFILES: dict[str, Profile] = {
                       jitter_frac=0.08, size_jitter_frac=0.1, aspect_rate=0.05, low_conf_rate=0.15,
                       fp_per_frame=1.5, clutter_spots=4, clutter_on_prob=0.35),
     ),
+    # dense swarms (issue 10): 80-100 targets of about 10 px per frame, most of them in formations (grids, lines
+    # abreast, crossing streams, merging and splitting), pairs crossing within 1-2 box sides, the hard detector model
+    "dense": Profile(
+        "dense",
+        SceneModel(n_targets=(90, 110), box_px=(8.0, 12.0), cross_fraction=0.2, cross_group=(2, 2),
+                   cross_spread_px=3.0, late_start=0.0, formation_fraction=0.7, formation_size=(4, 12),
+                   formation_spacing=(1.5, 3.0), formation_squeeze=(0.5, 1.6), formation_wobble=0.15,
+                   stream_fraction=0.5),
+        DetectorModel(recall_max=0.92, recall_min=0.45, recall_area_px2=80.0, burst_rate=0.02, burst_len=(2, 6),
+                      jitter_frac=0.08, size_jitter_frac=0.1, aspect_rate=0.05, low_conf_rate=0.15,
+                      fp_per_frame=1.5, clutter_spots=4, clutter_on_prob=0.35),
+    ),
 }
 
 
 def get_profile(name: str) -> Profile:
-    """The profile called ``name`` (``easy`` or ``hard``); an unknown name is an error listing the known ones."""
+    """The profile called ``name`` (easy, hard or dense); an unknown name is an error listing the known ones."""
     try:
         return PROFILES[name]
     except KeyError:

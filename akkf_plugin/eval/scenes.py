@@ -3,8 +3,10 @@
 Each scene places several real single-UAV trajectories in one 640x512 frame. A trajectory is shrunk about its mean
 centre (centres and sizes by the same factor, so the real ratio of motion to box size is kept, as if the flight were
 filmed from farther away), optionally mirrored, and translated; a fraction of targets is placed in groups whose
-paths cross at a common frame. Detections come from the seeded tiny-target detector model in
-:mod:`akkf_plugin.eval.detector`. Layout on disk (frames 1-based, boxes top-left ``x, y, w, h`` in pixels)::
+paths cross at a common frame; in the dense profile most targets fly in formations (grids and lines abreast
+that follow one real path, merge or split, and cross other formations as streams). Detections come from the seeded
+tiny-target detector model in :mod:`akkf_plugin.eval.detector`. Layout on disk (frames 1-based, boxes top-left
+``x, y, w, h`` in pixels)::
 
     <out>/<seq>/seqinfo.ini
     <out>/<seq>/gt/gt.txt      frame,id,x,y,w,h,1,1,1
@@ -98,6 +100,75 @@ def _place_group(rng: np.random.Generator, group: list[dict], sm: SceneModel) ->
     return [q + rng.normal(0.0, sm.cross_spread_px, 2) - t["rel"][tc - t["start"]] for t in group]
 
 
+def _fill(a: np.ndarray, length: int) -> np.ndarray:
+    """``a`` (T, 2) with NaN rows interpolated from the valid ones, cut or edge-padded to ``length`` rows."""
+    a = a[:length]
+    valid = ~np.isnan(a[:, 0])
+    t = np.arange(length)
+    if not valid.any():
+        return np.zeros((length, a.shape[1]))
+    return np.column_stack([np.interp(t, np.flatnonzero(valid), a[valid, j]) for j in range(a.shape[1])])
+
+
+def _pattern(rng: np.random.Generator, n: int, heading: np.ndarray) -> tuple[str, np.ndarray]:
+    """Unit offsets (n, 2) of a ``grid`` or ``line``-abreast formation, centred, turned to the leader's heading."""
+    kind = "grid" if rng.random() < 0.5 else "line"
+    if kind == "grid":
+        cols = int(np.ceil(np.sqrt(n)))
+        pos = np.array([(i % cols, i // cols) for i in range(n)], dtype=float)
+    else:
+        pos = np.array([(0.0, i) for i in range(n)])  # across the heading: line abreast
+    pos -= pos.mean(axis=0)
+    angle = np.arctan2(heading[1], heading[0]) if np.hypot(*heading) > 1e-6 else rng.uniform(0, 2 * np.pi)
+    c, s = np.cos(angle), np.sin(angle)
+    return kind, pos @ np.array([[c, s], [-s, c]])
+
+
+def _fly_formation(rng: np.random.Generator, group: list[dict], sm: SceneModel, index: int) -> None:
+    """Make every member of ``group`` follow the first one's path in a grid or line, spacing squeezed over time."""
+    leader = group[0]
+    length = len(leader["rel"])
+    rel = _fill(leader["rel"], length)
+    side = float(np.nanmedian(np.sqrt(leader["sizes"][:, 0] * leader["sizes"][:, 1])))
+    spacing = rng.uniform(*sm.formation_spacing) * side
+    squeeze = rng.uniform(*sm.formation_squeeze)
+    factor = 1.0 + (squeeze - 1.0) * np.arange(length) / max(length - 1, 1)
+    kind, unit = _pattern(rng, len(group), rel[-1] - rel[0])
+    for k, t in enumerate(group):
+        wobble = _fill(t["rel"], length) * sm.formation_wobble
+        t["rel"] = rel + unit[k] * spacing * factor[:, None] + wobble
+        t["sizes"] = np.clip(_fill(t["sizes"], length), *sm.box_px)
+        t["vis"], t["start"] = leader["vis"].copy(), leader["start"]
+        t["formation"] = {"index": index, "kind": kind, "member": k, "spacing_px": round(spacing, 3),
+                          "squeeze": round(squeeze, 3)}
+
+
+def _formations(rng: np.random.Generator, targets: list[dict], free: list[int], sm: SceneModel,
+                offsets: dict[int, np.ndarray]) -> None:
+    """Fly ``formation_fraction`` of the targets in formations and place them (pairs of them as crossing streams)."""
+    members = free[: int(round(sm.formation_fraction * len(targets)))]
+    groups, i = [], 0
+    while i < len(members):
+        size = min(int(rng.integers(sm.formation_size[0], sm.formation_size[1] + 1)), len(members) - i)
+        if size >= 2:
+            groups.append(members[i : i + size])
+        i += size
+    for index, g in enumerate(groups):
+        _fly_formation(rng, [targets[m] for m in g], sm, index)
+    n_streams = int(round(sm.stream_fraction * len(groups))) // 2 * 2
+    for a, b in zip(groups[:n_streams:2], groups[1:n_streams:2], strict=True):
+        placed = _place_group(rng, [targets[a[0]], targets[b[0]]], sm)
+        if placed is not None:  # the two leaders pass near one point at one frame; the members keep their places
+            offsets.update({m: placed[0] for m in a})
+            offsets.update({m: placed[1] for m in b})
+    for g in groups:
+        if g[0] not in offsets:  # one translation for the whole formation, keeping it in the frame where possible
+            union = {"rel": np.concatenate([targets[m]["rel"] for m in g]),
+                     "vis": np.concatenate([targets[m]["vis"] for m in g])}
+            off = _place_free(rng, union, sm)
+            offsets.update({m: off for m in g})
+
+
 def build_scene(rng: np.random.Generator, trajectories: dict[str, np.ndarray], sm: SceneModel,
                 n_targets: int) -> tuple[np.ndarray, list[dict]]:
     """Assemble one scene.
@@ -126,6 +197,8 @@ def build_scene(rng: np.random.Generator, trajectories: dict[str, np.ndarray], s
             if placed is not None:
                 offsets.update(zip(members, placed, strict=True))
         i += size
+    if sm.formation_fraction > 0:  # (draws nothing otherwise: the easy and hard scenes stay as they were)
+        _formations(rng, targets, [int(m) for m in order[n_cross:]], sm, offsets)
     rows = []
     for tid, t in enumerate(targets, start=1):
         off = offsets.get(tid - 1)
@@ -140,7 +213,8 @@ def build_scene(rng: np.random.Generator, trajectories: dict[str, np.ndarray], s
         for f, (x, y), (w, h) in zip(frames[inside], xy[inside], t["sizes"][inside], strict=True):
             rows.append((f, tid, x, y, w, h, 1, 1, 1))
     gt = np.array(sorted(rows), dtype=float).reshape(-1, 9)
-    meta = [{k: t[k] for k in ("source", "src_start", "start", "scale", "flip", "offset")} for t in targets]
+    meta = [{k: t[k] for k in ("source", "src_start", "start", "scale", "flip", "offset", "formation") if k in t}
+            for t in targets]
     return gt, meta
 
 
