@@ -19,14 +19,13 @@ from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _provenance import provenance  # noqa: E402
+from _report import provenance, write_block  # noqa: E402
 
 from akkf_plugin.cli import main as akkf  # noqa: E402
 from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 TRACKERS = ("akkf.yaml", "botsort.yaml", "bytetrack.yaml", "akkf_paper.yaml")
-BEGIN, END = "<!-- backends -->", "<!-- /backends -->"
 KEYS = ("HOTA", "HOTA0", "DetA", "AssA", "MOTA", "IDF1", "IDSW", "FP", "FN", "per_sequence")
 
 
@@ -61,11 +60,7 @@ def main() -> None:
         lines.append(f"| {b} | {times[b]:.1f} | {times[b] / times[ref]:.2f}x | {metrics[b] == metrics[ref]} |")
     text = "\n".join(lines)
     print(text)
-    readme = REPO / "README.md"
-    s = readme.read_text()
-    if BEGIN in s and END in s:
-        head, rest = s.split(BEGIN, 1)
-        readme.write_text(head + BEGIN + "\n" + text + "\n" + END + rest.split(END, 1)[1])
+    write_block("backends", text)
 
 
 if __name__ == "__main__":

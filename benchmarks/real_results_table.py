@@ -19,7 +19,7 @@ from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _provenance import provenance  # noqa: E402
+from _report import provenance, write_block  # noqa: E402
 
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.video import prepare_detections  # noqa: E402
@@ -61,12 +61,7 @@ def main() -> None:
                      f"{100 * r['IDF1']:.1f} | {r['IDSW']} | {r['FP']} | {r['FN']} | {r['FP'] / n_frames:.3f} |")
     table = "\n".join(lines)
     args.out.write_text("# Pipelines on real thermal video\n\n" + table + "\n")
-    readme = REPO / "README.md"
-    text = readme.read_text()
-    if "<!-- real -->" in text:
-        head, rest = text.split("<!-- real -->", 1)
-        text = head + "<!-- real -->\n" + table + "\n<!-- /real -->" + rest.split("<!-- /real -->", 1)[1]
-        readme.write_text(text)
+    write_block("real", table)
     print(table)
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _provenance import provenance  # noqa: E402
+from _report import provenance, write_block  # noqa: E402
 
 from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
@@ -31,7 +31,6 @@ from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 PROFILES = ("easy", "hard")
 TRACKERS = ("akkf.yaml", "botsort.yaml")
-BEGIN, END = "<!-- spread -->", "<!-- /spread -->"
 
 
 def run_seed(root: Path, data: Path, seed: int, n: int, frames: int, workers: int) -> dict:
@@ -91,10 +90,7 @@ def main() -> None:
                 for s in range(args.seeds)}
     text = report(runs, args, time.time() - t0)
     args.out.write_text("# Run-to-run spread of HOTA across scene sets\n\n" + text + "\n")
-    readme = args.readme.read_text()
-    if BEGIN in readme and END in readme:
-        head, rest = readme.split(BEGIN, 1)
-        args.readme.write_text(head + BEGIN + "\n" + text + "\n" + END + rest.split(END, 1)[1])
+    write_block("spread", text, args.readme)
     print(text)
 
 

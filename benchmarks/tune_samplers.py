@@ -18,7 +18,7 @@ from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _provenance import provenance  # noqa: E402
+from _report import provenance  # noqa: E402
 
 from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 from akkf_plugin.eval.tune import tune  # noqa: E402

@@ -20,6 +20,14 @@ def frames_from(rows_per_frame: list[list[list[float]]]) -> list[np.ndarray]:
     return [np.asarray(rows, dtype=np.float32).reshape(-1, 6) for rows in rows_per_frame]
 
 
+def boxmot_tracker(name: str = "akkf", **options):
+    """A BoxMOT tracker from its factory, CMC off unless asked (no images here); skips without the boxmot extra."""
+    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+    from boxmot.trackers import TrackerSpec, create_tracker
+
+    return create_tracker(TrackerSpec(name, options=tuple(sorted({"use_cmc": False, **options}.items()))))
+
+
 def make_split(root, n: int = 5, length: int = 80):
     """A tiny fake Anti-UAV410 split of smooth 30x24 px trajectories under ``root/train``; returns its path."""
     split = root / "train"

@@ -16,7 +16,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-from conftest import box, frames_from
+from conftest import box, boxmot_tracker, frames_from
 
 from akkf_plugin.association import buffered_iou, pool_cost
 from akkf_plugin.runner import run_tracker
@@ -79,10 +79,7 @@ def ultralytics_side(**settings):
 
 
 def boxmot_side(**settings):
-    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
-    from boxmot.trackers import TrackerSpec, create_tracker
-
-    tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted({"use_cmc": False, **settings}.items()))))
+    tracker = boxmot_tracker(**settings)
     return lambda frames: [np.asarray(tracker.update(f.astype(np.float64)), np.float64) for f in frames], 0
 
 

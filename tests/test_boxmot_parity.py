@@ -22,14 +22,10 @@ torch = pytest.importorskip("torch")
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
 from boxmot.structures import Boxes, Detections  # noqa: E402
-from boxmot.trackers import TrackerSpec, create_tracker  # noqa: E402
 from boxmot.trackers.config import load_tracker_defaults  # noqa: E402
+from conftest import boxmot_tracker  # noqa: E402
 
 from akkf_plugin.runner import build_tracker, run_tracker  # noqa: E402
-
-
-def boxmot_tracker(name: str = "akkf", **options):
-    return create_tracker(TrackerSpec(name, options=tuple(sorted({"use_cmc": False, **options}.items()))))
 
 
 def scene(seed: int, n: int = 12, frames: int = 60) -> list[np.ndarray]:

@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 import pytest
-from conftest import box, frames_from
+from conftest import box, boxmot_tracker, frames_from
 
 from akkf_plugin.association import buffered_iou
 from akkf_plugin.kalman import AKKFKalmanFilter
@@ -97,13 +97,7 @@ def test_config_errors_name_the_tracker_class():
 # BoxMOT side
 # ------------------------------------------------------------------------------------------------------------------
 boxmot = pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
-from boxmot.trackers import TrackerSpec, create_tracker  # noqa: E402
-
 from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort, BoxMOTAKKFFilter  # noqa: E402
-
-
-def bm(**options):
-    return create_tracker(TrackerSpec("akkf", options=tuple(sorted({"use_cmc": False, **options}.items()))))
 
 
 def test_boxmot_filter_single_prediction_equals_the_batched_one():
@@ -145,7 +139,7 @@ def test_boxmot_filter_update_applies_the_confidence_like_ultralytics():
 def test_boxmot_association_distance_on_arrays_is_boxmots():
     from boxmot.trackers.box.botsort.tracker import BotSort
 
-    tracker = bm()
+    tracker = boxmot_tracker()
     a = np.array([[0.0, 0.0, 10.0, 10.0], [5.0, 5.0, 15.0, 15.0]])
     b = np.array([[2.0, 2.0, 12.0, 12.0]])
     expected = BotSort.association_distance(tracker, a, b)
@@ -171,20 +165,20 @@ def test_boxmot_constructor_errors_name_the_class_and_lifetime_uses_the_frame_ra
 
 
 def test_boxmot_coasted_rows_have_the_precision_of_its_own_rows_and_never_degenerate():
-    tracker = bm(coast_frames=2)
+    tracker = boxmot_tracker(coast_frames=2)
     frames = [np.array([[100.13, 80.27, 131.71, 104.93, 0.9, 0]])] * 3
     for f in frames:
         tracker.update(f)
     out = tracker.update(np.zeros((0, 6)))
     assert out.shape == (1, 8) and out[0, 7] == -1
     np.testing.assert_array_equal(out[0, :4], out[0, :4].astype(np.float32))  # float32 values, as BoxMOT rows
-    far = bm(coast_frames=2)
+    far = boxmot_tracker(coast_frames=2)
     for _ in range(3):
         far.update(np.array([[6000.0, 80.0, 6010.0, 90.0, 0.9, 0]]))
     track = far.active_tracks[0]
     track.mean[2], track.mean[6] = 1e-4, 0.0  # a box 1e-4 px wide at x = 6005: x1 == x2 in float32
     assert len(far.update(np.zeros((0, 6)))) == 0  # not output (BoxMOT rejects degenerate boxes)
-    tall = bm(coast_frames=2)
+    tall = boxmot_tracker(coast_frames=2)
     for _ in range(3):
         tall.update(np.array([[50.0, 6000.0, 60.0, 6010.0, 0.9, 0]]))
     track = tall.active_tracks[0]

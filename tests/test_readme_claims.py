@@ -10,7 +10,7 @@ import textwrap
 
 import numpy as np
 import pytest
-from conftest import box, frames_from
+from conftest import box, boxmot_tracker, frames_from
 
 from akkf_plugin.runner import build_tracker, run_tracker, to_boxes
 
@@ -213,18 +213,13 @@ def test_stock_trackers_equal_an_unpatched_interpreter(tmp_path):
 # BoxMOT: second_match_thresh is BoxMOT's low-score stage threshold (0.5, Ultralytics' fixed value)
 # ------------------------------------------------------------------------------------------------------------------
 def test_boxmot_second_match_thresh_decides_the_low_score_match():
-    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
-    from boxmot.trackers import TrackerSpec, create_tracker
-
     high = [np.array([[85.0, 188, 115, 212, 0.9, 0]])] * 4
     # a low-score detection (0.15: between track_low_thresh and track_high_thresh) shifted 9 px: plain IoU
     # 21 x 24 / (2 * 720 - 504) = 0.54, so the low-score stage's cost is 0.46 (that stage fuses no score)
     low = [np.array([[94.0, 188, 124, 212, 0.15, 0]])]
 
     def matched(thresh):
-        opts = {"use_cmc": False, "second_match_thresh": thresh, "iou_buffer": 0.0, "iou_buffer_lost": 0.0,
-                "coast_frames": 1}
-        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted(opts.items()))))
+        tracker = boxmot_tracker(second_match_thresh=thresh, iou_buffer=0.0, iou_buffer_lost=0.0, coast_frames=1)
         for f in high:
             tracker.update(f)
         out = tracker.update(low[0])
@@ -286,10 +281,7 @@ def test_low_score_stage_uses_the_buffered_cost(side, buffer, matched):
     if side == "ultralytics":
         outs = list(run_tracker(build_tracker("akkf.yaml", gmc_method="none", **opts), frames))
     else:
-        pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
-        from boxmot.trackers import TrackerSpec, create_tracker
-
-        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted({"use_cmc": False, **opts}.items()))))
+        tracker = boxmot_tracker(**opts)
         outs = [tracker.update(f) for f in frames]
     assert len(outs[4]) == 1 and outs[4][0, 7] == (0 if matched else -1)
 
@@ -371,16 +363,12 @@ def test_eval_runs_without_any_extra(tiny_scenes, tmp_path, monkeypatch):
 # BoxMOT's unconfirmed_match_thresh (0.7, Ultralytics' fixed value) decides whether a newborn track is confirmed
 # ------------------------------------------------------------------------------------------------------------------
 def test_boxmot_unconfirmed_match_thresh_decides_confirmation():
-    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
-    from boxmot.trackers import TrackerSpec, create_tracker
-
     a = box(100, 100, 30, 24)
     frames = [np.array([a]), np.array([a]), np.array([a, box(400, 400, 30, 24)]),
               np.array([a, box(406, 400, 30, 24)])]  # B born in frame 3; frame 4: IoU 24/36, fused cost 0.4
 
     def rows_in_frame_4(thresh):
-        opts = {"use_cmc": False, "unconfirmed_match_thresh": thresh, "iou_buffer": 0.0, "iou_buffer_lost": 0.0}
-        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted(opts.items()))))
+        tracker = boxmot_tracker(unconfirmed_match_thresh=thresh, iou_buffer=0.0, iou_buffer_lost=0.0)
         return [len(tracker.update(f.astype(np.float64))) for f in frames][-1]
 
     assert rows_in_frame_4(0.7) == 2  # matched: B confirmed and output

@@ -139,12 +139,11 @@ class TuneInterrupted(KeyboardInterrupt):
 
 
 def _base_values(base: str, space: dict[str, tuple]) -> dict[str, Any]:
+    """The base config's values of the searched keys (AKKF defaults for keys its type lacks): trial 0."""
+    from ..config import AKKFConfig
     from ..runner import load_tracker_config
 
-    cfg = dict(load_tracker_config(base))
-    from ..config import AKKFConfig
-
-    defaults = AKKFConfig()
+    cfg, defaults = dict(load_tracker_config(base)), AKKFConfig()
     return {k: cfg.get(k, getattr(defaults, k)) for k in space}
 
 

@@ -1,4 +1,4 @@
-"""Provenance line for generated tables: code version (git commit, dirty or not), date, machine."""
+"""Shared by the benchmark scripts: the provenance line of a generated table and writing it into the README."""
 
 from __future__ import annotations
 
@@ -27,3 +27,17 @@ def provenance(seconds: float) -> str:
     """``code <commit>, <date>, <machine>, <cores> cores, <seconds> s``."""
     return (f"code {git_state()}, {datetime.date.today().isoformat()}, {platform.machine()}, {os.cpu_count()} cores, "
             f"{seconds:.0f} s")
+
+
+def write_block(name: str, text: str, path: Path = REPO / "README.md") -> bool:
+    """Replace what stands between ``<!-- name -->`` and ``<!-- /name -->`` in ``path`` by ``text``.
+
+    Returns False (and writes nothing) when the file lacks either marker.
+    """
+    begin, end = f"<!-- {name} -->", f"<!-- /{name} -->"
+    current = path.read_text()
+    if begin not in current or end not in current:
+        return False
+    head, rest = current.split(begin, 1)
+    path.write_text(head + begin + "\n" + text + "\n" + end + rest.split(end, 1)[1])
+    return True
