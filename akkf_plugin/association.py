@@ -24,10 +24,60 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ("MATCH_METRICS", "buffered_iou", "centre_gate_cost", "mahalanobis_gate_cost", "match_cost", "pool_cost")
+__all__ = (
+    "MATCH_METRICS",
+    "buffered_iou",
+    "candidate_pairs",
+    "cascade_assignment",
+    "centre_gate_cost",
+    "dense_entries",
+    "fuse_score_entries",
+    "linear_assignment",
+    "lost_buffers",
+    "mahalanobis_gate_cost",
+    "match_cost",
+    "match_reach",
+    "pool_cost",
+    "sparse_assignment",
+    "sparse_match_cost",
+    "sparse_pool_cost",
+    "to_dense",
+)
 
 MATCH_METRICS = ("iou", "centre", "maha")
 STD_WEIGHT_POSITION = 1.0 / 20  # BoT-SORT's measurement noise: std = w / 20, h / 20
+
+
+def _biou(t: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """Buffered IoU of box pairs, elementwise over broadcastable ``(..., 4)`` boxes and ``(..., 1)`` half sides."""
+    t_half = t[..., 2:4] * half
+    d_half = d[..., 2:4] * half
+    overlap = np.minimum(t[..., :2] + t_half, d[..., :2] + d_half)
+    overlap -= np.maximum(t[..., :2] - t_half, d[..., :2] - d_half)
+    np.maximum(overlap, 0.0, out=overlap)
+    inter = overlap[..., 0] * overlap[..., 1]
+    union = 4.0 * (t_half[..., 0] * t_half[..., 1] + d_half[..., 0] * d_half[..., 1]) - inter
+    return inter / np.maximum(union, 1e-12)
+
+
+def _centre(t: np.ndarray, d: np.ndarray, gate: float) -> np.ndarray:
+    """Centre gate cost of box pairs, elementwise (see :func:`centre_gate_cost`)."""
+    dist = np.linalg.norm(t[..., :2] - d[..., :2], axis=-1)
+    return dist / (gate * np.sqrt(np.maximum(t[..., 2] * t[..., 3], 1e-12)))
+
+
+def _innovation_xy(tracks_xywh: np.ndarray, tracks_cov: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sxx, syy, sxy`` (N,) of each track's position-innovation covariance ``P[:2, :2] + R_xy``."""
+    r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:4])
+    return tracks_cov[:, 0, 0] + r[:, 0], tracks_cov[:, 1, 1] + r[:, 1], tracks_cov[:, 0, 1]
+
+
+def _maha(t: np.ndarray, d: np.ndarray, sxx, syy, sxy, gate: float) -> np.ndarray:
+    """Mahalanobis gate cost of box pairs, elementwise (see :func:`mahalanobis_gate_cost`)."""
+    det = np.maximum(sxx * syy - sxy * sxy, 1e-12)
+    dx = d[..., 0] - t[..., 0]
+    dy = d[..., 1] - t[..., 1]
+    return (syy * dx * dx - 2 * sxy * dx * dy + sxx * dy * dy) / det / gate
 
 
 def buffered_iou(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndarray | float = 0.0) -> np.ndarray:
@@ -40,21 +90,12 @@ def buffered_iou(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndar
     t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
     d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
     half = 0.5 + np.reshape(buffer, (-1, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered side, per unit side
-    t_half = t[:, None, 2:4] * half  # (N, 1, 2)
-    d_half = d[None, :, 2:4] * half  # (N or 1, M, 2)
-    overlap = np.minimum(t[:, None, :2] + t_half, d[None, :, :2] + d_half)
-    overlap -= np.maximum(t[:, None, :2] - t_half, d[None, :, :2] - d_half)
-    np.maximum(overlap, 0.0, out=overlap)
-    inter = overlap[..., 0] * overlap[..., 1]
-    union = 4.0 * (t_half[..., 0] * t_half[..., 1] + d_half[..., 0] * d_half[..., 1]) - inter
-    return inter / np.maximum(union, 1e-12)
+    return _biou(t[:, None], d[None], half)
 
 
 def centre_gate_cost(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, gate: float) -> np.ndarray:
     """``d / (gate * sqrt(w h))``: centre distance in units of the track's box size, divided by ``gate``; (N, M)."""
-    d = np.linalg.norm(tracks_xywh[:, None, :2] - dets_xywh[None, :, :2], axis=2)
-    size = np.sqrt(np.maximum(tracks_xywh[:, 2] * tracks_xywh[:, 3], 1e-12))
-    return d / (gate * size[:, None])
+    return _centre(tracks_xywh[:, None], dets_xywh[None], gate)
 
 
 def mahalanobis_gate_cost(
@@ -65,15 +106,8 @@ def mahalanobis_gate_cost(
     ``S = P[:2, :2] + diag((w/20)^2, (h/20)^2)`` per track from its state covariance (N, 8, 8); the 2x2 inverse is
     written out, so the whole matrix is one vectorized expression.
     """
-    r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:4])
-    sxx = tracks_cov[:, 0, 0] + r[:, 0]
-    syy = tracks_cov[:, 1, 1] + r[:, 1]
-    sxy = tracks_cov[:, 0, 1]
-    det = np.maximum(sxx * syy - sxy * sxy, 1e-12)
-    dx = dets_xywh[None, :, 0] - tracks_xywh[:, None, 0]
-    dy = dets_xywh[None, :, 1] - tracks_xywh[:, None, 1]
-    d2 = (syy[:, None] * dx * dx - 2 * sxy[:, None] * dx * dy + sxx[:, None] * dy * dy) / det[:, None]
-    return d2 / gate
+    sxx, syy, sxy = (v[:, None] for v in _innovation_xy(tracks_xywh, tracks_cov))
+    return _maha(tracks_xywh[:, None], dets_xywh[None], sxx, syy, sxy, gate)
 
 
 def match_cost(
@@ -88,18 +122,168 @@ def match_cost(
     n, m = len(tracks_xywh), len(dets_xywh)
     if n == 0 or m == 0:
         return np.zeros((n, m))
+    _check_metric(metric, tracks_cov)
     cost = 1.0 - buffered_iou(tracks_xywh, dets_xywh, buffer)
-    if metric == "iou":
-        return cost  # already in [0, 1]
     if metric == "centre":
         cost = np.minimum(cost, centre_gate_cost(tracks_xywh, dets_xywh, gate))
     elif metric == "maha":
-        if tracks_cov is None:
-            raise ValueError("match_metric 'maha' needs the tracks' state covariances")
         cost = np.minimum(cost, mahalanobis_gate_cost(tracks_xywh, tracks_cov, dets_xywh, gate))
-    else:
-        raise ValueError(f"unknown match_metric {metric!r}; expected one of {MATCH_METRICS}")
     return cost  # min(1 - BIoU in [0, 1], gate cost >= 0): in [0, 1]
+
+
+def _check_metric(metric: str, tracks_cov: np.ndarray | None) -> None:
+    if metric not in MATCH_METRICS:
+        raise ValueError(f"unknown match_metric {metric!r}; expected one of {MATCH_METRICS}")
+    if metric == "maha" and tracks_cov is None:
+        raise ValueError("match_metric 'maha' needs the tracks' state covariances")
+
+
+# ----------------------------------------------------------------------------------------------------------------
+# Swarm scale (issue 11): only the pairs that can cost less than 1 are scored, found on a uniform grid over the box
+# centres; the assignment then runs per connected component of those pairs. Every other pair costs exactly 1 in the
+# dense matrix (no buffered overlap, gate cost >= 1), which no association threshold below 1 accepts, so the
+# sparse stage finds the same matches as the dense one.
+# ----------------------------------------------------------------------------------------------------------------
+def match_reach(
+    metric: str,
+    tracks_xywh: np.ndarray,
+    buffer: np.ndarray,
+    gate: float,
+    max_det_wh: np.ndarray,
+    tracks_cov: np.ndarray | None = None,
+) -> np.ndarray:
+    """(N, 2): per track, the centre offset on x and y beyond which every detection costs exactly 1.
+
+    Buffered boxes overlap only while ``|dx| < (1/2 + b)(w_t + w_d)`` (and so on y), bounded with the largest
+    detection size; the centre gate is below 1 only within ``gate * sqrt(w h)``; the Mahalanobis gate only within
+    ``sqrt(gate * lambda_max(S))``.
+    """
+    reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:4] + max_det_wh)
+    if metric == "centre":
+        radius = gate * np.sqrt(np.maximum(tracks_xywh[:, 2] * tracks_xywh[:, 3], 1e-12))
+        reach = np.maximum(reach, radius[:, None])
+    elif metric == "maha":
+        sxx, syy, sxy = _innovation_xy(tracks_xywh, tracks_cov)
+        lam = 0.5 * (sxx + syy) + np.sqrt(0.25 * (sxx - syy) ** 2 + sxy * sxy)
+        reach = np.maximum(reach, np.sqrt(gate * lam)[:, None])
+    return reach
+
+
+def candidate_pairs(
+    tracks_xywh: np.ndarray, reach: np.ndarray, dets_xywh: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` of the (track, detection) pairs whose centres may lie within ``reach`` (N, 2) of each other.
+
+    A uniform grid with cells as large as the largest reach: each detection falls in one cell, and every detection
+    within reach of a track lies in the 3 x 3 cells around it, found by binary search in the cell-sorted detections.
+    The work grows with the number of tracks and candidates, not with N x M. A superset: the cost decides.
+    """
+    n, m = len(tracks_xywh), len(dets_xywh)
+    if n == 0 or m == 0:
+        return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+    cell = max(float(reach.max()), 1e-6) * (1 + 1e-9)
+    d_cell = np.floor(dets_xywh[:, :2] / cell).astype(np.int64)
+    t_cell = np.floor(tracks_xywh[:, :2] / cell).astype(np.int64)
+    lo = d_cell.min(axis=0)
+    span = d_cell.max(axis=0) - lo + 1  # cells per axis holding detections
+    d_key = (d_cell[:, 0] - lo[0]) * span[1] + (d_cell[:, 1] - lo[1])
+    order = np.argsort(d_key, kind="stable")
+    sorted_key = d_key[order]
+    starts, counts, owners = [], [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            cx, cy = t_cell[:, 0] + dx - lo[0], t_cell[:, 1] + dy - lo[1]
+            inside = (cx >= 0) & (cx < span[0]) & (cy >= 0) & (cy < span[1])
+            key = cx[inside] * span[1] + cy[inside]
+            first = np.searchsorted(sorted_key, key, "left")
+            starts.append(first)
+            counts.append(np.searchsorted(sorted_key, key, "right") - first)
+            owners.append(np.flatnonzero(inside))
+    starts, counts, owners = np.concatenate(starts), np.concatenate(counts), np.concatenate(owners)
+    total = int(counts.sum())
+    rows = np.repeat(owners, counts)
+    within = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    cols = order[np.repeat(starts, counts) + within]
+    return rows, cols
+
+
+def sparse_match_cost(
+    metric: str,
+    tracks_xywh: np.ndarray,
+    dets_xywh: np.ndarray,
+    buffer: np.ndarray,
+    gate: float = 1.0,
+    tracks_cov: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`match_cost` as its entries below 1: ``(rows, cols, cost)``; every pair not listed costs exactly 1.
+
+    ``buffer`` is per track (N,). The entries equal the dense matrix's to the last bit (the same elementwise
+    arithmetic); rows are in increasing order, as a dense matrix is read.
+    """
+    t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
+    d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
+    _check_metric(metric, tracks_cov)
+    buffer = np.broadcast_to(np.asarray(buffer, dtype=np.float64), (len(t),))
+    if len(t) == 0 or len(d) == 0:
+        empty = np.empty(0, dtype=np.intp)
+        return empty, empty, np.empty(0)
+    reach = match_reach(metric, t, buffer, gate, d[:, 2:4].max(axis=0), tracks_cov)
+    rows, cols = candidate_pairs(t, reach, d)
+    tp, dp = t[rows], d[cols]
+    cost = 1.0 - _biou(tp, dp, (0.5 + buffer)[rows, None])
+    if metric == "centre":
+        cost = np.minimum(cost, _centre(tp, dp, gate))
+    elif metric == "maha":
+        sxx, syy, sxy = (v[rows] for v in _innovation_xy(t, tracks_cov))
+        cost = np.minimum(cost, _maha(tp, dp, sxx, syy, sxy, gate))
+    keep = cost < 1.0
+    rows, cols, cost = rows[keep], cols[keep], cost[keep]
+    order = np.lexsort((cols, rows))
+    return rows[order], cols[order], cost[order]
+
+
+def to_dense(n: int, m: int, rows: np.ndarray, cols: np.ndarray, cost: np.ndarray) -> np.ndarray:
+    """The (n, m) matrix of sparse entries, 1 elsewhere (the cost of a pair that cannot match)."""
+    dense = np.ones((n, m))
+    dense[rows, cols] = cost
+    return dense
+
+
+def lost_buffers(
+    tracks_xywh: np.ndarray, lost: np.ndarray, iou_buffer: float, iou_buffer_lost: float, reach: float = 0.0
+) -> np.ndarray:
+    """Per-track buffer (N,): ``iou_buffer`` for tracked tracks; for lost ones ``iou_buffer_lost``, bounded by spacing.
+
+    Dense swarms (issue 10): a lost track's large recovery buffer reaches the neighbouring UAVs, so it is re-found on
+    the wrong one. With ``reach > 0`` each lost track's buffer is bounded by the distance ``d`` to the nearest other
+    track of the pool (their predicted centres). Two boxes of side ``s = sqrt(w h)`` buffered by ``b`` overlap up to a
+    centre distance ``(1 + 2 b) s``, so the bound
+
+        ``b_lost = min(iou_buffer_lost, max(iou_buffer, (reach * d / s - 1) / 2))``
+
+    lets the buffered lost box reach ``reach`` of the way to its nearest neighbour (``reach = 1``: a detection at the
+    neighbour's centre just stops overlapping) and never below the tracked tracks' buffer. A lone lost track keeps the
+    full ``iou_buffer_lost``. ``reach = 0`` switches the bound off (today's behaviour).
+    """
+    buffer = np.where(lost, iou_buffer_lost, iou_buffer)
+    if reach <= 0 or len(lost) < 2 or not lost.any():
+        return buffer
+    lost_idx = np.flatnonzero(lost)
+    centres = tracks_xywh[:, :2]
+    dist = np.linalg.norm(centres[lost_idx, None] - centres[None], axis=2)  # (L, N)
+    dist[np.arange(len(lost_idx)), lost_idx] = np.inf  # not its own neighbour
+    size = np.sqrt(np.maximum(tracks_xywh[lost_idx, 2] * tracks_xywh[lost_idx, 3], 1e-12))
+    bound = (reach * dist.min(axis=1) / size - 1.0) / 2.0
+    buffer[lost_idx] = np.minimum(iou_buffer_lost, np.maximum(iou_buffer, bound))
+    return buffer
+
+
+def _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state, lost_buffer_reach):
+    """Lost mask (N,), per-track buffer (N,) and the covariances (``maha`` only) of a pool of track objects."""
+    lost = np.fromiter((t.state != tracked_state for t in tracks), bool, len(tracks))
+    buffer = lost_buffers(tracks_xywh, lost, iou_buffer, iou_buffer_lost, lost_buffer_reach)
+    cov = np.asarray([t.covariance for t in tracks]) if metric == "maha" else None
+    return lost, buffer, cov
 
 
 def pool_cost(
@@ -111,14 +295,130 @@ def pool_cost(
     iou_buffer_lost: float,
     gate: float,
     tracked_state: Any,
+    lost_buffer_reach: float = 0.0,
 ) -> np.ndarray:
     """:func:`match_cost` for a pool of track objects (any library's, with ``state`` and ``covariance``).
 
     Tracks whose ``state`` is not ``tracked_state`` (lost ones, being recovered) use ``iou_buffer_lost``, the others
-    ``iou_buffer``; the Mahalanobis gate reads each track's (8, 8) ``covariance``. The caller supplies the boxes
-    (N, 4) and (M, 4) ``xc, yc, w, h``, since each library stores them differently.
+    ``iou_buffer``, bounded by the spacing to the nearest other track when ``lost_buffer_reach > 0``
+    (:func:`lost_buffers`); the Mahalanobis gate reads each track's (8, 8) ``covariance``. The caller supplies the
+    boxes (N, 4) and (M, 4) ``xc, yc, w, h``, since each library stores them differently.
     """
-    lost = np.fromiter((t.state != tracked_state for t in tracks), bool, len(tracks))
-    buffer = np.where(lost, iou_buffer_lost, iou_buffer)
-    cov = np.asarray([t.covariance for t in tracks]) if metric == "maha" else None
+    _, buffer, cov = _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state,
+                                 lost_buffer_reach)
     return match_cost(metric, tracks_xywh, dets_xywh, buffer, gate, cov)
+
+
+def sparse_pool_cost(
+    tracks: Sequence[Any],
+    tracks_xywh: np.ndarray,
+    dets_xywh: np.ndarray,
+    metric: str,
+    iou_buffer: float,
+    iou_buffer_lost: float,
+    gate: float,
+    tracked_state: Any,
+    lost_buffer_reach: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`pool_cost` as sparse entries (:func:`sparse_match_cost`): ``(rows, cols, cost, lost)``."""
+    lost, buffer, cov = _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state,
+                                    lost_buffer_reach)
+    return (*sparse_match_cost(metric, tracks_xywh, dets_xywh, buffer, gate, cov), lost)
+
+
+def fuse_score_entries(cost: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """Score fusion ``1 - (1 - c) s`` of sparse entries, the same arithmetic as both libraries' ``fuse_score``."""
+    return 1 - (1 - cost) * scores
+
+
+def linear_assignment(cost: np.ndarray, thresh: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Minimum-cost assignment of rows to columns where only pairs costing at most ``thresh`` may match.
+
+    Returns ``(matches (K, 2) [row, col], unmatched rows, unmatched cols)``, as Ultralytics' and BoxMOT's
+    ``linear_assignment`` (the same solver: ``lap.lapjv`` with ``extend_cost`` and ``cost_limit=thresh``).
+    """
+    import lap
+
+    n, m = cost.shape
+    if n == 0 or m == 0:
+        return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
+    _, x, y = lap.lapjv(cost, extend_cost=True, cost_limit=thresh)
+    rows = np.flatnonzero(x >= 0)
+    return np.column_stack([rows, x[rows]]).astype(int), np.flatnonzero(x < 0), np.flatnonzero(y < 0)
+
+
+def sparse_assignment(
+    n: int, m: int, rows: np.ndarray, cols: np.ndarray, cost: np.ndarray, thresh: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`linear_assignment` of a sparse cost (entries ``rows, cols, cost``; every other pair cannot match).
+
+    Only entries at most ``thresh`` can match (``lap.lapjv`` with ``cost_limit`` never prefers a dearer pair to
+    leaving both unmatched), so the problem splits into the connected components of those entries: in a component
+    with one track or one detection the cheapest entry is the match; any other is solved by
+    :func:`linear_assignment` on its small dense block. Returns
+    ``(matches (K, 2) in increasing row order, unmatched rows, unmatched cols)``.
+    """
+    keep = cost <= thresh
+    rows, cols, cost = rows[keep], cols[keep], cost[keep]
+    matched_rows, matched_cols = np.zeros(n, bool), np.zeros(m, bool)
+    if len(rows) == 0:
+        return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, n + cols)), shape=(n + m, n + m))
+    n_comp, label = connected_components(graph, directed=False)
+    component = label[rows]
+    # a component with one track (or one detection) is solved by its cheapest entry; others by lapjv on their block
+    tracks_in = np.bincount(label[:n], minlength=n_comp)
+    dets_in = np.bincount(label[n:], minlength=n_comp)
+    star = (tracks_in[component] == 1) | (dets_in[component] == 1)
+    entries = np.flatnonzero(star)
+    entries = entries[np.lexsort((cost[entries], component[entries]))]
+    first = entries[np.r_[True, component[entries[1:]] != component[entries[:-1]]]] if len(entries) else entries
+    found = [np.column_stack([rows[first], cols[first]])]
+    general = np.flatnonzero(~star)
+    if len(general):
+        general = general[np.argsort(component[general], kind="stable")]
+        for group in np.split(general, np.flatnonzero(np.diff(component[general])) + 1):
+            r, ri = np.unique(rows[group], return_inverse=True)
+            c, ci = np.unique(cols[group], return_inverse=True)
+            block = np.full((len(r), len(c)), thresh + 1.0)  # pairs without an entry: above the limit
+            block[ri, ci] = cost[group]
+            pairs, _, _ = linear_assignment(block, thresh)
+            found.append(np.column_stack([r[pairs[:, 0]], c[pairs[:, 1]]]))
+    matches = np.vstack(found).astype(int)
+    matches = matches[np.argsort(matches[:, 0], kind="stable")]
+    matched_rows[matches[:, 0]], matched_cols[matches[:, 1]] = True, True
+    return matches, np.flatnonzero(~matched_rows), np.flatnonzero(~matched_cols)
+
+
+def cascade_assignment(
+    n: int, m: int, rows: np.ndarray, cols: np.ndarray, cost: np.ndarray, lost: np.ndarray, thresh: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tracked tracks first, then lost tracks on the detections left (a two-level matching cascade, as DeepSORT's).
+
+    Dense swarms (issue 10): in one joint assignment a lost track, with its large recovery buffer, can win a
+    neighbour's detection from the tracked track that follows it, and the neighbour then takes the lost track's
+    detection (an identity swap). Matching the tracks seen last frame first gives each its own detection; lost tracks
+    are recovered on what remains, still with their full buffer. The cost is sparse as in
+    :func:`sparse_assignment` (:func:`dense_entries` turns a matrix into entries); ``lost`` (n,) bool. Returns
+    :func:`sparse_assignment`'s triple.
+    """
+    first = ~lost[rows]
+    tracked_matches, _, _ = sparse_assignment(n, m, rows[first], cols[first], cost[first], thresh)
+    taken = np.zeros(m, bool)
+    taken[tracked_matches[:, 1]] = True
+    second = lost[rows] & ~taken[cols]
+    lost_matches, _, _ = sparse_assignment(n, m, rows[second], cols[second], cost[second], thresh)
+    matches = np.vstack([tracked_matches, lost_matches])
+    matches = matches[np.argsort(matches[:, 0], kind="stable")]
+    matched_rows, matched_cols = np.zeros(n, bool), np.zeros(m, bool)
+    matched_rows[matches[:, 0]], matched_cols[matches[:, 1]] = True, True
+    return matches, np.flatnonzero(~matched_rows), np.flatnonzero(~matched_cols)
+
+
+def dense_entries(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A dense (N, M) cost as sparse entries ``(rows, cols, cost)`` of its pairs below 1 (row-major order)."""
+    rows, cols = np.nonzero(cost < 1.0)
+    return rows, cols, cost[rows, cols]

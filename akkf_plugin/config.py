@@ -163,6 +163,13 @@ class ByteTrackHooksConfig(_Validated):
     iou_buffer: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer b (box grown by b*w, b*h per side)")
     iou_buffer_lost: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")
     gate_thresh: float = _key(1.0, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)")
+    gating_min_pairs: int = _key(
+        4096, int, 0, None, doc="Score only nearby pairs (grid) when tracks x detections >= this (0: always)"
+    )
+    lost_cascade: bool = _key(False, bool, doc="Match lost tracks only to detections the tracked ones left (cascade)")
+    lost_buffer_reach: float = _key(
+        0.0, float, 0.0, None, doc="Lost buffer reaches at most this share of the way to the nearest track (0: off)"
+    )
 
     def _check_relations(self) -> None:
         if self.track_low_thresh > self.track_high_thresh:

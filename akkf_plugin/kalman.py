@@ -17,11 +17,13 @@ With ``aamd = pavb = dmne = False`` it is the constant-velocity BoT-SORT filter.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from .config import FilterParams
 
-__all__ = ("AKKFKalmanFilter",)
+__all__ = ("AKKFKalmanFilter", "update_matched")
 
 NDIM = 4  # measured box: xc, yc, w, h
 STD_WEIGHT_POSITION = 1.0 / 20
@@ -96,15 +98,16 @@ class AKKFKalmanFilter:
             np.maximum(r[:, 2:], 0.0, out=r[:, 2:])  # at most 1 already: gamma >= 0
         return r
 
-    def noise_scale(self, mean: np.ndarray, measurement: np.ndarray) -> float:
+    def noise_scale(self, mean: np.ndarray, measurement: np.ndarray) -> np.ndarray | float:
         """DMNE anomaly factor ``rho = 1 + kappa * (|a_meas - a_pred| / a_pred)^2``, ``a = w / h`` (Sec. 3.1.3).
 
-        ``mean`` is the predicted state (8,), ``measurement`` the box ``(xc, yc, w, h)``. Returns 1 when DMNE is off.
+        ``mean`` is the predicted state (8,) or states (K, 8), ``measurement`` the box ``(xc, yc, w, h)`` (4,) or
+        boxes (K, 4); returns rho of the same leading shape (1 when DMNE is off).
         """
         if not self.dmne:
-            return 1.0
-        a_pred = mean[2] / mean[3]
-        a_meas = measurement[2] / measurement[3]
+            return np.ones(np.shape(mean)[:-1]) if np.ndim(mean) > 1 else 1.0
+        a_pred = mean[..., 2] / mean[..., 3]
+        a_meas = measurement[..., 2] / measurement[..., 3]
         return 1.0 + self.kappa * ((a_meas - a_pred) / a_pred) ** 2
 
     # ----------------------------------------------------------------------------------------------------------
@@ -177,16 +180,36 @@ class AKKFKalmanFilter:
     def update(
         self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: float | None = None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Correct a predicted state with a box ``(xc, yc, w, h)``; returns the posterior mean (8,), covariance (8, 8).
+        """Correct one predicted state with a box ``(xc, yc, w, h)``: :meth:`multi_update` of one track."""
+        conf = None if confidence is None else np.array([float(confidence)])
+        m, c = self.multi_update(np.asarray(mean)[None], np.asarray(covariance)[None],
+                                 np.asarray(measurement, dtype=np.float64)[None], conf)
+        return m[0], c[0]
 
-        ``K = P H^T S^-1``, ``x = x + K (z - H x)``, ``P = P - K S K^T`` with ``S = H P H^T + rho R`` (DMNE).
-        Because ``P H^T = P[:, :4]``, one solve ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and
-        ``K S K^T = P[:, :4] X``.
+    def multi_update(
+        self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Correct K predicted states at once: mean (K, 8), covariance (K, 8, 8), boxes (K, 4) -> posteriors.
+
+        ``K = P H^T S^-1``, ``x = x + K (z - H x)``, ``P = P - K S K^T`` with ``S = H P H^T + rho R`` (DMNE) and
+        ``R = diag((w/20)^2, (h/20)^2, (w/20)^2, (h/20)^2)`` of the predicted size; ``confidence`` (K,) scales ``R``
+        by ``max(1 - confidence, 0.05)`` (NSA-Kalman). Because ``P H^T = P[:, :4]``, one stacked solve
+        ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and ``K S K^T = P[:, :4] X``.
         """
+        mean = np.asarray(mean, dtype=np.float64)
+        covariance = np.asarray(covariance, dtype=np.float64)
         measurement = np.asarray(measurement, dtype=np.float64)
-        s = self._innovation(mean, covariance, confidence, self.noise_scale(mean, measurement))
-        gain_t = np.linalg.solve(s, covariance[:NDIM])  # (4, 8) = K^T
-        return mean + (measurement - mean[:NDIM]) @ gain_t, covariance - covariance[:, :NDIM] @ gain_t
+        rho = self.noise_scale(mean, measurement)
+        if confidence is not None:
+            rho = rho * np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
+        w2 = np.square(mean[:, 2] * self._std_weight_position)
+        h2 = np.square(mean[:, 3] * self._std_weight_position)
+        s = covariance[:, :NDIM, :NDIM].copy()
+        idx = np.arange(NDIM)
+        s[:, idx, idx] += np.stack([w2, h2, w2, h2], axis=1) * rho[:, None]  # add R on the diagonal
+        gain_t = np.linalg.solve(s, covariance[:, :NDIM])  # (K, 4, 8) = K^T
+        innovation = (measurement - mean[:, :NDIM])[:, None]  # (K, 1, 4)
+        return mean + (innovation @ gain_t)[:, 0], covariance - covariance[:, :, :NDIM] @ gain_t
 
     def gating_distance(
         self,
@@ -208,3 +231,33 @@ class AKKFKalmanFilter:
             z = np.linalg.solve(np.linalg.cholesky(s), d.T)
             return np.sum(z * z, axis=0)
         raise ValueError(f"invalid gating metric {metric!r}; expected 'maha' or 'gaussian'")
+
+
+class _Posterior:
+    """Stands in for a track's filter for one call: its ``update`` returns a posterior computed beforehand."""
+
+    __slots__ = ("covariance", "mean")
+
+    def update(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
+        return self.mean, self.covariance
+
+
+def update_matched(kalman_filter: Any, tracks: list, measurements: np.ndarray, apply: Any) -> None:
+    """Filter updates of K matched tracks in one stacked solve, then each library's own per-track bookkeeping.
+
+    ``kalman_filter.multi_update`` corrects all K states (``track.mean`` (8,), ``track.covariance`` (8, 8)) with
+    ``measurements`` (K, 4) at once (swarm scale, issue 11); then ``apply(k)`` runs the library's update of track
+    ``k`` (``STrack.update`` / ``re_activate``: state, score, features...) while the track's ``kalman_filter`` hands
+    back that posterior. Works for any track object with ``mean``, ``covariance`` and ``kalman_filter``.
+    """
+    mean, cov = kalman_filter.multi_update(np.asarray([t.mean for t in tracks]),
+                                           np.asarray([t.covariance for t in tracks]), measurements)
+    stand_in = _Posterior()
+    for k, track in enumerate(tracks):
+        own = track.kalman_filter
+        stand_in.mean, stand_in.covariance = mean[k], cov[k]
+        track.kalman_filter = stand_in
+        try:
+            apply(k)
+        finally:
+            track.kalman_filter = own

@@ -5,7 +5,10 @@ Both trackers get the BoT-SORT option values of the shipped ``akkf`` YAML (``use
 and 90 targets per frame. The two are interleaved in one process frame by frame (alternating which goes first), so
 machine load affects both alike; each sequence is repeated and the median over all timed frames is reported.
 
-Run: ``python benchmarks/bench_boxmot.py [--frames 60] [--repeats 15]``.
+Swarm scale (issue 11): ``--scale-sizes`` (default 300, 1000, 3000) targets at a fixed density on a growing frame,
+6-16 px boxes, 10 % misses (``bench_tracker.swarm_scene``), one pass of ``--scale-frames`` after 10 untimed frames.
+
+Run: ``python benchmarks/bench_boxmot.py [--frames 60] [--repeats 15] [--scale-sizes 300 1000 3000]``.
 """
 
 from __future__ import annotations
@@ -49,15 +52,16 @@ def shared_options() -> tuple[tuple[str, object], ...]:
     return tuple(sorted(options.items()))
 
 
-def bench(n_targets: int, frames: int, repeats: int) -> dict[str, float]:
+def bench(n_targets: int, frames: int, repeats: int, make_scene=None, warmup: int = WARMUP_FRAMES) -> dict:
     """Median per-frame update time (ms) of both trackers and the mean output rows, over ``repeats`` runs."""
+    make_scene = make_scene or scene
     options = shared_options()
     trackers = {name: create_tracker(TrackerSpec(name, options=options)) for name in ("akkf", "botsort")}
     times: dict[str, list[float]] = {name: [] for name in trackers}
     rows: dict[str, int] = dict.fromkeys(trackers, 0)
     order = list(trackers)
     for rep in range(repeats):
-        dets = scene(n_targets, frames, seed=rep)
+        dets = make_scene(n_targets, frames, seed=rep)
         for tracker in trackers.values():
             tracker.reset()
         for f, d in enumerate(dets):
@@ -66,10 +70,10 @@ def bench(n_targets: int, frames: int, repeats: int) -> dict[str, float]:
                 t0 = time.perf_counter()
                 out = trackers[name].update(d)
                 dt = time.perf_counter() - t0
-                if f >= WARMUP_FRAMES:
+                if f >= warmup:
                     times[name].append(dt)
                     rows[name] += len(out)
-    timed = repeats * (frames - WARMUP_FRAMES)
+    timed = repeats * (frames - warmup)
     result = {f"{name}_ms": 1e3 * float(np.median(t)) for name, t in times.items()}
     result.update({f"{name}_rows": rows[name] / timed for name in trackers})
     result["ratio"] = result["akkf_ms"] / result["botsort_ms"]
@@ -80,17 +84,38 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=60)
     parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--sizes", type=int, nargs="*", default=list(TARGETS))
+    parser.add_argument("--scale-sizes", type=int, nargs="*", default=[300, 1000, 3000])
+    parser.add_argument("--scale-frames", type=int, default=40)
     args = parser.parse_args()
     logging.disable(logging.INFO)  # BoxMOT logs its parameters at construction
     import boxmot
 
     print(f"boxmot {boxmot.__version__}, numpy {np.__version__}, python {platform.python_version()}, "
           f"{platform.machine()}; {args.frames} frames x {args.repeats} repeats, first {WARMUP_FRAMES} untimed")
-    print(f"{'targets':>7} {'akkf ms':>9} {'botsort ms':>10} {'ratio':>6} {'akkf rows':>9} {'botsort rows':>12}")
-    for n in TARGETS:
-        r = bench(n, args.frames, args.repeats)
-        print(f"{n:>7} {r['akkf_ms']:>9.3f} {r['botsort_ms']:>10.3f} {r['ratio']:>6.3f} "
-              f"{r['akkf_rows']:>9.1f} {r['botsort_rows']:>12.1f}")
+    head = f"{'targets':>7} {'akkf ms':>9} {'botsort ms':>10} {'ratio':>6} {'akkf rows':>9} {'botsort rows':>12}"
+    print(head)
+    for n in args.sizes:
+        print_row(n, bench(n, args.frames, args.repeats))
+    if not args.scale_sizes:
+        return
+    from bench_tracker import swarm_scene
+
+    print(f"\nswarm scale (bench_tracker.swarm_scene): {args.scale_frames} frames after 10 untimed\n{head}")
+    akkf_ms = {}
+    for n in args.scale_sizes:
+        r = bench(n, args.scale_frames + 10, 1, lambda k, f, seed: swarm_scene(k, f, seed + k)[0], warmup=10)
+        print_row(n, r)
+        akkf_ms[n] = (r["akkf_ms"], r["botsort_ms"])
+    lo, hi = min(akkf_ms), max(akkf_ms)
+    if hi > lo:
+        print(f"growth {lo} -> {hi} targets: akkf {akkf_ms[hi][0] / akkf_ms[lo][0]:.2f}x, "
+              f"botsort {akkf_ms[hi][1] / akkf_ms[lo][1]:.2f}x")
+
+
+def print_row(n: int, r: dict) -> None:
+    print(f"{n:>7} {r['akkf_ms']:>9.3f} {r['botsort_ms']:>10.3f} {r['ratio']:>6.3f} "
+          f"{r['akkf_rows']:>9.1f} {r['botsort_rows']:>12.1f}", flush=True)
 
 
 if __name__ == "__main__":

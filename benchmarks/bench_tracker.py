@@ -5,9 +5,14 @@ two false positives per frame). All trackers run with GMC off (no images: camera
 for all and would dominate). ``akkf_paper.yaml``: AAMD + PAVB + DMNE, TFPS, coasting 1, IoU association (the paper's
 pipeline); ``akkf.yaml``: the shipped defaults (buffered-IoU association, see README).
 
+Swarm scale (issue 11, ``--scale-sizes``, default 300, 1000 and 3000 targets): the same target density as 90 targets
+in 640 x 512 on a frame that grows with the swarm (1920 x 1080 holds about 900), 6-16 px boxes, 10 % misses; the
+growth factor of each config from the smallest to the largest of these sizes is printed too.
+
 The trackers are interleaved frame by frame (the order rotating every frame) over several passes in one process;
 each ratio is of median per-frame times against stock BOTSORT.
-Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]``.
+Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]
+[--scale-sizes 300 1000 3000] [--scale-frames 40]``.
 """
 
 from __future__ import annotations
@@ -47,9 +52,33 @@ def scene(n_targets: int, n_frames: int, seed: int = 0) -> list[np.ndarray]:
     return frames
 
 
-def time_trackers(names: list[str], frames: list[np.ndarray], passes: int) -> dict[str, np.ndarray]:
+def swarm_scene(n_targets: int, n_frames: int, seed: int = 0) -> tuple[list[np.ndarray], tuple[int, int]]:
+    """Detections of a swarm at a fixed density (90 targets per 640 x 512), and the (h, w) of the 16:9 frame."""
+    rng = np.random.default_rng(seed)
+    area = n_targets * 640 * 512 / 90
+    width = np.sqrt(area * 16 / 9)
+    height = area / width
+    pos = rng.uniform([20, 20], [width - 20, height - 20], (n_targets, 2))
+    vel = rng.normal(0, 1.5, (n_targets, 2))
+    size = rng.uniform(6, 16, (n_targets, 2))
+    frames = []
+    for _ in range(n_frames):
+        pos = pos + vel
+        vel[(pos[:, 0] < 10) | (pos[:, 0] > width - 10), 0] *= -1
+        vel[(pos[:, 1] < 10) | (pos[:, 1] > height - 10), 1] *= -1
+        seen = rng.random(n_targets) > 0.1
+        c = pos[seen] + rng.normal(0, 0.5, (seen.sum(), 2))
+        wh = size[seen] * rng.normal(1, 0.03, (seen.sum(), 2))
+        conf = rng.uniform(0.3, 0.95, seen.sum())
+        frames.append(np.c_[c - wh / 2, c + wh / 2, conf, np.zeros(len(c))].astype(np.float32))
+    return frames, (int(height) + 1, int(width) + 1)
+
+
+def time_trackers(
+    names: list[str], frames: list[np.ndarray], passes: int, shape: tuple[int, int] = (512, 640)
+) -> dict[str, np.ndarray]:
     """Per-frame seconds of each named tracker config over all passes, interleaved frame by frame."""
-    boxes = [to_boxes(f) for f in frames]
+    boxes = [to_boxes(f, shape) for f in frames]
     times: dict[str, list[float]] = {n: [] for n in names}
     for p in range(passes):
         trackers = [(n, build_tracker(n, gmc_method="none")) for n in names]
@@ -67,21 +96,46 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=300)
     parser.add_argument("--passes", type=int, default=5)
-    parser.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90])
+    parser.add_argument("--sizes", type=int, nargs="*", default=[5, 20, 50, 90])
     parser.add_argument("--configs", nargs="+", default=["akkf_paper.yaml", "akkf.yaml"])
+    parser.add_argument("--scale-sizes", type=int, nargs="*", default=[300, 1000, 3000])
+    parser.add_argument("--scale-frames", type=int, default=40, help="frames per swarm-scale pass (10 more warm up)")
+    parser.add_argument("--scale-passes", type=int, default=1)
     args = parser.parse_args()
     print(f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
           f"python {platform.python_version()}, numpy {np.__version__}; median ms per update(), ratio to botsort")
     names = ["botsort.yaml", *args.configs]
-    print(f"{'targets':>7} " + " ".join(f"{n:>22}" for n in names) + "  " + " ".join(f"{'ratio ' + n:>24}"
-                                                                                  for n in args.configs))
+    header = (f"{'targets':>7} " + " ".join(f"{n:>22}" for n in names) + "  "
+              + " ".join(f"{'ratio ' + n:>24}" for n in args.configs))
+    print(header)
     for n in args.sizes:
         frames = scene(n, args.frames, seed=n)
         time_trackers(names, frames[:30], 1)  # warm-up
-        med = {k: float(np.median(v)) for k, v in time_trackers(names, frames, args.passes).items()}
-        ratios = [med[c] / med["botsort.yaml"] for c in args.configs]
-        print(f"{n:>7} " + " ".join(f"{1e3 * med[k]:>22.3f}" for k in names) + "  "
-              + " ".join(f"{r:>24.3f}" for r in ratios))
+        print_row(n, names, args.configs, time_trackers(names, frames, args.passes))
+    if not args.scale_sizes:
+        return
+    print(f"\nswarm scale: {90 / (640 * 512) * 1e6:.0f} targets per megapixel, 6-16 px boxes, 10 % misses; "
+          f"median of {args.scale_frames} frames after 10 warm-up frames")
+    print(header)
+    medians = {}
+    for n in args.scale_sizes:
+        frames, shape = swarm_scene(n, args.scale_frames + 10, seed=n)
+        times = time_trackers(names, frames, args.scale_passes, shape)
+        warm = {k: v.reshape(args.scale_passes, -1)[:, 10:].ravel() for k, v in times.items()}
+        medians[n] = print_row(n, names, args.configs, warm, f" ({shape[1]}x{shape[0]})")
+    lo, hi = min(medians), max(medians)
+    if hi > lo:
+        print(f"growth {lo} -> {hi} targets ({hi / lo:.1f}x): "
+              + ", ".join(f"{k} {medians[hi][k] / medians[lo][k]:.2f}x" for k in names))
+
+
+def print_row(n: int, names: list[str], configs: list[str], times: dict[str, np.ndarray], note: str = "") -> dict:
+    """Print one size's medians (ms) and ratios to botsort; returns the medians in seconds."""
+    med = {k: float(np.median(v)) for k, v in times.items()}
+    ratios = [med[c] / med["botsort.yaml"] for c in configs]
+    print(f"{n:>7} " + " ".join(f"{1e3 * med[k]:>22.3f}" for k in names) + "  "
+          + " ".join(f"{r:>24.3f}" for r in ratios) + note, flush=True)
+    return med
 
 
 if __name__ == "__main__":

@@ -1,13 +1,15 @@
 """Choose the defaults of ``trackers_cfg/akkf.yaml``: tune on train scenes, decide on val with confidence intervals.
 
-1. Builds Anti-UAV410 **train** swarm scenes (easy + hard profiles) and runs ``akkf tune``'s seeded search
-   (Optuna TPE) over the filter (alpha, beta, gamma, kappa, eps, aamd_mode), association (match_metric, iou_buffer,
-   iou_buffer_lost, gate_thresh) and coast_frames, starting from the paper's pipeline (``akkf_paper.yaml``).
-2. On **val** scenes (both profiles, other seed) evaluates the shipped configuration against candidates that change
+1. Builds Anti-UAV410 **train** swarm scenes (easy, hard and dense profiles; the dense ones at their own 300-frame
+   length) and runs ``akkf tune``'s seeded search (Optuna TPE) over the filter (alpha, beta, gamma, kappa, eps,
+   aamd_mode), association (match_metric, iou_buffer, iou_buffer_lost, gate_thresh, lost_cascade,
+   lost_buffer_reach) and coast_frames, starting from the paper's pipeline (``akkf_paper.yaml``).
+2. On **val** scenes (every profile, other seed) evaluates the shipped configuration against candidates that change
    one choice: the best train trial, each AKKF component flipped, the other AAMD mode, coasting one frame shorter or
-   longer, plain IoU association, the Mahalanobis gate; plus the paper's pipeline and stock trackers.
+   longer, plain IoU association, the Mahalanobis gate, the dense-swarm association (``lost_cascade``, a spacing
+   bound ``lost_buffer_reach``); plus the paper's pipeline and stock trackers.
 3. Each candidate's HOTA difference to the current configuration gets a paired bootstrap 95 % interval over the val
-   scenes (resampled within each profile; the statistic is the mean over the two profiles,
+   scenes (resampled within each profile; the statistic is the mean over the profiles,
    :func:`akkf_plugin.eval.compare.paired_bootstrap`). **A choice changes only on an interval that excludes 0**: the
    candidate with the largest significant gain is applied and the candidates of the new configuration are evaluated
    again (at most ``--rounds``). A candidate whose interval contains 0 changes nothing: the shipped value stays,
@@ -35,14 +37,16 @@ from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
 from akkf_plugin.eval.tune import SEARCH_SPACE, tune  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-PROFILES = ("easy", "hard")
+PROFILES = ("easy", "hard", "dense")
 
 
-def scenes(root: Path, data: Path, split: str, n: int, frames: int, seed: int) -> Path:
-    """Both profiles' scenes of one split under ``root/split``."""
+def scenes(root: Path, data: Path, split: str, n: int, frames: int, seed: int, n_dense: int) -> Path:
+    """Every profile's scenes of one split under ``root/split`` (dense: ``n_dense`` at the profile's length)."""
     out = root / split
     for profile in PROFILES:
-        generate_scenes(out, data / split, profile, n_scenes=n, seed=seed, n_frames=frames)
+        dense = profile == "dense"
+        generate_scenes(out, data / split, profile, n_scenes=n_dense if dense else n, seed=seed,
+                        n_frames=None if dense else frames)
     return out
 
 
@@ -63,6 +67,11 @@ def candidates(current: dict, train_best: dict | None, name: str, stock: bool) -
                                                "iou_buffer_lost": 0.0}))
     if current["match_metric"] != "maha":
         rows.append(("maha gate (gate_thresh 50)", {**current, "match_metric": "maha", "gate_thresh": 50.0}))
+    cascade = not current["lost_cascade"]
+    rows.append((f"lost_cascade {cascade}", {**current, "lost_cascade": cascade}))
+    for reach in (1.0, 2.0):
+        if current["lost_buffer_reach"] != reach:
+            rows.append((f"lost_buffer_reach {reach}", {**current, "lost_buffer_reach": reach}))
     rows = [(label, cfg) for label, cfg in rows if label == name or cfg != current]
     return rows
 
@@ -112,8 +121,10 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=REPO / ".." / "shared" / "data" / "antiuav410")
     ap.add_argument("--trials", type=int, default=60)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--train-scenes", type=int, default=6, help="per profile")
-    ap.add_argument("--val-scenes", type=int, default=8, help="per profile")
+    ap.add_argument("--train-scenes", type=int, default=6, help="per profile (easy, hard)")
+    ap.add_argument("--val-scenes", type=int, default=8, help="per profile (easy, hard)")
+    ap.add_argument("--dense-train-scenes", type=int, default=3)
+    ap.add_argument("--dense-val-scenes", type=int, default=6)
     ap.add_argument("--frames", type=int, default=400)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--rounds", type=int, default=4, help="val rounds at most")
@@ -123,13 +134,16 @@ def main() -> None:
     shipped = {k: getattr(AKKFConfig(), k) for k in SEARCH_SPACE} | {k: getattr(AKKFConfig(), k)
                                                                     for k in ("aamd", "pavb", "dmne")}
     with tempfile.TemporaryDirectory() as tmp:
-        train = scenes(Path(tmp), args.data, "train", args.train_scenes, args.frames, args.seed)
+        train = scenes(Path(tmp), args.data, "train", args.train_scenes, args.frames, args.seed,
+                       args.dense_train_scenes)
         trials = tune(train, "akkf_paper.yaml", args.trials, args.seed, args.workers, progress=False).rows
         train_best = trials[0]["overrides"]
         base = next(r for r in trials if r["trial"] == 0)
         for profile in PROFILES:
-            generate_scenes(Path(tmp) / f"val-{profile}", args.data / "val", profile, n_scenes=args.val_scenes,
-                            seed=args.seed + 1, n_frames=args.frames)
+            dense = profile == "dense"
+            generate_scenes(Path(tmp) / f"val-{profile}", args.data / "val", profile,
+                            n_scenes=args.dense_val_scenes if dense else args.val_scenes, seed=args.seed + 1,
+                            n_frames=None if dense else args.frames)
         current, rounds = dict(shipped), []
         for r in range(1, args.rounds + 1):
             name = "shipped" if r == 1 else f"round {r}"
@@ -147,7 +161,8 @@ def main() -> None:
         f"Generated by `python benchmarks/choose_defaults.py --trials {args.trials} --seed {args.seed}` "
         f"({platform.machine()}, {os.cpu_count()} cores, {time.time() - t0:.0f} s). Do not edit by hand.",
         "",
-        f"Train: {args.train_scenes} easy + {args.train_scenes} hard Anti-UAV410 train scenes x {args.frames} frames; "
+        f"Train: {args.train_scenes} easy + {args.train_scenes} hard Anti-UAV410 train scenes x {args.frames} frames "
+        f"+ {args.dense_train_scenes} dense x 300 frames; "
         f"Optuna TPE search of {args.trials} trials (trial 0 = `akkf_paper.yaml`) over {', '.join(SEARCH_SPACE)}.",
         "",
         f"- trial 0 (paper pipeline): train HOTA {100 * base['HOTA']:.2f}",
@@ -162,19 +177,19 @@ def main() -> None:
         "Top 5 trials (train HOTA): " + ", ".join(f"#{r['trial']} {100 * r['HOTA']:.2f}" for r in trials[:5]),
         "",
         "Decision rule: on val, a candidate replaces the current configuration only if its HOTA difference (mean of "
-        "the two profiles) has a paired bootstrap 95 % interval over the val scenes that excludes 0 (2000 resamples "
+        "the three profiles) has a paired bootstrap 95 % interval over the val scenes that excludes 0 (2000 resamples "
         "within each profile, seed 0); ~0 marks an interval containing 0. Otherwise the shipped value stays: a "
         "default changes only on evidence.",
     ]
     for name, config, results, notes, change in rounds:
-        lines += ["", f"## Val, {name}: {args.val_scenes} scenes x {args.frames} frames per profile, seed "
-                  f"{args.seed + 1}", ""]
+        lines += ["", f"## Val, {name}: {args.val_scenes} scenes x {args.frames} frames per profile (dense: "
+                  f"{args.dense_val_scenes} x 300), seed {args.seed + 1}", ""]
         if name != "shipped":
             lines += ["Configuration: " + ", ".join(f"`{k}: {v}`" for k, v in config.items() if shipped.get(k) != v)
                       + " changed from the shipped one.", ""]
         for profile in PROFILES:
             lines += [f"{profile} profile:", "", table(results[profile], name), ""]
-        lines += [f"Candidates against `{name}` (mean of the two profiles, 95 % interval):", "", *notes, "",
+        lines += [f"Candidates against `{name}` (mean of the three profiles, 95 % interval):", "", *notes, "",
                   "Applied: " + (", ".join(f"`{k}: {v}`" for k, v in change.items() if config.get(k) != v)
                                  if change else "nothing (no established gain): final."), ""]
     lines += ["## Final defaults", "", "In `akkf_plugin/config.py` (and by `tools/write_configs.py` in `akkf.yaml`):",

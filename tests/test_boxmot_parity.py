@@ -66,6 +66,9 @@ SETTINGS = [
     {"match_metric": "centre", "gate_thresh": 2.0, "iou_buffer": 0.3, "iou_buffer_lost": 0.6},
     {"match_metric": "maha", "gate_thresh": 5.99},
     {"dmne": True, "kappa": 4.0, "iou_buffer": 0.3, "iou_buffer_lost": 0.0},  # DMNE on; only the tracked buffer
+    {"lost_cascade": True},  # dense-swarm association (issue 10): tracked tracks first
+    {"lost_buffer_reach": 1.0, "iou_buffer_lost": 1.5},  # lost buffer bounded by the spacing to the nearest track
+    {"lost_cascade": True, "lost_buffer_reach": 0.75, "match_metric": "centre", "gate_thresh": 2.0},
 ]
 
 

@@ -146,7 +146,10 @@ def seeded_scene(seed=0, n=10, frames=50):
 
 
 def test_plain_iou_runs_the_stock_stages_of_botsort():
-    """AKKF terms off, plain IoU, no coasting: exactly Ultralytics' BOTSORT on a seeded scene (incl. low scores)."""
+    """AKKF terms off, plain IoU, no coasting: Ultralytics' BOTSORT on a seeded scene (incl. low scores).
+
+    The same IDs, scores, classes and detection indices; boxes to float32 resolution (the stacked filter update
+    rounds the float64 state differently in the last bits, which can flip the float32 output by one unit)."""
     from ultralytics.trackers.bot_sort import BOTSORT
 
     frames = seeded_scene()
@@ -157,7 +160,8 @@ def test_plain_iou_runs_the_stock_stages_of_botsort():
     assert type(stock) is BOTSORT
     rows = 0
     for a, b in zip(run_tracker(ours, frames), run_tracker(stock, frames), strict=True):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(a[:, 4:], b[:, 4:])
+        np.testing.assert_allclose(a[:, :4], b[:, :4], rtol=2e-7, atol=0)
         rows += len(a)
     assert rows > 200
 

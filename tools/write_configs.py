@@ -20,7 +20,8 @@ KEYS_BEGIN, KEYS_END = "<!-- keys -->", "<!-- /keys -->"
 NO_COAST = {"coast_frames": 0}
 # the paper's pipeline: all three AKKF components, plain IoU association, coasting 1 (paper Sec. 3, Fig. 3)
 PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "match_metric": "iou", "iou_buffer": 0.0,
-         "iou_buffer_lost": 0.0, "gate_thresh": 1.0}
+         "iou_buffer_lost": 0.0, "gate_thresh": 1.0, "lost_buffer_reach": 0.0,
+         "lost_cascade": False}
 CONFIGS = {
     "akkf.yaml": (AKKFConfig, {}, "AKKF pipeline, best measured configuration for thermal UAV swarms."),
     "akkf_paper.yaml": (AKKFConfig, {**PAPER, "coast_frames": 1},
@@ -66,7 +67,8 @@ def sync_boxmot_defaults() -> None:
     """Set the ``default:`` of every AKKF key in the BoxMOT-schema YAML to the ``AKKFConfig`` default."""
     defaults = {f.name: f.default for f in dataclasses.fields(AKKFConfig)}
     keys = set(FilterParams.keys()) | {"tfps", "coast_frames", "match_metric", "iou_buffer", "iou_buffer_lost",
-                                       "gate_thresh"}
+                                       "gate_thresh", "lost_buffer_reach", "lost_cascade",
+                                       "gating_min_pairs"}
     lines, key = BOXMOT_YAML.read_text().splitlines(), None
     for i, line in enumerate(lines):
         name = line.strip().split(":")[0]

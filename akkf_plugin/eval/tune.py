@@ -33,7 +33,7 @@ __all__ = ("SEARCH_KEYS", "SEARCH_SPACE", "SAMPLERS", "TuneInterrupted", "TuneRe
 
 # the searched keys: the AKKF filter, association and coasting (the booleans aamd / pavb / dmne stay as in the base)
 SEARCH_KEYS = ("alpha", "beta", "gamma", "kappa", "eps", "coast_frames", "aamd_mode", "match_metric", "iou_buffer",
-               "iou_buffer_lost", "gate_thresh")
+               "iou_buffer_lost", "gate_thresh", "lost_cascade", "lost_buffer_reach")
 SAMPLERS = ("tpe", "random")
 OBJECTIVES = ("HOTA", "fps")
 _KINDS = ("uniform", "loguniform", "randint", "choice")

@@ -17,12 +17,19 @@ from typing import Any
 
 import numpy as np
 from boxmot.structures import GeometryKind
-from boxmot.trackers.box.botsort.track import TrackState
+from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
 
-from ..association import pool_cost
+from ..association import (
+    cascade_assignment,
+    dense_entries,
+    fuse_score_entries,
+    pool_cost,
+    sparse_assignment,
+    sparse_pool_cost,
+)
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
-from ..kalman import AKKFKalmanFilter
+from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKFBotSort", "BoxMOTAKKFFilter")
@@ -86,8 +93,14 @@ class BoxMOTAKKFFilter(AKKFKalmanFilter):
         self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray]:
         """Correct with a box ``(xc, yc, w, h)``; BoxMOT's default ``confidence=0.0`` means no NSA scaling."""
-        mean, covariance = super().update(mean, covariance, measurement, confidence or None)
-        mean[2:4] = np.maximum(mean[2:4], MIN_BOX_SIZE)
+        return super().update(mean, covariance, measurement, confidence or None)
+
+    def multi_update(
+        self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Correct K states at once (:meth:`AKKFKalmanFilter.multi_update`); w, h kept >= 1e-4 as BoxMOT."""
+        mean, covariance = super().multi_update(mean, covariance, measurement, confidence)
+        np.maximum(mean[:, 2:4], MIN_BOX_SIZE, out=mean[:, 2:4])
         return mean, covariance
 
 
@@ -102,7 +115,8 @@ class AKKFBotSort(BotSort):
         coast_frames (int): ``tau_coast`` (Sec. 3.2.2): lost tracks whose last association is at most this many
             frames ago are output with their predicted box and ``det_ind = -1``; must not exceed the lost-track
             lifetime ``int(frame_rate / 30 * track_buffer)``.
-        match_metric, iou_buffer, iou_buffer_lost, gate_thresh: the tiny-target association costs of
+        match_metric, iou_buffer, iou_buffer_lost, gate_thresh, lost_buffer_reach, lost_cascade, gating_min_pairs:
+            the tiny-target, dense-swarm and swarm-scale association costs of
             :mod:`akkf_plugin.association` (as in Ultralytics AKKF), used by all three association stages; they
             replace BoxMOT's ``asso_func``, so values other than plain IoU (the tuned defaults are buffered IoU)
             need ``asso_func="iou"`` (BoxMOT's default).
@@ -134,6 +148,9 @@ class AKKFBotSort(BotSort):
         iou_buffer: float = _HOOK_DEFAULTS.iou_buffer,
         iou_buffer_lost: float = _HOOK_DEFAULTS.iou_buffer_lost,
         gate_thresh: float = _HOOK_DEFAULTS.gate_thresh,
+        lost_buffer_reach: float = _HOOK_DEFAULTS.lost_buffer_reach,
+        lost_cascade: bool = _HOOK_DEFAULTS.lost_cascade,
+        gating_min_pairs: int = _HOOK_DEFAULTS.gating_min_pairs,
         **kwargs: Any,
     ) -> None:
         where = type(self).__name__
@@ -146,6 +163,8 @@ class AKKFBotSort(BotSort):
             hooks = ByteTrackHooksConfig(
                 tfps=tfps, coast_frames=coast_frames, track_buffer=sys.maxsize, match_metric=match_metric,
                 iou_buffer=iou_buffer, iou_buffer_lost=iou_buffer_lost, gate_thresh=gate_thresh,
+                lost_buffer_reach=lost_buffer_reach, lost_cascade=lost_cascade,
+                gating_min_pairs=gating_min_pairs,
             )
         except ConfigError as e:
             raise ConfigError(f"{where}: {e}") from None
@@ -158,6 +177,8 @@ class AKKFBotSort(BotSort):
         self.tfps, self.coast_frames = hooks.tfps, hooks.coast_frames
         self.match_metric, self.gate_thresh = hooks.match_metric, hooks.gate_thresh
         self.iou_buffer, self.iou_buffer_lost = hooks.iou_buffer, hooks.iou_buffer_lost
+        self.lost_buffer_reach, self.lost_cascade = hooks.lost_buffer_reach, hooks.lost_cascade
+        self.gating_min_pairs = hooks.gating_min_pairs
         self._plain_iou = self.match_metric == "iou" and self.iou_buffer == 0 and self.iou_buffer_lost == 0
         if not self._plain_iou and self._asso_func_base_name != "iou":
             raise ConfigError(
@@ -175,18 +196,69 @@ class AKKFBotSort(BotSort):
         self, dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
         strack_pool,
     ):
-        """BotSort's first stage; for ``aamd_mode="unobserved"`` it first tells the filter which tracks are lost."""
+        """BotSort's first stage, sparse for large pools and tracked-first with ``lost_cascade`` (issues 10, 11).
+
+        For ``aamd_mode="unobserved"`` it first tells the filter which tracks are lost. The sparse stage scores only the
+        pairs that can cost less than 1 (:func:`akkf_plugin.association.sparse_pool_cost`); it finds the same matches
+        as BotSort's dense stage.
+        """
         if self._mark_unobserved:
             self.kalman_filter.next_unobserved = np.fromiter(
                 (t.state != TrackState.Tracked for t in strack_pool), bool, len(strack_pool)
             )
+        n, m = len(strack_pool), len(detections)
+        gated = (n * m >= max(self.gating_min_pairs, 1) and not self._plain_iou and self.match_thresh < 1
+                 and not self.use_embeddings)
         try:
-            return super()._first_association(
-                dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
-                strack_pool,
-            )
+            if not (gated or self.lost_cascade):
+                return super()._first_association(
+                    dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
+                    strack_pool,
+                )
+            # BotSort's steps (prediction, camera motion) with the sparse cost and / or the cascade (issues 10, 11)
+            STrack.multi_predict(strack_pool, dt=self._prediction_dt)
+            self._apply_camera_motion_compensation(dets, img, strack_pool, unconfirmed)
+            if gated:
+                rows, cols, cost, lost = sparse_pool_cost(
+                    strack_pool, *self._boxes(strack_pool, detections), self.match_metric, self.iou_buffer,
+                    self.iou_buffer_lost, self.gate_thresh, TrackState.Tracked, self.lost_buffer_reach,
+                )
+                if self.fuse_first_associate:
+                    cost = fuse_score_entries(cost, np.array([d.conf for d in detections])[cols])
+            else:
+                lost = np.fromiter((t.state != TrackState.Tracked for t in strack_pool), bool, n)
+                rows, cols, cost = dense_entries(self._first_association_cost(strack_pool, detections))
+            if self.lost_cascade:
+                matches, u_track, u_detection = cascade_assignment(n, m, rows, cols, cost, lost, self.match_thresh)
+            else:
+                matches, u_track, u_detection = sparse_assignment(n, m, rows, cols, cost, self.match_thresh)
+            self._apply_first_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
+            return matches, u_track, u_detection
         finally:
             self.kalman_filter.next_unobserved = None
+
+    def _apply_first_matches(self, matches, strack_pool, detections, activated_stracks, refind_stracks) -> None:
+        """BotSort's update / re-activation of the matched tracks, with one stacked filter update."""
+        tracks, dets = [strack_pool[i] for i, _ in matches], [detections[j] for _, j in matches]
+
+        def apply(k: int) -> None:
+            track, det = tracks[k], dets[k]
+            if track.state == TrackState.Tracked:
+                track.update(det, self.frame_count)
+                activated_stracks.append(track)
+            else:
+                track.re_activate(det, self.frame_count, new_id=False)
+                refind_stracks.append(track)
+
+        if tracks:
+            z = np.asarray([d.xywh for d in dets], dtype=np.float64)  # BotSort's measurement of a detection
+            update_matched(self.kalman_filter, tracks, z, apply)
+
+    @staticmethod
+    def _boxes(tracks, dets) -> tuple[np.ndarray, np.ndarray]:
+        """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and detections (M, 4)."""
+        t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64).reshape(-1, 4)
+        return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64).reshape(-1, 4)
 
     def association_distance(self, atracks, btracks) -> np.ndarray:
         """Cost (N, M) in [0, 1] of every association stage (first, low-score, unconfirmed).
@@ -200,10 +272,8 @@ class AKKFBotSort(BotSort):
         tracks, dets = list(atracks), list(btracks)
         if not tracks or not dets:
             return np.zeros((len(tracks), len(dets)))
-        t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64)
-        d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64)
-        return pool_cost(tracks, t_xywh, d_xywh, self.match_metric, self.iou_buffer, self.iou_buffer_lost,
-                         self.gate_thresh, TrackState.Tracked)
+        return pool_cost(tracks, *self._boxes(tracks, dets), self.match_metric, self.iou_buffer, self.iou_buffer_lost,
+                         self.gate_thresh, TrackState.Tracked, self.lost_buffer_reach)
 
     def _prepare_output(self, activated_stracks, refind_stracks, lost_stracks, removed_stracks) -> np.ndarray:
         """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32."""

@@ -20,9 +20,16 @@ from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
 from ultralytics.utils import LOGGER
 
-from ..association import pool_cost
+from ..association import (
+    cascade_assignment,
+    dense_entries,
+    fuse_score_entries,
+    pool_cost,
+    sparse_assignment,
+    sparse_pool_cost,
+)
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
-from ..kalman import AKKFKalmanFilter
+from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKF", "BoTSORTHooks", "ByteTrackHooks")
@@ -101,17 +108,27 @@ class PipelineHooks:
         c = self.config
         return c.match_metric == "iou" and c.iou_buffer == 0 and c.iou_buffer_lost == 0
 
+    def _boxes(self, tracks: list, detections: list) -> tuple[np.ndarray, np.ndarray]:
+        """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and new detections (M, 4)."""
+        # XYWH-state tracks (BoT-SORT family) hold their centre box in mean[:4]; others convert through .xywh
+        t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t in tracks], float)
+        d_xywh = np.asarray([d.tlwh for d in detections], dtype=np.float64).reshape(-1, 4)  # their own boxes
+        d_xywh[:, :2] += d_xywh[:, 2:] / 2
+        return t_xywh.reshape(-1, 4), d_xywh
+
     def _cost(self, tracks: list, detections: list) -> np.ndarray:
         """Cost matrix (N, M) in [0, 1] of the configured metric; lost tracks use ``iou_buffer_lost``."""
         c = self.config
         if not tracks or not detections:
             return np.zeros((len(tracks), len(detections)))
-        # XYWH-state tracks (BoT-SORT family) hold their centre box in mean[:4]; others convert through .xywh
-        t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t in tracks], float)
-        d_xywh = np.asarray([d.tlwh for d in detections], dtype=np.float64)  # new detections: their own box
-        d_xywh[:, :2] += d_xywh[:, 2:] / 2
-        return pool_cost(tracks, t_xywh, d_xywh, c.match_metric, c.iou_buffer, c.iou_buffer_lost, c.gate_thresh,
-                         TrackState.Tracked)
+        return pool_cost(tracks, *self._boxes(tracks, detections), c.match_metric, c.iou_buffer, c.iou_buffer_lost,
+                         c.gate_thresh, TrackState.Tracked, c.lost_buffer_reach)
+
+    def _gated(self, n_tracks: int, n_dets: int) -> bool:
+        """Whether the first stage scores only nearby pairs (issue 11): the configured cost, no ReID, threshold < 1."""
+        c = self.config
+        return (n_tracks * n_dets >= max(c.gating_min_pairs, 1) and not self._plain_iou and c.match_thresh < 1
+                and not getattr(self.args, "with_reid", False))
 
     def get_dists(self, tracks: list, detections: list) -> np.ndarray:
         """First and unconfirmed association costs: the configured metric, then score fusion and ReID as stock."""
@@ -127,6 +144,35 @@ class PipelineHooks:
             emb[far] = 1.0
             dists = np.minimum(dists, emb)
         return dists
+
+    def _first_association(self, strack_pool, detections, activated, refind):
+        """First stage; sparse (grid-gated) for large pools, tracked-first with ``lost_cascade`` (issues 10, 11).
+
+        Otherwise the stock stage. The sparse stage scores only the pairs that can cost less than 1
+        (:func:`akkf_plugin.association.sparse_pool_cost`) and assigns per connected component; it finds the same
+        matches as the dense matrix.
+        """
+        c = self.config
+        n, m = len(strack_pool), len(detections)
+        gated = self._gated(n, m)
+        if not (gated or c.lost_cascade):
+            return super()._first_association(strack_pool, detections, activated, refind)
+        if gated:
+            rows, cols, cost, lost = sparse_pool_cost(
+                strack_pool, *self._boxes(strack_pool, detections), c.match_metric, c.iou_buffer, c.iou_buffer_lost,
+                c.gate_thresh, TrackState.Tracked, c.lost_buffer_reach,
+            )
+            if self.args.fuse_score:
+                cost = fuse_score_entries(cost, np.array([d.score for d in detections])[cols])
+        else:
+            lost = np.fromiter((t.state != TrackState.Tracked for t in strack_pool), bool, n)
+            rows, cols, cost = dense_entries(self.get_dists(strack_pool, detections))
+        if c.lost_cascade:
+            matches, u_track, u_detection = cascade_assignment(n, m, rows, cols, cost, lost, c.match_thresh)
+        else:
+            matches, u_track, u_detection = sparse_assignment(n, m, rows, cols, cost, c.match_thresh)
+        self._apply_matches(matches, strack_pool, detections, activated, refind)
+        return u_track, u_detection
 
     def _second_association(self, strack_pool, u_track, detections_second, activated, refind, lost) -> None:
         """Low-score stage (ByteTrack's second association) with the configured metric; threshold 0.5 as stock."""
@@ -151,6 +197,13 @@ class PipelineHooks:
             self.tracked_stracks, self.lost_stracks, self.frame_id,
             tfps=self.config.tfps, coast_frames=self.config.coast_frames, lost_state=TrackState.Lost,
         )
+        tracks = shown + coasted
+        if self.xywh_state and tracks and tracks[0].angle is None:  # axis-aligned centre-box states: vectorized
+            mean = np.asarray([t.mean[:4] for t in tracks])
+            top_left = mean[:, :2] - mean[:, 2:] / 2  # the arithmetic of BOTrack.tlwh / .xyxy
+            meta = np.asarray([(t.track_id, t.score, t.cls, t.idx) for t in tracks], dtype=np.float64)
+            meta[len(shown):, 3] = -1
+            return np.concatenate([top_left, mean[:, 2:] + top_left, meta], axis=1).astype(np.float32)
         rows = [t.result for t in shown] + [[*t.result[:-1], -1] for t in coasted]
         return np.asarray(rows, dtype=np.float32).reshape(-1, 8 if not rows else len(rows[0]))
 
@@ -183,6 +236,16 @@ class AKKF(PipelineHooks, BOTSORT):
     def get_kalmanfilter(self) -> AKKFKalmanFilter:
         """A new AKKF filter with this tracker's parameters."""
         return AKKFKalmanFilter(**vars(self.config.filter_params()))
+
+    def _apply_matches(self, matches, pool, detections, activated, refind) -> None:
+        """Apply a stage's matches with one stacked filter update (:func:`akkf_plugin.kalman.update_matched`)."""
+        if len(matches) < 2:
+            return super()._apply_matches(matches, pool, detections, activated, refind)
+        tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
+        z = np.asarray([d.tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement: tlwh -> xc, yc, w, h
+        z[:, :2] += z[:, 2:] / 2
+        update_matched(self.kalman_filter, tracks, z,
+                       lambda k: self._apply_match(tracks[k], dets[k], activated, refind))
 
     def multi_predict(self, tracks: list) -> None:
         """Predict all tracks with this tracker's filter, one vectorized call with a per-track ``F_k``.

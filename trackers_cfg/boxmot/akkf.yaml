@@ -48,12 +48,27 @@ iou_buffer:  # buffered IoU: boxes grown by b*w, b*h per side (0: plain IoU)
 iou_buffer_lost:  # buffer for lost tracks (recovery)
   type: uniform
   default: 1.0094
-  range: [0.0, 1.5]
+  range: [0.0, 2.0]
 
 gate_thresh:  # gate scale: box sizes (centre) or chi^2 (maha)
   type: loguniform
   default: 1.7163
   range: [0.5, 16.0]
+
+gating_min_pairs:  # score only nearby pairs (grid) when tracks x detections >= this (issue 11); not searched
+  type: choice
+  default: 4096
+  options: [4096]
+
+lost_cascade:  # match lost tracks only to the detections tracked ones left (issue 10)
+  type: choice
+  default: False
+  options: [False, True]
+
+lost_buffer_reach:  # bound on the lost buffer: share of the way to the nearest track (0: off; issue 10)
+  type: uniform
+  default: 0.0
+  range: [0.0, 3.0]
 
 use_cmc:
   type: choice

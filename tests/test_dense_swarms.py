@@ -1,0 +1,132 @@
+"""Dense swarms (issue 10): the tracked-first cascade and the spacing-bounded lost buffer, on both integrations."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import box, boxmot_tracker, frames_from
+
+from akkf_plugin.association import cascade_assignment, dense_entries, linear_assignment, lost_buffers
+from akkf_plugin.config import AKKFConfig, ConfigError
+from akkf_plugin.runner import run_tracker
+
+W, H = 10.0, 8.0
+CROSS = 20  # the frame at which the two targets pass through each other
+
+
+def head_on_pass(n_frames: int = 40, miss: int = 3) -> tuple[list[np.ndarray], list[tuple]]:
+    """Target A flies up, B down the same column, 2 px a frame, so they pass within one box width (here: through
+    each other) at frame ``CROSS``; B is missed for ``miss`` frames during the pass and has a low score (0.6)."""
+    frames, truth = [], []
+    for f in range(1, n_frames + 1):
+        a, b = (200.0, 200.0 - 2 * (f - CROSS)), (200.0, 200.0 + 2 * (f - CROSS))
+        rows = [box(*a, W, H, 1.0)]
+        if not CROSS - 1 <= f < CROSS - 1 + miss:
+            rows.append(box(*b, W, H, 0.6))
+        frames.append(rows)
+        truth.append((a, b))
+    return frames_from(frames), truth
+
+
+def ids_at(outputs: list[np.ndarray], truth: list[tuple], frame: int) -> tuple:
+    """Track IDs output nearest to A's and B's true centres at a 1-based frame (None: no track within 3 px)."""
+    out = outputs[frame - 1]
+    centres = (out[:, :2] + out[:, 2:4]) / 2
+    ids = []
+    for c in truth[frame - 1]:
+        d = np.linalg.norm(centres - c, axis=1) if len(out) else np.array([np.inf])
+        ids.append(int(out[d.argmin(), 4]) if d.min() < 3 else None)
+    return tuple(ids)
+
+
+def run_ultralytics(make_tracker, frames, **overrides):
+    return list(run_tracker(make_tracker("akkf.yaml", **overrides), frames))
+
+
+def run_boxmot(frames, **options):
+    tracker = boxmot_tracker(**options)
+    return [tracker.update(f.astype(np.float64)) for f in frames]
+
+
+@pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
+def test_cascade_keeps_identities_through_a_pass_that_todays_config_swaps(make_tracker, side):
+    frames, truth = head_on_pass()
+    run = (lambda **o: run_ultralytics(make_tracker, frames, **o)) if side == "ultralytics" else (
+        lambda **o: run_boxmot(frames, **o))
+    today, new = run(), run(lost_cascade=True)
+    before = ids_at(today, truth, 10)
+    assert None not in before and before == ids_at(new, truth, 10)
+    # today: lost B, with its large recovery buffer, takes A's detection during the pass; A continues under B's ID
+    assert ids_at(today, truth, 30)[0] == before[1]
+    # tracked-first: A keeps its detection, B is recovered on its own when it reappears
+    assert ids_at(new, truth, 30) == before
+    assert ids_at(new, truth, 40) == before
+
+
+@pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
+def test_lone_lost_target_is_recovered_after_five_missed_frames(make_tracker, side):
+    """Far from every other track, the new association keeps the full lost buffer and re-finds the target."""
+    rows = []
+    for f in range(30):
+        lone = box(100.0 + 2 * f, 100.0, W, H, 0.9)
+        far = box(500.0, 400.0 - f, W, H, 0.9)
+        rows.append([far] if 10 <= f < 15 else [lone, far])  # the lone target is missed for 5 frames
+    frames = frames_from(rows)
+    options = {"lost_cascade": True, "lost_buffer_reach": 1.0}
+    out = run_ultralytics(make_tracker, frames, **options) if side == "ultralytics" else run_boxmot(frames, **options)
+
+    def lone_id(k):
+        o = out[k]
+        near = o[np.abs((o[:, 0] + o[:, 2]) / 2 - (100 + 2 * k)) < 3]
+        return int(near[0, 4]) if len(near) else None
+
+    assert lone_id(9) is not None
+    assert lone_id(15) == lone_id(9) and lone_id(29) == lone_id(9)
+
+
+def test_cascade_gives_the_tracked_track_its_detection_first():
+    """Joint assignment gives detection 0 to the lost track (0.1 + 0.5 < 0.4 + 0.7); the cascade matches tracked
+    row 0 first (its cheapest, detection 0) and recovers lost row 1 on what is left."""
+    cost = np.array([[0.4, 0.5], [0.1, 0.7]])
+    lost = np.array([False, True])
+    joint, _, _ = linear_assignment(cost, 0.8)
+    np.testing.assert_array_equal(joint, [[0, 1], [1, 0]])
+    matches, u_rows, u_cols = cascade_assignment(2, 2, *dense_entries(cost), lost, 0.8)
+    np.testing.assert_array_equal(matches, [[0, 0], [1, 1]])
+    assert len(u_rows) == 0 and len(u_cols) == 0
+    # a lost track whose only candidate the tracked track took stays unmatched
+    matches, u_rows, u_cols = cascade_assignment(2, 2, *dense_entries(np.array([[0.2, 1.0], [0.1, 1.0]])), lost, 0.8)
+    np.testing.assert_array_equal(matches, [[0, 0]])
+    np.testing.assert_array_equal(u_rows, [1])
+    np.testing.assert_array_equal(u_cols, [1])
+
+
+def test_lost_buffer_is_bounded_by_the_spacing_to_the_nearest_track():
+    # three 10x10 tracks; track 1 (lost) is 30 px from track 0 and 100 px from track 2
+    xywh = np.array([[0.0, 0.0, 10, 10], [30.0, 0.0, 10, 10], [130.0, 0.0, 10, 10]])
+    lost = np.array([False, True, False])
+    np.testing.assert_allclose(lost_buffers(xywh, lost, 0.3, 1.0, 0.0), [0.3, 1.0, 0.3])  # off: as today
+    # reach 0.5: (0.5 * 30 / 10 - 1) / 2 = 0.25, below the tracked buffer 0.3, so 0.3
+    np.testing.assert_allclose(lost_buffers(xywh, lost, 0.3, 1.0, 0.5), [0.3, 0.3, 0.3])
+    # reach 1: (30 / 10 - 1) / 2 = 1.0; reach 0.8: (2.4 - 1) / 2 = 0.7
+    np.testing.assert_allclose(lost_buffers(xywh, lost, 0.3, 1.0, 0.8), [0.3, 0.7, 0.3])
+    np.testing.assert_allclose(lost_buffers(xywh, lost, 0.3, 1.0, 2.0), [0.3, 1.0, 0.3])  # never above the key
+    # a lost track alone keeps its full buffer
+    np.testing.assert_allclose(lost_buffers(xywh[1:2], lost[1:2], 0.3, 1.0, 0.5), [1.0])
+
+
+@pytest.mark.parametrize(("key", "value", "allowed"), [
+    ("lost_buffer_reach", -0.5, r"\[0, inf\)"),
+    ("lost_cascade", "yes", "bool"),
+    ("gating_min_pairs", -1, r"\[0, inf\)"),
+    ("gating_min_pairs", 2.5, "int"),
+])
+def test_new_association_keys_are_validated(key, value, allowed):
+    with pytest.raises(ConfigError, match=rf"key '{key}'.*allowed: .*{allowed}"):
+        AKKFConfig(**{key: value})
+
+
+@pytest.mark.parametrize("options", [{"lost_buffer_reach": -1.0}, {"lost_cascade": 3}, {"gating_min_pairs": -5}])
+def test_new_keys_are_validated_on_the_boxmot_side(options):
+    with pytest.raises(ConfigError, match=next(iter(options))):
+        boxmot_tracker(**options)
