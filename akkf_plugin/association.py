@@ -353,40 +353,26 @@ def sparse_assignment(
     """:func:`linear_assignment` of a sparse cost (entries ``rows, cols, cost``; every other pair cannot match).
 
     Only entries at most ``thresh`` can match (``lap.lapjv`` with ``cost_limit`` never prefers a dearer pair to
-    leaving both unmatched), so the problem splits into the connected components of those entries: in a component
-    with one track or one detection the cheapest entry is the match; any other is solved by
-    :func:`linear_assignment` on its small dense block. Returns
-    ``(matches (K, 2) in increasing row order, unmatched rows, unmatched cols)``.
+    leaving both unmatched). An entry alone in its row and its column (a track with one candidate that no other
+    track wants: most pairs of a sparse swarm) is a match; the other entries form whole connected components, which
+    share no row or column with those, so one :func:`linear_assignment` on the dense block of their rows and columns
+    solves them all. Returns ``(matches (K, 2) in increasing row order, unmatched rows, unmatched cols)``.
     """
     keep = cost <= thresh
     rows, cols, cost = rows[keep], cols[keep], cost[keep]
     matched_rows, matched_cols = np.zeros(n, bool), np.zeros(m, bool)
     if len(rows) == 0:
         return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, n + cols)), shape=(n + m, n + m))
-    n_comp, label = connected_components(graph, directed=False)
-    component = label[rows]
-    # a component with one track (or one detection) is solved by its cheapest entry; others by lapjv on their block
-    tracks_in = np.bincount(label[:n], minlength=n_comp)
-    dets_in = np.bincount(label[n:], minlength=n_comp)
-    star = (tracks_in[component] == 1) | (dets_in[component] == 1)
-    entries = np.flatnonzero(star)
-    entries = entries[np.lexsort((cost[entries], component[entries]))]
-    first = entries[np.r_[True, component[entries[1:]] != component[entries[:-1]]]] if len(entries) else entries
-    found = [np.column_stack([rows[first], cols[first]])]
-    general = np.flatnonzero(~star)
-    if len(general):
-        general = general[np.argsort(component[general], kind="stable")]
-        for group in np.split(general, np.flatnonzero(np.diff(component[general])) + 1):
-            r, ri = np.unique(rows[group], return_inverse=True)
-            c, ci = np.unique(cols[group], return_inverse=True)
-            block = np.full((len(r), len(c)), thresh + 1.0)  # pairs without an entry: above the limit
-            block[ri, ci] = cost[group]
-            pairs, _, _ = linear_assignment(block, thresh)
-            found.append(np.column_stack([r[pairs[:, 0]], c[pairs[:, 1]]]))
+    alone = (np.bincount(rows, minlength=n)[rows] == 1) & (np.bincount(cols, minlength=m)[cols] == 1)
+    found = [np.column_stack([rows[alone], cols[alone]])]
+    if not alone.all():
+        rest = ~alone
+        r, ri = np.unique(rows[rest], return_inverse=True)
+        c, ci = np.unique(cols[rest], return_inverse=True)
+        block = np.full((len(r), len(c)), thresh + 1.0)  # pairs without an entry: above the limit
+        block[ri, ci] = cost[rest]
+        pairs, _, _ = linear_assignment(block, thresh)
+        found.append(np.column_stack([r[pairs[:, 0]], c[pairs[:, 1]]]))
     matches = np.vstack(found).astype(int)
     matches = matches[np.argsort(matches[:, 0], kind="stable")]
     matched_rows[matches[:, 0]], matched_cols[matches[:, 1]] = True, True

@@ -138,7 +138,7 @@ class FilterParams(_Validated):
     aamd: bool = _key(True, bool, doc="Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)")
     aamd_mode: str = _key("always", str, choices=("always", "unobserved"), doc="AAMD on every prediction, or lost only")
     pavb: bool = _key(True, bool, doc="Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h")
-    dmne: bool = _key(False, bool, doc="Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h")
+    dmne: bool = _key(True, bool, doc="Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h")
     alpha: float = _key(0.0162, float, 0.0, 1.0, doc="AAMD maximum damping strength")
     beta: float = _key(28.7279, float, 0.0, None, open_low=True, doc="AAMD saturation area (px^2)")
     gamma: float = _key(1.043, float, 0.0, None, doc="PAVB braking strength (px)")
@@ -164,7 +164,7 @@ class ByteTrackHooksConfig(_Validated):
     iou_buffer_lost: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")
     gate_thresh: float = _key(1.0, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)")
     gating_min_pairs: int = _key(
-        4096, int, 0, None, doc="Score only nearby pairs (grid) when tracks x detections >= this (0: always)"
+        20000, int, 0, None, doc="Score only nearby pairs (grid) when tracks x detections >= this (0: always)"
     )
     lost_cascade: bool = _key(False, bool, doc="Match lost tracks only to detections the tracked ones left (cascade)")
     lost_buffer_reach: float = _key(

@@ -14,7 +14,7 @@ match_metric: iou # Association cost: iou, centre or maha gate
 iou_buffer: 0.3187 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
 iou_buffer_lost: 1.0094 # Buffered-IoU buffer for lost tracks (recovery)
 gate_thresh: 1.7163 # Gate scale: box sizes (centre), chi^2 (maha)
-gating_min_pairs: 4096 # Score only nearby pairs (grid) when tracks x detections >= this (0: always)
+gating_min_pairs: 20000 # Score only nearby pairs (grid) when tracks x detections >= this (0: always)
 lost_cascade: False # Match lost tracks only to detections the tracked ones left (cascade)
 lost_buffer_reach: 0.0 # Lost buffer reaches at most this share of the way to the nearest track (0: off)
 gmc_method: sparseOptFlow # Camera motion compensation
@@ -25,7 +25,7 @@ model: auto # ReID model path, or 'auto' for the detector's own features
 aamd: True # Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)
 aamd_mode: always # AAMD on every prediction, or lost only
 pavb: True # Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h
-dmne: False # Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h
+dmne: True # Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h
 alpha: 0.0162 # AAMD maximum damping strength
 beta: 28.7279 # AAMD saturation area (px^2)
 gamma: 1.043 # PAVB braking strength (px)

@@ -14,7 +14,7 @@ match_metric: iou # Association cost: iou, centre or maha gate
 iou_buffer: 0.0 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
 iou_buffer_lost: 0.0 # Buffered-IoU buffer for lost tracks (recovery)
 gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)
-gating_min_pairs: 4096 # Score only nearby pairs (grid) when tracks x detections >= this (0: always)
+gating_min_pairs: 20000 # Score only nearby pairs (grid) when tracks x detections >= this (0: always)
 lost_cascade: False # Match lost tracks only to detections the tracked ones left (cascade)
 lost_buffer_reach: 0.0 # Lost buffer reaches at most this share of the way to the nearest track (0: off)
 gmc_method: sparseOptFlow # Camera motion compensation

@@ -149,8 +149,8 @@ class PipelineHooks:
         """First stage; sparse (grid-gated) for large pools, tracked-first with ``lost_cascade`` (issues 10, 11).
 
         Otherwise the stock stage. The sparse stage scores only the pairs that can cost less than 1
-        (:func:`akkf_plugin.association.sparse_pool_cost`) and assigns per connected component; it finds the same
-        matches as the dense matrix.
+        (:func:`akkf_plugin.association.sparse_pool_cost`) and assigns them with
+        :func:`akkf_plugin.association.sparse_assignment`; it finds the same matches as the dense matrix.
         """
         c = self.config
         n, m = len(strack_pool), len(detections)

@@ -57,8 +57,8 @@ gate_thresh:  # gate scale: box sizes (centre) or chi^2 (maha)
 
 gating_min_pairs:  # score only nearby pairs (grid) when tracks x detections >= this (issue 11); not searched
   type: choice
-  default: 4096
-  options: [4096]
+  default: 20000
+  options: [20000]
 
 lost_cascade:  # match lost tracks only to the detections tracked ones left (issue 10)
   type: choice
@@ -158,7 +158,7 @@ pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F
 
 dmne:  # dynamic measurement noise: R <- rho R, rho = 1 + kappa * (|a_m - a_p| / a_p)^2, a = w / h
   type: choice
-  default: False
+  default: True
   options: [False, True]
   activates:
     kappa:
