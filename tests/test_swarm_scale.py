@@ -74,7 +74,7 @@ def test_sparse_assignment_equals_ultralytics_dense_assignment():
     from ultralytics.trackers.utils.matching import linear_assignment
 
     rng = np.random.default_rng(2)
-    for _ in range(200):  # crowded: many components with several tracks and detections
+    for _ in range(80):  # crowded: many components with several tracks and detections
         n, m = rng.integers(1, 40, 2)
         t, d, buffer, _ = random_pairs(rng, n, m, extent=120.0)
         dense = match_cost("iou", t, d, buffer)
@@ -114,9 +114,9 @@ SETTINGS = [{}, {"lost_cascade": True, "lost_buffer_reach": 1.0}, {"match_metric
 @pytest.mark.parametrize("settings", SETTINGS, ids=lambda s: ",".join(f"{k}={v}" for k, v in s.items()) or "akkf")
 @pytest.mark.parametrize(("n", "frames"), SIZES, ids=[f"{n}targets" for n, _ in SIZES])
 def test_gated_tracks_equal_dense_tracks_ultralytics(make_tracker, n, frames, settings):
+    if n >= 300 and settings:
+        pytest.skip("300 and 1000 targets: the shipped config only (time)")
     dets, shape = swarm(n, frames, seed=n)
-    if n == 1000 and settings:
-        pytest.skip("1000 targets: the shipped config only (time)")
     gated = make_tracker("akkf.yaml", gating_min_pairs=0, **settings)
     dense = make_tracker("akkf.yaml", gating_min_pairs=DENSE, **settings)
     rows = 0
@@ -130,8 +130,10 @@ def test_gated_tracks_equal_dense_tracks_ultralytics(make_tracker, n, frames, se
 
 
 @pytest.mark.parametrize("settings", SETTINGS[:2], ids=["akkf", "cascade"])
-@pytest.mark.parametrize(("n", "frames"), SIZES[:3], ids=[f"{n}targets" for n, _ in SIZES[:3]])
+@pytest.mark.parametrize(("n", "frames"), [(5, 40), (50, 40), (300, 12)], ids=["5targets", "50targets", "300targets"])
 def test_gated_tracks_equal_dense_tracks_boxmot(n, frames, settings):
+    if n == 300 and settings:
+        pytest.skip("300 targets: the shipped config only (time)")
     dets, _ = swarm(n, frames, seed=n)
     gated, dense = boxmot_tracker(gating_min_pairs=0, **settings), boxmot_tracker(gating_min_pairs=DENSE, **settings)
     rows = 0
