@@ -31,7 +31,9 @@ __all__ = (
     "cascade_assignment",
     "centre_gate_cost",
     "dense_entries",
+    "first_stage_assignment",
     "fuse_score_entries",
+    "gating_applies",
     "linear_assignment",
     "lost_buffers",
     "mahalanobis_gate_cost",
@@ -140,7 +142,8 @@ def _check_metric(metric: str, tracks_cov: np.ndarray | None) -> None:
 
 # ----------------------------------------------------------------------------------------------------------------
 # Swarm scale (issue 11): only the pairs that can cost less than 1 are scored, found on a uniform grid over the box
-# centres; the assignment then runs per connected component of those pairs. Every other pair costs exactly 1 in the
+# centres; the assignment then splits off the pairs no other pair competes with (:func:`sparse_assignment`). Every
+# other pair costs exactly 1 in the
 # dense matrix (no buffered overlap, gate cost >= 1), which no association threshold below 1 accepts, so the
 # sparse stage finds the same matches as the dense one.
 # ----------------------------------------------------------------------------------------------------------------
@@ -360,7 +363,6 @@ def sparse_assignment(
     """
     keep = cost <= thresh
     rows, cols, cost = rows[keep], cols[keep], cost[keep]
-    matched_rows, matched_cols = np.zeros(n, bool), np.zeros(m, bool)
     if len(rows) == 0:
         return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
     alone = (np.bincount(rows, minlength=n)[rows] == 1) & (np.bincount(cols, minlength=m)[cols] == 1)
@@ -373,8 +375,13 @@ def sparse_assignment(
         block[ri, ci] = cost[rest]
         pairs, _, _ = linear_assignment(block, thresh)
         found.append(np.column_stack([r[pairs[:, 0]], c[pairs[:, 1]]]))
-    matches = np.vstack(found).astype(int)
+    return _with_unmatched(n, m, np.vstack(found).astype(int))
+
+
+def _with_unmatched(n: int, m: int, matches: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(matches in increasing row order, unmatched rows, unmatched cols)`` of an (n, m) assignment."""
     matches = matches[np.argsort(matches[:, 0], kind="stable")]
+    matched_rows, matched_cols = np.zeros(n, bool), np.zeros(m, bool)
     matched_rows[matches[:, 0]], matched_cols[matches[:, 1]] = True, True
     return matches, np.flatnonzero(~matched_rows), np.flatnonzero(~matched_cols)
 
@@ -397,14 +404,57 @@ def cascade_assignment(
     taken[tracked_matches[:, 1]] = True
     second = lost[rows] & ~taken[cols]
     lost_matches, _, _ = sparse_assignment(n, m, rows[second], cols[second], cost[second], thresh)
-    matches = np.vstack([tracked_matches, lost_matches])
-    matches = matches[np.argsort(matches[:, 0], kind="stable")]
-    matched_rows, matched_cols = np.zeros(n, bool), np.zeros(m, bool)
-    matched_rows[matches[:, 0]], matched_cols[matches[:, 1]] = True, True
-    return matches, np.flatnonzero(~matched_rows), np.flatnonzero(~matched_cols)
+    return _with_unmatched(n, m, np.vstack([tracked_matches, lost_matches]))
 
 
 def dense_entries(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """A dense (N, M) cost as sparse entries ``(rows, cols, cost)`` of its pairs below 1 (row-major order)."""
     rows, cols = np.nonzero(cost < 1.0)
     return rows, cols, cost[rows, cols]
+
+
+def gating_applies(n_tracks: int, n_dets: int, min_pairs: int, plain_iou: bool, match_thresh: float,
+                   reid: bool) -> bool:
+    """Whether a first stage scores only nearby pairs (issue 11).
+
+    It needs at least ``min_pairs`` (N x M) pairs, the configured cost (plain IoU keeps the stock stage), a threshold
+    below 1 (a pair costing exactly 1 cannot match) and no ReID (whose appearance term is dense).
+    """
+    return n_tracks * n_dets >= max(min_pairs, 1) and not plain_iou and match_thresh < 1 and not reid
+
+
+def first_stage_assignment(
+    tracks: Sequence[Any],
+    n_dets: int,
+    keys: Any,
+    tracked_state: Any,
+    thresh: float,
+    *,
+    gated: bool,
+    boxes: Any,
+    dense_cost: Any,
+    scores: Any = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The first association of a pool on its cost entries, shared by both integrations (issues 10, 11).
+
+    ``keys`` carries the association keys as attributes (``match_metric``, ``iou_buffer``, ``iou_buffer_lost``,
+    ``gate_thresh``, ``lost_buffer_reach``, ``lost_cascade``): the Ultralytics config or the BoxMOT tracker. With
+    ``gated`` the cost is :func:`sparse_pool_cost` of ``boxes()`` (tracks (N, 4), detections (M, 4)), fused with the
+    detection scores ``scores()`` (M,) unless ``scores`` is None; otherwise it is the library's dense matrix
+    ``dense_cost()``. Matches are tracked-first (:func:`cascade_assignment`) with ``lost_cascade``, else joint
+    (:func:`sparse_assignment`); returns their ``(matches, unmatched tracks, unmatched detections)``.
+    """
+    n = len(tracks)
+    if gated:
+        rows, cols, cost, lost = sparse_pool_cost(
+            tracks, *boxes(), keys.match_metric, keys.iou_buffer, keys.iou_buffer_lost, keys.gate_thresh,
+            tracked_state, keys.lost_buffer_reach,
+        )
+        if scores is not None:
+            cost = fuse_score_entries(cost, scores()[cols])
+    else:
+        lost = np.fromiter((t.state != tracked_state for t in tracks), bool, n)
+        rows, cols, cost = dense_entries(dense_cost())
+    if keys.lost_cascade:
+        return cascade_assignment(n, n_dets, rows, cols, cost, lost, thresh)
+    return sparse_assignment(n, n_dets, rows, cols, cost, thresh)

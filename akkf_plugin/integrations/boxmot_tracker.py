@@ -20,14 +20,7 @@ from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
 
-from ..association import (
-    cascade_assignment,
-    dense_entries,
-    fuse_score_entries,
-    pool_cost,
-    sparse_assignment,
-    sparse_pool_cost,
-)
+from ..association import first_stage_assignment, gating_applies, pool_cost
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -199,16 +192,15 @@ class AKKFBotSort(BotSort):
         """BotSort's first stage, sparse for large pools and tracked-first with ``lost_cascade`` (issues 10, 11).
 
         For ``aamd_mode="unobserved"`` it first tells the filter which tracks are lost. The sparse stage scores only the
-        pairs that can cost less than 1 (:func:`akkf_plugin.association.sparse_pool_cost`); it finds the same matches
-        as BotSort's dense stage.
+        pairs that can cost less than 1 (:func:`akkf_plugin.association.first_stage_assignment`); it finds the same
+        matches as BotSort's dense stage.
         """
         if self._mark_unobserved:
             self.kalman_filter.next_unobserved = np.fromiter(
                 (t.state != TrackState.Tracked for t in strack_pool), bool, len(strack_pool)
             )
         n, m = len(strack_pool), len(detections)
-        gated = (n * m >= max(self.gating_min_pairs, 1) and not self._plain_iou and self.match_thresh < 1
-                 and not self.use_embeddings)
+        gated = gating_applies(n, m, self.gating_min_pairs, self._plain_iou, self.match_thresh, self.use_embeddings)
         try:
             if not (gated or self.lost_cascade):
                 return super()._first_association(
@@ -218,20 +210,12 @@ class AKKFBotSort(BotSort):
             # BotSort's steps (prediction, camera motion) with the sparse cost and / or the cascade (issues 10, 11)
             STrack.multi_predict(strack_pool, dt=self._prediction_dt)
             self._apply_camera_motion_compensation(dets, img, strack_pool, unconfirmed)
-            if gated:
-                rows, cols, cost, lost = sparse_pool_cost(
-                    strack_pool, *self._boxes(strack_pool, detections), self.match_metric, self.iou_buffer,
-                    self.iou_buffer_lost, self.gate_thresh, TrackState.Tracked, self.lost_buffer_reach,
-                )
-                if self.fuse_first_associate:
-                    cost = fuse_score_entries(cost, np.array([d.conf for d in detections])[cols])
-            else:
-                lost = np.fromiter((t.state != TrackState.Tracked for t in strack_pool), bool, n)
-                rows, cols, cost = dense_entries(self._first_association_cost(strack_pool, detections))
-            if self.lost_cascade:
-                matches, u_track, u_detection = cascade_assignment(n, m, rows, cols, cost, lost, self.match_thresh)
-            else:
-                matches, u_track, u_detection = sparse_assignment(n, m, rows, cols, cost, self.match_thresh)
+            matches, u_track, u_detection = first_stage_assignment(
+                strack_pool, m, self, TrackState.Tracked, self.match_thresh, gated=gated,
+                boxes=lambda: self._boxes(strack_pool, detections),
+                dense_cost=lambda: self._first_association_cost(strack_pool, detections),
+                scores=(lambda: np.array([d.conf for d in detections])) if self.fuse_first_associate else None,
+            )
             self._apply_first_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
             return matches, u_track, u_detection
         finally:

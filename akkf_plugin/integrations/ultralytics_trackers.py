@@ -20,14 +20,7 @@ from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
 from ultralytics.utils import LOGGER
 
-from ..association import (
-    cascade_assignment,
-    dense_entries,
-    fuse_score_entries,
-    pool_cost,
-    sparse_assignment,
-    sparse_pool_cost,
-)
+from ..association import first_stage_assignment, gating_applies, pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -124,12 +117,6 @@ class PipelineHooks:
         return pool_cost(tracks, *self._boxes(tracks, detections), c.match_metric, c.iou_buffer, c.iou_buffer_lost,
                          c.gate_thresh, TrackState.Tracked, c.lost_buffer_reach)
 
-    def _gated(self, n_tracks: int, n_dets: int) -> bool:
-        """Whether the first stage scores only nearby pairs (issue 11): the configured cost, no ReID, threshold < 1."""
-        c = self.config
-        return (n_tracks * n_dets >= max(c.gating_min_pairs, 1) and not self._plain_iou and c.match_thresh < 1
-                and not getattr(self.args, "with_reid", False))
-
     def get_dists(self, tracks: list, detections: list) -> np.ndarray:
         """First and unconfirmed association costs: the configured metric, then score fusion and ReID as stock."""
         if self._plain_iou:
@@ -149,28 +136,20 @@ class PipelineHooks:
         """First stage; sparse (grid-gated) for large pools, tracked-first with ``lost_cascade`` (issues 10, 11).
 
         Otherwise the stock stage. The sparse stage scores only the pairs that can cost less than 1
-        (:func:`akkf_plugin.association.sparse_pool_cost`) and assigns them with
-        :func:`akkf_plugin.association.sparse_assignment`; it finds the same matches as the dense matrix.
+        (:func:`akkf_plugin.association.first_stage_assignment`); it finds the same matches as the dense matrix.
         """
         c = self.config
         n, m = len(strack_pool), len(detections)
-        gated = self._gated(n, m)
+        gated = gating_applies(n, m, c.gating_min_pairs, self._plain_iou, c.match_thresh,
+                               getattr(self.args, "with_reid", False))
         if not (gated or c.lost_cascade):
             return super()._first_association(strack_pool, detections, activated, refind)
-        if gated:
-            rows, cols, cost, lost = sparse_pool_cost(
-                strack_pool, *self._boxes(strack_pool, detections), c.match_metric, c.iou_buffer, c.iou_buffer_lost,
-                c.gate_thresh, TrackState.Tracked, c.lost_buffer_reach,
-            )
-            if self.args.fuse_score:
-                cost = fuse_score_entries(cost, np.array([d.score for d in detections])[cols])
-        else:
-            lost = np.fromiter((t.state != TrackState.Tracked for t in strack_pool), bool, n)
-            rows, cols, cost = dense_entries(self.get_dists(strack_pool, detections))
-        if c.lost_cascade:
-            matches, u_track, u_detection = cascade_assignment(n, m, rows, cols, cost, lost, c.match_thresh)
-        else:
-            matches, u_track, u_detection = sparse_assignment(n, m, rows, cols, cost, c.match_thresh)
+        matches, u_track, u_detection = first_stage_assignment(
+            strack_pool, m, c, TrackState.Tracked, c.match_thresh, gated=gated,
+            boxes=lambda: self._boxes(strack_pool, detections),
+            dense_cost=lambda: self.get_dists(strack_pool, detections),
+            scores=(lambda: np.array([d.score for d in detections])) if self.args.fuse_score else None,
+        )
         self._apply_matches(matches, strack_pool, detections, activated, refind)
         return u_track, u_detection
 
