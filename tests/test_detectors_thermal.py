@@ -13,6 +13,7 @@ from akkf_plugin.detectors.thermal import (
     RegisteredBackground,
     fit_box_calibration,
 )
+from akkf_plugin.detectors.thermal.motion import translate
 
 H, W = 256, 320
 
@@ -169,6 +170,64 @@ def test_phase_correlation_shift():
     m(world[20:276, 20:340])
     dx, dy = m(world[23:279, 15:335])  # view moved 5 px left and 3 px down: the scene moves +5, -3 in the image
     assert (dx, dy) == pytest.approx((5, -3), abs=0.5)
+
+
+def bilinear_reference(image, dx, dy):
+    """``out(x, y) = image(x - dx, y - dy)`` by the four-neighbour formula on an edge-padded float64 copy."""
+    h, w = image.shape
+    ix, iy = int(np.floor(-dx)), int(np.floor(-dy))
+    fx, fy = -dx - ix, -dy - iy
+    pad = 64
+    padded = np.pad(image.astype(np.float64), pad, mode="edge")
+    yy, xx = np.mgrid[0:h, 0:w]
+
+    def at(oy, ox):
+        return padded[pad + yy + iy + oy, pad + xx + ix + ox]
+
+    return (1 - fx) * (1 - fy) * at(0, 0) + fx * (1 - fy) * at(0, 1) + (1 - fx) * fy * at(1, 0) + fx * fy * at(1, 1)
+
+
+@pytest.mark.parametrize("dx, dy", [(0.3, 0.2), (-0.4, 0.7), (0.99, -0.99), (1.0, 0.0), (-1.0, 0.0), (2.6, -3.3),
+                                    (-7.2, 0.1), (0.5, -12.25), (50.5, 0.5)])
+def test_translate_is_exact_bilinear(dx, dy):
+    image = np.random.default_rng(11).normal(100, 20, (37, 45)).astype(np.float32)
+    np.testing.assert_allclose(translate(image, dx, dy), bilinear_reference(image, dx, dy), atol=1e-4)
+
+
+@pytest.mark.parametrize("shape", [(256, 320), (255, 321), (512, 640)])
+def test_phase_correlation_subpixel(shape):
+    """Known sub-pixel shifts of a textured scene: the 3x3 centroid with one refinement is within 0.15 px (0.3 px on
+    the 2x-reduced correlation at 640x512); one ``cv2.phaseCorrelate`` call (5x5 centroid) misses by up to 0.5 px."""
+    h, w = shape
+    rng = np.random.default_rng(8)
+    world = cv2_blur(rng.normal(0, 20, (h + 40, w + 40)).astype(np.float32))
+    base = world[20:20 + h, 20:20 + w]
+    errors = []
+    for dx, dy in rng.uniform(-4, 4, (10, 2)):
+        m = PhaseCorrelationMotion()
+        m(base)
+        errors.append(np.subtract(m(translate(world, dx, dy)[20:20 + h, 20:20 + w]), (dx, dy)))
+        assert m.reliable and m.response > 0.3
+    assert np.abs(errors).max() < (0.3 if min(shape) >= 512 else 0.15)
+
+
+def test_motion_does_not_touch_the_frame():
+    """``cv2.phaseCorrelate`` multiplies its inputs by the window in place; the detector's frames must stay as read."""
+    rng = np.random.default_rng(3)
+    frames = [cv2_blur(rng.normal(100, 20, (64, 80)).astype(np.float32)) for _ in range(3)]
+    copies = [f.copy() for f in frames]
+    m = PhaseCorrelationMotion()
+    for f in frames:
+        m(f)
+    for f, c in zip(frames, copies, strict=True):
+        np.testing.assert_array_equal(f, c)
+
+
+def test_flat_frames_have_no_reliable_motion():
+    m = PhaseCorrelationMotion()
+    m(np.zeros((32, 40), np.float32))
+    assert m(np.zeros((32, 40), np.float32)) == (0.0, 0.0)
+    assert not m.reliable
 
 
 def cv2_blur(a, sigma=2.0):

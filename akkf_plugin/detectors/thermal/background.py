@@ -20,6 +20,8 @@ import math
 import cv2
 import numpy as np
 
+from .motion import translate
+
 __all__ = ("RegisteredBackground",)
 
 
@@ -52,9 +54,7 @@ class RegisteredBackground:
         if dx == 0.0 and dy == 0.0:
             return
         h, w = gray.shape
-        m = np.float32([[1, 0, dx], [0, 1, dy]])
-        self._bg = cv2.warpAffine(self._bg, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        self._var = cv2.warpAffine(self._var, m, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
+        self._bg, self._var = translate(self._bg, dx, dy), translate(self._var, dx, dy)
         cx, cy = min(math.ceil(abs(dx)), w), min(math.ceil(abs(dy)), h)
         if cx:
             cols = slice(0, cx) if dx > 0 else slice(w - cx, w)
@@ -70,11 +70,14 @@ class RegisteredBackground:
             self._var = np.full_like(gray, self.floor**2)
             return np.zeros_like(gray)
         self._warp(shift, gray)
-        z = (gray - cv2.dilate(self._bg, self._kernel)) / (np.sqrt(cv2.dilate(self._var, self._kernel)) + self.floor)
+        # OpenCV's elementwise ops (same IEEE float32 results as the NumPy expressions, without temporaries)
+        den = cv2.sqrt(cv2.dilate(self._var, self._kernel))
+        den += self.floor
+        z = cv2.divide(cv2.subtract(gray, cv2.dilate(self._bg, self._kernel)), den)
         self._n += 1
         a = max(self.rate, 1.0 / self._n)
-        dev2 = np.square(gray - self._bg)
-        background = z < self.fg_z
-        self._var[background] += a * (dev2[background] - self._var[background])
+        dev = cv2.subtract(gray, self._bg)
+        background = cv2.compare(z, self.fg_z, cv2.CMP_LT)  # 255 where the frame is background
+        cv2.accumulateWeighted(cv2.multiply(dev, dev), self._var, a, mask=background)
         cv2.accumulateWeighted(gray, self._bg, a)
         return z

@@ -51,7 +51,7 @@ class ThermalParams:
     tile: int = 64  # block side (px, even) of the local noise estimate
     noise_floor: float = 0.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
     bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
-    motion_downscale: int = 1  # phase correlation on a frame this many times smaller
+    motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
     c0: float = -9.131  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
     c_s: float = 3.7584  # ... weight of log(snr)
     c_m: float = 0.0937  # ... weight of clip(z, -m_cap, m_cap)
@@ -73,8 +73,8 @@ class ThermalParams:
             raise ValueError(f"need min_area >= 1 and max_side >= 1, got {self.min_area}, {self.max_side}")
         if not 0 < self.bg_rate < 1:
             raise ValueError(f"bg_rate must be in (0, 1), got {self.bg_rate}")
-        if self.blur < 0 or self.motion_downscale < 1 or self.m_cap <= 0:
-            raise ValueError("need blur >= 0, motion_downscale >= 1 and m_cap > 0")
+        if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0:
+            raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic) and m_cap > 0")
         BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h, self.d_x, self.d_y)  # validates the calibration
 
 
@@ -163,18 +163,24 @@ class ThermalDetector:
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0)}
         if n <= 1:
             return empty
-        ys, xs = np.nonzero(labels)
-        lab = labels[ys, xs]
+        # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
+        seed = snr_map > p.k_seed
         peak = np.zeros(n)
-        np.maximum.at(peak, lab, snr_map[ys, xs])
-        peak_z = np.full(n, -np.inf)
-        np.maximum.at(peak_z, lab, z[ys, xs])
+        np.maximum.at(peak, labels[seed], snr_map[seed])
         x, y, w, h, area = (stats[:, i] for i in range(5))
         ok = (area >= p.min_area) & (w <= p.max_side) & (h <= p.max_side) & (peak > p.k_seed)
         ok[0] = False
         idx = np.flatnonzero(ok)
         if not len(idx):
             return empty
+        peak_z = np.full(n, -np.inf)  # the peak motion z-score of each kept component
+        if len(idx) <= 32:  # few: within each one's box (cheaper than indexing the whole label image)
+            for i in idx:
+                box = (slice(y[i], y[i] + h[i]), slice(x[i], x[i] + w[i]))
+                peak_z[i] = z[box][labels[box] == i].max()
+        else:
+            kept = ok[labels]
+            np.maximum.at(peak_z, labels[kept], z[kept])
         xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float)}
 

@@ -1,34 +1,52 @@
 """Global camera motion between consecutive thermal frames: a sub-pixel translation by phase correlation.
 
 A pan/tilt platform moves the whole scene by nearly one translation per frame; the tiny targets cover too few pixels
-to bias it. The estimate runs on a ``downscale``-times smaller frame (speed) with a Hann window (no wrap-around
-edges), ``(dx, dy) = phaseCorrelate(prev, cur)``, scaled back. The window is a Tukey window (flat over the middle,
-cosine tapers over the outer ``taper`` of each side), not a Hann window: a Hann window keeps only the middle of the
-frame, where a lone drone over flat sky would then be all the correlation sees, and the shift of the drone would be
-taken for the camera's; the horizon and tree lines near the frame edges must count. An estimate whose correlation
-peak ``response`` is below ``min_response`` (a flat or changed scene) or larger than ``max_shift`` is not trusted:
-the motion is then 0 and :attr:`reliable` is False.
+to bias it. The estimate runs on a ``downscale``-times smaller frame (speed; by default the largest whole factor
+that keeps the short side at 256 px or more: 1 at 320x256, 2 at 640x512), windowed so the frame edges do not wrap
+around. The window is a Tukey window (flat over the middle, cosine tapers over the outer ``taper`` of each side), not
+a Hann window: a Hann window keeps only the middle of the frame, where a lone drone over flat sky would then be all
+the correlation sees, and the shift of the drone would be taken for the camera's; the horizon and tree lines near the
+frame edges must count.
+
+Phase correlation, computed here rather than by ``cv2.phaseCorrelate``:
+
+- each frame's windowed DFT is whitened once (every complex entry divided by its modulus, :func:`unit_spectrum`) and
+  kept for the next frame, so a frame costs one forward DFT instead of two;
+- the correlation surface is ``IDFT(U_prev conj(U_cur))``, its peak at minus the shift;
+- the sub-pixel shift is the centroid of the positive part of the 3x3 neighbourhood of the peak. The 5x5 centroid of
+  ``cv2.phaseCorrelate`` is biased by up to 0.35 px at half-pixel shifts, because the side lobes of a sampled peak
+  enter it; on real val frames shifted by known amounts the 3x3 one is about 4x closer
+  (``tests/test_detectors_thermal.py::test_phase_correlation_subpixel``);
+- a shift above 0.25 px is refined once on the previous frame re-aligned by it, where the residual is small.
+
+An estimate whose ``response`` (the correlation mass in the 5x5 neighbourhood of the peak, 1 for a perfect match) is
+below ``min_response`` (a flat or changed scene) or larger than ``max_shift`` is not trusted: the motion is then 0
+and :attr:`reliable` is False.
 """
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 
-__all__ = ("PhaseCorrelationMotion",)
+__all__ = ("PhaseCorrelationMotion", "translate", "unit_spectrum")
+
+AUTO_SIDE = 256  # automatic downscale: the short side of the frame the correlation runs on stays at least this
 
 
 class PhaseCorrelationMotion:
     """``motion(frame) -> (dx, dy)``: the shift (px) that maps the previous frame onto this one (0 on the first)."""
 
-    def __init__(self, downscale: int = 1, min_response: float = 0.05, max_shift: float = 40.0,
+    def __init__(self, downscale: int = 0, min_response: float = 0.05, max_shift: float = 40.0,
                  taper: float = 0.1) -> None:
-        if downscale < 1:
-            raise ValueError(f"downscale must be >= 1, got {downscale}")
+        if downscale < 0:
+            raise ValueError(f"downscale must be >= 1, or 0 for automatic, got {downscale}")
         if not 0 < taper <= 0.5:
             raise ValueError(f"taper must be in (0, 0.5], got {taper}")
         self.downscale, self.min_response, self.max_shift, self.taper = downscale, min_response, max_shift, taper
-        self._prev: np.ndarray | None = None
+        self._prev: tuple[np.ndarray, np.ndarray] | None = None  # the previous (small) frame and its unit spectrum
         self._window: np.ndarray | None = None
         self.reliable = True
         self.response = 1.0
@@ -39,27 +57,85 @@ class PhaseCorrelationMotion:
 
     def __call__(self, gray: np.ndarray) -> tuple[float, float]:
         """Shift of the (H, W) float32 frame against the previous one, in full-resolution pixels."""
-        d = self.downscale
+        d = self.downscale or max(1, min(gray.shape) // AUTO_SIDE)
         small = gray if d == 1 else cv2.resize(gray, (gray.shape[1] // d, gray.shape[0] // d),
                                                interpolation=cv2.INTER_AREA)
-        prev, self._prev = self._prev, small
-        if prev is None or prev.shape != small.shape:
-            self.reliable, self.response = True, 1.0
-            return 0.0, 0.0
         if self._window is None or self._window.shape != small.shape:
             self._window = np.outer(_tukey(small.shape[0], self.taper), _tukey(small.shape[1], self.taper))
             self._window = self._window.astype(np.float32)
-        (dx, dy), self.response = cv2.phaseCorrelate(prev, small, self._window)
+        spectrum = unit_spectrum(small * self._window)
+        prev, self._prev = self._prev, (small, spectrum)
+        if prev is None or prev[0].shape != small.shape:
+            self.reliable, self.response = True, 1.0
+            return 0.0, 0.0
+        (dx, dy), self.response = _correlation_peak(prev[1], spectrum)
         if max(abs(dx), abs(dy)) > 0.25:
-            # the sub-pixel peak of phase correlation is biased toward whole pixels: refine once on the re-aligned
-            # frame, where the residual shift is small and its estimate unbiased
-            aligned = cv2.warpAffine(prev, np.float32([[1, 0, dx], [0, 1, dy]]), prev.shape[::-1],
-                                     flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-            (rx, ry), _ = cv2.phaseCorrelate(aligned, small, self._window)
+            aligned = unit_spectrum(translate(prev[0], dx, dy) * self._window)
+            (rx, ry), _ = _correlation_peak(aligned, spectrum)
             dx, dy = dx + rx, dy + ry
         dx, dy = dx * d, dy * d
         self.reliable = self.response >= self.min_response and max(abs(dx), abs(dy)) <= self.max_shift
         return (float(dx), float(dy)) if self.reliable else (0.0, 0.0)
+
+
+def unit_spectrum(image: np.ndarray) -> np.ndarray:
+    """The real DFT of a (H, W) float32 image in OpenCV's packed (CCS) layout, every complex entry of unit modulus.
+
+    In the packed layout the complex entries are (re, im) pairs along the rows, columns (1, 2), (3, 4), ...; column 0,
+    and for an even width column W - 1, hold real DFT columns packed the same way down the rows, with real entries at
+    row 0 and, for an even height, row H - 1. The modulus is formed per pair and written to both slots.
+    """
+    spec = cv2.dft(image, flags=cv2.DFT_REAL_OUTPUT)
+    h, w = spec.shape
+    sq = cv2.multiply(spec, spec)
+    mod = np.empty_like(spec)
+    end = w - 1 if w % 2 == 0 else w
+    mod[:, 1:end:2] = mod[:, 2:end:2] = sq[:, 1:end:2] + sq[:, 2:end:2]
+    rows = h - 1 if h % 2 == 0 else h
+    for c in (0, w - 1) if w % 2 == 0 and w > 1 else (0,):
+        mod[0, c] = sq[0, c]
+        mod[1:rows:2, c] = mod[2:rows:2, c] = sq[1:rows:2, c] + sq[2:rows:2, c]
+        if h % 2 == 0 and h > 1:
+            mod[h - 1, c] = sq[h - 1, c]
+    cv2.sqrt(mod, mod)
+    np.maximum(mod, np.float32(1e-30), out=mod)
+    return cv2.divide(spec, mod)
+
+
+def _correlation_peak(prev: np.ndarray, cur: np.ndarray) -> tuple[tuple[float, float], float]:
+    """``((dx, dy), response)`` of the current frame against the previous one from their unit spectra."""
+    corr = cv2.idft(cv2.mulSpectrums(prev, cur, 0, conjB=True), flags=cv2.DFT_REAL_OUTPUT)
+    h, w = corr.shape
+    _, _, _, (px, py) = cv2.minMaxLoc(corr)
+    ys, xs = np.arange(py - 2, py + 3), np.arange(px - 2, px + 3)
+    around = corr[np.ix_(ys % h, xs % w)].astype(np.float64)  # 5x5, wrapping around the edges like the DFT
+    core = np.maximum(around[1:4, 1:4], 0.0)
+    mass = core.sum()
+    if not mass > 0:  # a flat frame: no peak
+        return (0.0, 0.0), 0.0
+    cx, cy = (core.sum(0) @ xs[1:4]) / mass, (core.sum(1) @ ys[1:4]) / mass
+    shift = ((-cx + w / 2) % w - w / 2, (-cy + h / 2) % h - h / 2)  # the peak sits at minus the shift (mod size)
+    return shift, float(around.sum()) / (h * w)
+
+
+def translate(image: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    """(H, W) float32 ``image`` moved by (dx, dy) px: ``out(x, y) = image(x - dx, y - dy)``, bilinear, edges replicated.
+
+    The same result as ``cv2.warpAffine`` with a translation, ``INTER_LINEAR`` and ``BORDER_REPLICATE``, but with
+    exact weights (``warpAffine`` rounds them to 1/32 px) and about 6x faster: one 2x2 ``filter2D`` with the four
+    bilinear weights, on a whole-pixel crop of the edge-padded image when the shift reaches a pixel or more.
+    """
+    h, w = image.shape
+    ix, iy = math.floor(-dx), math.floor(-dy)
+    fx, fy = -dx - ix, -dy - iy
+    weights = np.float32([[(1 - fx) * (1 - fy), fx * (1 - fy)], [(1 - fx) * fy, fx * fy]])
+    if ix in (-1, 0) and iy in (-1, 0):  # under a pixel each way: one filter2D, its replicated border is the edge's
+        return cv2.filter2D(image, -1, weights, anchor=(-ix, -iy), borderType=cv2.BORDER_REPLICATE)
+    px, py = abs(ix) + 1, abs(iy) + 1
+    padded = cv2.copyMakeBorder(image, py, py, px, px, cv2.BORDER_REPLICATE)
+    window = padded[py + iy: py + iy + h + 1, px + ix: px + ix + w + 1]
+    out = cv2.filter2D(window, -1, weights, anchor=(0, 0), borderType=cv2.BORDER_REPLICATE)
+    return np.ascontiguousarray(out[:h, :w])
 
 
 def _tukey(n: int, taper: float) -> np.ndarray:

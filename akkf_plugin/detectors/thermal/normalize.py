@@ -73,4 +73,5 @@ class FrameNormalizer:
             self.lo = float(lo)
             self.scale = 255.0 / float(hi - lo) if hi > lo else 1.0
             self.shape = gray.shape
-        return (gray - self.lo) * self.scale
+        # one OpenCV pass for (gray - lo) * scale
+        return cv2.addWeighted(gray, self.scale, gray, 0.0, -self.lo * self.scale, dtype=cv2.CV_32F)
