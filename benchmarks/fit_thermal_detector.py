@@ -10,40 +10,62 @@ labels of the class asked for: a candidate is a target when its centre lies in a
   (:func:`fit_box_calibration`) over the matched pairs whose side ratio is in [0.5, 4] (a blob merged with clutter is
   not a size sample).
 
+``--params`` fixes other :class:`ThermalParams` fields (a JSON object) for the candidates, so a changed detector
+setting is fitted with its own blobs; the output then lists them too, ready to pass as detector keyword arguments.
+
     python benchmarks/fit_thermal_detector.py ../shared/data/svanstrom_ir/train [--stride 1] [--json out.json]
+        [--params '{"k_grow": 4.0}'] [--workers 2]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
 
-from akkf_plugin.detectors.thermal import ThermalDetector, fit_box_calibration
+from akkf_plugin.detectors.thermal import ThermalDetector, ThermalParams, fit_box_calibration
 from akkf_plugin.eval.video import find_labelled_videos, read_frames, read_gt
 
 
-def collect(data: Path, stride: int, classes: tuple[int, ...]) -> np.ndarray:
+def collect(data: Path, stride: int, classes: tuple[int, ...], params: dict | None = None,
+            workers: int = 1) -> np.ndarray:
     """Rows ``is_target, snr, z, blob x1 y1 x2 y2, label x1 y1 x2 y2`` over every candidate of every frame."""
-    rows = []
-    for seq in find_labelled_videos(data)[::stride]:
-        gt = read_gt(seq, classes)
-        det = ThermalDetector()
-        for f, frame in enumerate(read_frames(seq), 1):
-            c = det.candidates(frame)
-            g = gt[gt[:, 0] == f]
-            if not len(g):
-                g = np.full((1, 9), -1e9)  # no label in this frame: every candidate is clutter
-            centre = (c["xyxy"][:, :2] + c["xyxy"][:, 2:]) / 2
-            inside = ((centre[:, None, 0] >= g[None, :, 2]) & (centre[:, None, 0] <= g[None, :, 2] + g[None, :, 4])
-                      & (centre[:, None, 1] >= g[None, :, 3]) & (centre[:, None, 1] <= g[None, :, 3] + g[None, :, 5]))
-            hit = inside.any(1)
-            j = inside.argmax(1)
-            label = np.column_stack([g[j, 2], g[j, 3], g[j, 2] + g[j, 4], g[j, 3] + g[j, 5]]) * hit[:, None]
-            rows.append(np.column_stack([hit, c["snr"], c["z"], c["xyxy"], label]))
+    return collect_sequences(find_labelled_videos(data)[::stride], classes, params, workers)
+
+
+def collect_sequences(seqs: list[Path], classes: tuple[int, ...], params: dict | None = None,
+                      workers: int = 1) -> np.ndarray:
+    """:func:`collect` over the given sequences, ``workers`` processes (one sequence each)."""
+    jobs = [(seq, classes, dict(params or {})) for seq in seqs]
+    if workers <= 1:
+        parts = [_collect_sequence(*job) for job in jobs]
+    else:
+        with ProcessPoolExecutor(workers) as pool:
+            parts = list(pool.map(_collect_sequence, *zip(*jobs, strict=True)))
+    return np.concatenate(parts)
+
+
+def _collect_sequence(seq: Path, classes: tuple[int, ...], params: dict) -> np.ndarray:
+    """:func:`collect`'s rows of one sequence."""
+    rows = [np.zeros((0, 11))]
+    gt = read_gt(seq, classes)
+    det = ThermalDetector(ThermalParams(**params))
+    for f, frame in enumerate(read_frames(seq), 1):
+        c = det.candidates(frame)
+        g = gt[gt[:, 0] == f]
+        if not len(g):
+            g = np.full((1, 9), -1e9)  # no label in this frame: every candidate is clutter
+        centre = (c["xyxy"][:, :2] + c["xyxy"][:, 2:]) / 2
+        inside = ((centre[:, None, 0] >= g[None, :, 2]) & (centre[:, None, 0] <= g[None, :, 2] + g[None, :, 4])
+                  & (centre[:, None, 1] >= g[None, :, 3]) & (centre[:, None, 1] <= g[None, :, 3] + g[None, :, 5]))
+        hit = inside.any(1)
+        j = inside.argmax(1)
+        label = np.column_stack([g[j, 2], g[j, 3], g[j, 2] + g[j, 4], g[j, 3] + g[j, 5]]) * hit[:, None]
+        rows.append(np.column_stack([hit, c["snr"], c["z"], c["xyxy"], label]))
     return np.concatenate(rows)
 
 
@@ -60,24 +82,32 @@ def fit_confidence(rows: np.ndarray, m_cap: float) -> tuple[float, float, float]
     return float(w[0]), float(w[1]), float(w[2])
 
 
+def fit_rows(rows: np.ndarray) -> dict:
+    """The fitted ``c0, c_s, c_m`` and box calibration (with counts and the median size ratio) from :func:`collect`."""
+    pos = rows[rows[:, 0] == 1]
+    c0, c_s, c_m = fit_confidence(rows, ThermalDetector().params.m_cap)
+    ratio = (pos[:, 9:11] - pos[:, 7:9]) / np.maximum(pos[:, 5:7] - pos[:, 3:5], 1)
+    ok = ((ratio >= 0.5) & (ratio <= 4)).all(1)
+    cal = fit_box_calibration(pos[ok, 3:7], pos[ok, 7:11])
+    return {"candidates": len(rows), "targets": len(pos), "size_pairs": int(ok.sum()),
+            "c0": round(c0, 4), "c_s": round(c_s, 4), "c_m": round(c_m, 4),
+            "a_w": round(cal.a_w, 4), "b_w": round(cal.b_w, 4), "a_h": round(cal.a_h, 4), "b_h": round(cal.b_h, 4),
+            "d_x": round(cal.d_x, 4), "d_y": round(cal.d_y, 4),
+            "median_label_over_blob": [round(float(v), 3) for v in np.median(ratio[ok], 0)]}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("data", type=Path, help="folder of labelled video sequences (use the train split)")
     ap.add_argument("--stride", type=int, default=1, help="use every n-th sequence (default: 1)")
     ap.add_argument("--classes", type=int, nargs="+", default=[1], help="label classes that are targets")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--params", default="{}", help="other ThermalParams fields for the candidates (JSON object)")
+    ap.add_argument("--workers", type=int, default=2, help="processes, one sequence each (default: 2)")
     args = ap.parse_args()
-    rows = collect(args.data, args.stride, tuple(args.classes))
-    pos = rows[rows[:, 0] == 1]
-    c0, c_s, c_m = fit_confidence(rows, ThermalDetector().params.m_cap)
-    ratio = (pos[:, 9:11] - pos[:, 7:9]) / np.maximum(pos[:, 5:7] - pos[:, 3:5], 1)
-    ok = ((ratio >= 0.5) & (ratio <= 4)).all(1)
-    cal = fit_box_calibration(pos[ok, 3:7], pos[ok, 7:11])
-    out = {"candidates": len(rows), "targets": len(pos), "size_pairs": int(ok.sum()),
-           "c0": round(c0, 4), "c_s": round(c_s, 4), "c_m": round(c_m, 4),
-           "a_w": round(cal.a_w, 4), "b_w": round(cal.b_w, 4), "a_h": round(cal.a_h, 4), "b_h": round(cal.b_h, 4),
-           "d_x": round(cal.d_x, 4), "d_y": round(cal.d_y, 4),
-           "median_label_over_blob": [round(float(v), 3) for v in np.median(ratio[ok], 0)]}
+    params = json.loads(args.params)
+    rows = collect(args.data, args.stride, tuple(args.classes), params, args.workers)
+    out = {**params, **fit_rows(rows)}
     print(json.dumps(out, indent=1))
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))

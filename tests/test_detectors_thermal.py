@@ -11,6 +11,7 @@ from akkf_plugin.detectors.thermal import (
     FrameNormalizer,
     PhaseCorrelationMotion,
     RegisteredBackground,
+    ThermalParams,
     fit_box_calibration,
 )
 from akkf_plugin.detectors.thermal.motion import translate
@@ -92,6 +93,23 @@ def test_large_target_detected(size):
     assert near(out, cx, 100, 4)
     i = np.argmin(np.hypot(*(centres(out) - [cx, 100]).T))
     assert out[i, 2] - out[i, 0] >= 0.7 * size[0]
+
+
+def test_box_level_keeps_the_core_of_a_blob_with_a_halo():
+    """A hot 8x6 core inside a faint 16x14 halo over noise: the whole component's box spans the halo; with
+    ``box_level`` 0.5 the box is the core's pixels, those above half the peak contrast."""
+    rng = np.random.default_rng(12)
+    frame = rng.normal(60, 1.0, (96, 128)).astype(np.float32)
+    frame[41:55, 56:72] += 12  # halo, rows 41-54, cols 56-71
+    frame[45:51, 60:68] += 60  # core, rows 45-50, cols 60-67
+    frame = frame.clip(0, 255).astype(np.uint8)
+    whole, core = (ThermalDetector(ThermalParams(blur=0, box_level=level)).candidates(frame)["xyxy"]
+                   for level in (0.0, 0.5))
+    assert len(whole) == len(core) == 1
+    assert (whole[0, :2] <= (56, 41)).all() and (whole[0, 2:] >= (72, 55)).all()  # reaches past the halo
+    np.testing.assert_allclose(core[0], (60, 45, 68, 51), atol=1)
+    with pytest.raises(ValueError, match="box_level"):
+        ThermalParams(box_level=1.0)
 
 
 def test_uint16_equals_uint8_rescaled():

@@ -7,15 +7,17 @@ Per frame (OpenCV and NumPy, no weights):
    motion z-score (:mod:`.background`) is near 0 on static clutter, whatever its temperature;
 3. spatial contrast by a white top-hat ``S = I - open(I, K)`` whose opening runs on a 2x min-pooled frame, so the
    kernel spans targets up to about 60 px at the cost of a small one;
-4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 32 px block and
-   its neighbours: a blob over flat sky scores high, the same blob inside tree-line texture low;
+4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 64 px block and
+   its neighbours, plus ``noise_floor``: a blob over flat sky scores high, the same blob inside tree-line texture low;
    hysteresis components of ``snr`` (grow at ``k_grow``, a seed above ``k_seed``), with area and side limits;
 5. per component its peak ``snr`` and peak motion z-score ``z`` (:mod:`.background`), and a confidence
    ``conf = sigmoid(c0 + c_s * log(snr) + c_m * clip(z, -m_cap, m_cap))``, a logistic regression fitted on the
    train videos (``benchmarks/fit_thermal_detector.py``): isolated warm blobs that move score high, static clutter
    low; a drone that hovers keeps its contrast score, and a track the tracker already has keeps going through its
    second (low-score) association;
-6. the blob box calibrated to the labelled extent (:mod:`.calibration`).
+6. the blob box: the extent of the component's pixels above ``box_level`` of its peak ``snr`` (the hysteresis
+   component over clean sky also takes in the faint halo around a drone, which labels leave out), calibrated to the
+   labelled extent (:mod:`.calibration`).
 
 Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
 0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
@@ -47,21 +49,22 @@ class ThermalParams:
     k_seed: float = 6.0  # a component needs a pixel of local spatial contrast above k_seed sigmas
     k_grow: float = 3.0  # component pixels: local spatial contrast above k_grow sigmas
     min_area: int = 4  # smallest component (px)
+    box_level: float = 0.4  # blob box: the component's pixels above this fraction of its peak contrast (0: all)
     max_side: int = 64  # largest box side (px) before calibration
     tile: int = 64  # block side (px, even) of the local noise estimate
-    noise_floor: float = 0.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
+    noise_floor: float = 1.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
     bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
     motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
-    c0: float = -9.131  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
-    c_s: float = 3.7584  # ... weight of log(snr)
-    c_m: float = 0.0937  # ... weight of clip(z, -m_cap, m_cap)
+    c0: float = -12.9278  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
+    c_s: float = 5.19  # ... weight of log(snr)
+    c_m: float = 0.2366  # ... weight of clip(z, -m_cap, m_cap)
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
-    a_w: float = 0.7497  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
-    b_w: float = 8.7904
-    a_h: float = 0.3212  # h' = a_h * h + b_h
-    b_h: float = 9.3685
-    d_x: float = 1.2462  # centre offset of the calibrated box (px)
-    d_y: float = 0.9612
+    a_w: float = 1.0012  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
+    b_w: float = 9.2508
+    a_h: float = 0.8046  # h' = a_h * h + b_h
+    b_h: float = 7.884
+    d_x: float = 0.9924  # centre offset of the calibrated box (px)
+    d_y: float = 0.9596
     max_detections: int = 300  # keep at most this many, highest confidence first
 
     def __post_init__(self) -> None:
@@ -73,6 +76,8 @@ class ThermalParams:
             raise ValueError(f"need min_area >= 1 and max_side >= 1, got {self.min_area}, {self.max_side}")
         if not 0 < self.bg_rate < 1:
             raise ValueError(f"bg_rate must be in (0, 1), got {self.bg_rate}")
+        if not 0 <= self.box_level < 1:
+            raise ValueError(f"box_level must be in [0, 1), got {self.box_level}")
         if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0:
             raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic) and m_cap > 0")
         BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h, self.d_x, self.d_y)  # validates the calibration
@@ -173,15 +178,20 @@ class ThermalDetector:
         idx = np.flatnonzero(ok)
         if not len(idx):
             return empty
+        xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         peak_z = np.full(n, -np.inf)  # the peak motion z-score of each kept component
-        if len(idx) <= 32:  # few: within each one's box (cheaper than indexing the whole label image)
-            for i in idx:
+        if p.box_level > 0 or len(idx) <= 32:  # within each one's box (few: cheaper than the whole label image)
+            for k, i in enumerate(idx):
                 box = (slice(y[i], y[i] + h[i]), slice(x[i], x[i] + w[i]))
-                peak_z[i] = z[box][labels[box] == i].max()
+                own = labels[box] == i
+                peak_z[i] = z[box][own].max()
+                if p.box_level > 0:  # the extent of the component's pixels above box_level of its peak
+                    core = own & (snr_map[box] >= p.box_level * peak[i])
+                    rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
+                    xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
         else:
             kept = ok[labels]
             np.maximum.at(peak_z, labels[kept], z[kept])
-        xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float)}
 
     def confidence(self, snr: np.ndarray, z: np.ndarray) -> np.ndarray:
