@@ -112,6 +112,22 @@ def test_box_level_keeps_the_core_of_a_blob_with_a_halo():
         ThermalParams(box_level=1.0)
 
 
+def test_fine_noise_scale_finds_a_drone_above_clutter():
+    """A faint 5x4 drone over flat sky 40 px above a textured warm band: the 64 px blocks (and their neighbours) judge
+    it against the band's texture and miss it; with the 32 px scale it is judged against the sky."""
+    rng = np.random.default_rng(13)
+    found = {}
+    for fine in (0, 32):
+        det = ThermalDetector(ThermalParams(fine_tile=fine))
+        for t in range(12):
+            f = rng.normal(60, 1.0, (H, W)).astype(np.float32)
+            f[150:200] += 60 + cv2_blur(np.random.default_rng(7).normal(0, 40, (50, W)).astype(np.float32), 1.0)
+            cx = 100 + 2 * t
+            out = det(add_target(f, cx, 106, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
+        found[fine] = bool(near(out, cx, 106, 4))
+    assert found == {0: False, 32: True}
+
+
 def test_uint16_equals_uint8_rescaled():
     rng = np.random.default_rng(3)
     d8, d16 = ThermalDetector(), ThermalDetector()

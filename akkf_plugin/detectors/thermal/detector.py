@@ -8,7 +8,9 @@ Per frame (OpenCV and NumPy, no weights):
 3. spatial contrast by a white top-hat ``S = I - open(I, K)`` whose opening runs on a 2x min-pooled frame, so the
    kernel spans targets up to about 60 px at the cost of a small one;
 4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 64 px block and
-   its neighbours, plus ``noise_floor``: a blob over flat sky scores high, the same blob inside tree-line texture low;
+   its neighbours plus ``noise_floor``, or the same per 32 px block where that is smaller: a blob over flat sky
+   scores high, the same blob inside tree-line texture low, and a drone 40 px above a cloud bank is judged against
+   the sky, while a 60 px target, which fills a 32 px block, still is against its 64 px surroundings;
    hysteresis components of ``snr`` (grow at ``k_grow``, a seed above ``k_seed``), with area and side limits;
 5. per component its peak ``snr`` and peak motion z-score ``z`` (:mod:`.background`), and a confidence
    ``conf = sigmoid(c0 + c_s * log(snr) + c_m * clip(z, -m_cap, m_cap))``, a logistic regression fitted on the
@@ -52,19 +54,20 @@ class ThermalParams:
     box_level: float = 0.4  # blob box: the component's pixels above this fraction of its peak contrast (0: all)
     max_side: int = 64  # largest box side (px) before calibration
     tile: int = 64  # block side (px, even) of the local noise estimate
+    fine_tile: int = 32  # also at this block side (px, even), the smaller sigma kept (0: off)
     noise_floor: float = 1.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
     bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
     motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
-    c0: float = -12.9278  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
-    c_s: float = 5.19  # ... weight of log(snr)
-    c_m: float = 0.2366  # ... weight of clip(z, -m_cap, m_cap)
+    c0: float = -7.8668  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
+    c_s: float = 2.3538  # ... weight of log(snr)
+    c_m: float = 0.7536  # ... weight of clip(z, -m_cap, m_cap)
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
-    a_w: float = 1.0012  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
-    b_w: float = 9.2508
-    a_h: float = 0.8046  # h' = a_h * h + b_h
-    b_h: float = 7.884
-    d_x: float = 0.9924  # centre offset of the calibrated box (px)
-    d_y: float = 0.9596
+    a_w: float = 1.0373  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
+    b_w: float = 8.9606
+    a_h: float = 0.8815  # h' = a_h * h + b_h
+    b_h: float = 7.4538
+    d_x: float = 1.0066  # centre offset of the calibrated box (px)
+    d_y: float = 0.8681
     max_detections: int = 300  # keep at most this many, highest confidence first
 
     def __post_init__(self) -> None:
@@ -76,6 +79,8 @@ class ThermalParams:
             raise ValueError(f"need min_area >= 1 and max_side >= 1, got {self.min_area}, {self.max_side}")
         if not 0 < self.bg_rate < 1:
             raise ValueError(f"bg_rate must be in (0, 1), got {self.bg_rate}")
+        if self.tile < 2 or self.tile % 2 or self.fine_tile < 0 or self.fine_tile % 2:
+            raise ValueError(f"tile and fine_tile must be even (fine_tile 0: off), got {self.tile}, {self.fine_tile}")
         if not 0 <= self.box_level < 1:
             raise ValueError(f"box_level must be in [0, 1), got {self.box_level}")
         if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0:
@@ -130,7 +135,7 @@ class ThermalDetector:
         opened = cv2.resize(opened, (w, h), interpolation=cv2.INTER_LINEAR)
         return gray - np.minimum(opened, gray)
 
-    def local_noise(self, spatial: np.ndarray) -> np.ndarray:
+    def local_noise(self, spatial: np.ndarray, tile: int | None = None) -> np.ndarray:
         """Robust noise sigma of ``S`` per ``tile`` x ``tile`` block, (ceil(H / tile), ceil(W / tile)).
 
         Per block (every 2nd pixel) ``1.4826 * MAD + noise_floor``, the largest over the 3x3 neighbouring blocks, so a
@@ -139,7 +144,7 @@ class ThermalDetector:
         """
         p = self.params
         h, w = spatial.shape
-        t = p.tile
+        t = tile or p.tile
         th, tw = -(-h // t), -(-w // t)
         pad = np.pad(spatial[::2, ::2], ((0, th * t // 2 - (h + 1) // 2), (0, tw * t // 2 - (w + 1) // 2)),
                      mode="edge")
@@ -161,8 +166,11 @@ class ThermalDetector:
             gray = cv2.GaussianBlur(gray, (0, 0), p.blur)
         z = self.background.update(gray, self.last_shift)
         spatial = self.spatial_contrast(gray)
-        sigma_t = self.local_noise(spatial)
-        sigma = cv2.resize(sigma_t, spatial.shape[::-1], interpolation=cv2.INTER_NEAREST)
+        sigma = cv2.resize(self.local_noise(spatial), spatial.shape[::-1], interpolation=cv2.INTER_NEAREST)
+        if p.fine_tile:  # the smaller of the two scales' noise: near texture only when it is within a fine block
+            fine = cv2.resize(self.local_noise(spatial, p.fine_tile), spatial.shape[::-1],
+                              interpolation=cv2.INTER_NEAREST)
+            np.minimum(sigma, fine, out=sigma)
         snr_map = spatial / sigma
         n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8), connectivity=8)
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0)}
