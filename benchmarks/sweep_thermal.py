@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 from _report import provenance
+from bench_hotspot import iou_matrix
 from fit_thermal_detector import collect_sequences, fit_rows
 
 from akkf_plugin.detectors.thermal import ThermalDetector, ThermalParams
@@ -50,10 +51,7 @@ def _greedy_matches(a: np.ndarray, b: np.ndarray, thresh: float = 0.5) -> list[f
     """IoUs of the one-to-one greedy matches (highest IoU first) of boxes ``a`` and ``b`` at IoU >= ``thresh``."""
     if not len(a) or not len(b):
         return []
-    lt, rb = np.maximum(a[:, None, :2], b[None, :, :2]), np.minimum(a[:, None, 2:], b[None, :, 2:])
-    inter = np.prod(np.clip(rb - lt, 0, None), axis=2)
-    area = lambda x: np.prod(x[:, 2:] - x[:, :2], axis=1)  # noqa: E731
-    iou = inter / (area(a)[:, None] + area(b)[None, :] - inter)
+    iou = iou_matrix(a, b)
     used_a, used_b, out = set(), set(), []
     for k in np.argsort(-iou, axis=None):
         i, j = divmod(int(k), iou.shape[1])

@@ -70,7 +70,7 @@ class RegisteredBackground:
             self._var = np.full_like(gray, self.floor**2)
             return np.zeros_like(gray)
         self._warp(shift, gray)
-        # OpenCV's elementwise ops (same IEEE float32 results as the NumPy expressions, without temporaries)
+        # Z by OpenCV's elementwise ops: the same IEEE float32 results as the NumPy expression, without temporaries
         den = cv2.sqrt(cv2.dilate(self._var, self._kernel))
         den += self.floor
         z = cv2.divide(cv2.subtract(gray, cv2.dilate(self._bg, self._kernel)), den)

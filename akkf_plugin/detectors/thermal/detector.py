@@ -166,11 +166,9 @@ class ThermalDetector:
             gray = cv2.GaussianBlur(gray, (0, 0), p.blur)
         z = self.background.update(gray, self.last_shift)
         spatial = self.spatial_contrast(gray)
-        sigma = cv2.resize(self.local_noise(spatial), spatial.shape[::-1], interpolation=cv2.INTER_NEAREST)
-        if p.fine_tile:  # the smaller of the two scales' noise: near texture only when it is within a fine block
-            fine = cv2.resize(self.local_noise(spatial, p.fine_tile), spatial.shape[::-1],
-                              interpolation=cv2.INTER_NEAREST)
-            np.minimum(sigma, fine, out=sigma)
+        # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
+        sigma = np.minimum.reduce([cv2.resize(self.local_noise(spatial, t), spatial.shape[::-1],
+                                              interpolation=cv2.INTER_NEAREST) for t in (p.tile, p.fine_tile) if t])
         snr_map = spatial / sigma
         n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8), connectivity=8)
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0)}
