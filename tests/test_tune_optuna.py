@@ -155,6 +155,44 @@ def test_tune_command_writes_a_valid_best_yaml_csv_and_plots(tiny_scenes, tmp_pa
         assert (out / png).read_bytes()[:4] == b"\x89PNG"
 
 
+def test_add_keys_searches_the_detection_thresholds_too(tiny_scenes, tmp_path, capsys):
+    from akkf_plugin.cli import main
+    from akkf_plugin.runner import load_tracker_config
+
+    out = tmp_path / "t"
+    assert main(["tune", str(tiny_scenes), "--trials", "3", "--workers", "1", "--no-progress", "--bootstrap", "0",
+                 "--add-keys", "track_high_thresh", "new_track_thresh", "--out", str(out)]) == 0
+    trials = json.loads((out / "tune.json").read_text())["trials"]
+    ranges = search_space(("track_high_thresh", "new_track_thresh"))
+    assert ranges == {"track_high_thresh": ("uniform", 0.2, 0.7), "new_track_thresh": ("uniform", 0.1, 0.8)}
+    for t in trials:
+        assert set(t["params"]) == {*SEARCH_KEYS, "track_high_thresh", "new_track_thresh"}
+        if t["trial"] == 0:
+            assert (t["params"]["track_high_thresh"], t["params"]["new_track_thresh"]) == (0.25, 0.25)
+        else:
+            assert 0.2 <= t["params"]["track_high_thresh"] <= 0.7 and 0.1 <= t["params"]["new_track_thresh"] <= 0.8
+    best = next(t for t in trials if not t["pruned"])
+    cfg = dict(load_tracker_config(out / "best.yaml"))
+    assert cfg["track_high_thresh"] == best["params"]["track_high_thresh"]
+    assert "track_high_thresh" in capsys.readouterr().out.splitlines()[0]  # a column of the printed table
+
+
+def test_keys_replace_the_searched_keys(tiny_scenes):
+    result = tune(tiny_scenes, "akkf.yaml", 2, workers=1, progress=False, n_boot=0, keys=("alpha", "match_thresh"))
+    assert all(set(r["params"]) == {"alpha", "match_thresh"} for r in result.rows)
+
+
+@pytest.mark.parametrize("key", ["asso_func_typo", "use_cmc", "tracker_type"])
+def test_a_key_without_a_search_range_is_named(tiny_scenes, key, capsys):
+    from akkf_plugin.cli import main
+
+    with pytest.raises(ValueError, match=f"no search range for '{key}'"):
+        search_space((key,))
+    assert main(["tune", str(tiny_scenes), "--trials", "2", "--workers", "1", "--no-progress",
+                 "--add-keys", key]) != 0
+    assert f"'{key}'" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(("module", "extra", "call"), [
     ("optuna", "tune", lambda d: tune(d, "akkf.yaml", 2, progress=False)),
     ("ray", "ray", lambda d: make_backend("ray", 2)),

@@ -44,6 +44,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
                    help="HOTA, or HOTA fps for a multi-objective search with a Pareto front (default: HOTA)")
     p.add_argument("--prune", action="store_true",
                    help="stop hopeless trials early on their partial HOTA over the first sequences (median pruner)")
+    p.add_argument("--keys", nargs="+", default=None, metavar="KEY",
+                   help="searched keys instead of the default ones (any key with a range in the BoxMOT akkf.yaml)")
+    p.add_argument("--add-keys", nargs="+", default=[], metavar="KEY",
+                   help="also search these keys, e.g. track_high_thresh new_track_thresh for another detector")
     p.add_argument("--top", type=int, default=10, help="rows to print (default: %(default)s)")
     p.add_argument("--out", type=Path, default=Path("runs/akkf_tune"), help="output folder (default: %(default)s)")
     add_comparison_args(p, "tracker config run on the same data that every trial is compared with (HOTA difference, "
@@ -136,6 +140,7 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--prune needs a single objective (Optuna cannot prune multi-objective trials)")
     if args.trials < 1:
         raise CommandError(f"--trials must be at least 1; got {args.trials}")
+    keys = list(dict.fromkeys([*(args.keys or SEARCH_KEYS), *args.add_keys]))
     code = 0
     try:
         with backend_of(args) as backend:
@@ -143,7 +148,7 @@ def run(args: argparse.Namespace) -> int:
             result = tune(data, args.base, args.trials, args.seed, args.workers, progress=not args.no_progress,
                           baseline=args.baseline, n_boot=args.bootstrap, boot_seed=args.bootstrap_seed,
                           sampler=args.sampler, storage=args.storage, study_name=args.study_name,
-                          objectives=args.objectives, prune=args.prune, backend=backend)
+                          objectives=args.objectives, prune=args.prune, backend=backend, keys=keys)
     except TuneInterrupted as e:
         result, code = e.result, 130
         print(f"interrupted: {len(result.rows)} finished trials kept"
@@ -155,7 +160,7 @@ def run(args: argparse.Namespace) -> int:
     if not rows:
         return code or 1
     ref = None if args.bootstrap <= 0 or code else (args.baseline or "trial 0")
-    _print_table(rows, list(SEARCH_KEYS), args.top, ref, args.objectives)
+    _print_table(rows, keys, args.top, ref, args.objectives)
     best = next(r for r in rows if not r["pruned"])
     print(f"best: trial {best['trial']} {best['overrides'] or '(base config)'} HOTA {100 * best['HOTA']:.2f}"
           + (f", vs {ref}: {best['vs_baseline']['text']}" if "vs_baseline" in best else ""))

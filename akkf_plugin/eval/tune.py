@@ -65,8 +65,9 @@ def search_space(keys: Sequence[str] = SEARCH_KEYS) -> dict[str, tuple]:
     space: dict[str, tuple] = {}
     for key in keys:
         entry = spec.get(key)
-        if entry is None or entry.get("type") not in _KINDS:
-            raise ValueError(f"boxmot/akkf.yaml has no search range for '{key}' (type one of {_KINDS})")
+        if entry is None or entry.get("type") not in _KINDS or key not in meta:
+            raise ValueError(f"boxmot/akkf.yaml has no search range for '{key}' (type one of {_KINDS}) that is also a "
+                             "key of the Ultralytics akkf.yaml")
         m = meta[key]
         if entry["type"] == "choice":
             options = tuple(entry["options"])
@@ -207,7 +208,8 @@ def _tell(study: Any, trial: Any, out: dict[str, Any], objectives: tuple[str, ..
 def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed: int = 0, workers: int = 2,
          progress: bool = True, baseline: str | None = None, n_boot: int = 2000, boot_seed: int = 0,
          sampler: str = "tpe", storage: str | None = None, study_name: str | None = None,
-         objectives: Sequence[str] = ("HOTA",), prune: bool = False, backend: Backend | None = None) -> TuneResult:
+         objectives: Sequence[str] = ("HOTA",), prune: bool = False, backend: Backend | None = None,
+         keys: Sequence[str] = SEARCH_KEYS) -> TuneResult:
     """Search the AKKF parameters for the best combined HOTA on ``data_dir`` (Optuna; see the module docstring).
 
     Args:
@@ -226,8 +228,11 @@ def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed
         objectives: ``("HOTA",)`` or ``("HOTA", "fps")``, all maximized.
         prune: Stop hopeless trials early on their partial HOTA (single objective only).
         backend: Where the jobs run (:func:`akkf_plugin.eval.backends.make_backend`).
+        keys: The searched keys (default :data:`SEARCH_KEYS`); any key with a ``range`` or ``options`` in the
+            packaged BoxMOT ``akkf.yaml``, e.g. ``track_high_thresh`` and ``new_track_thresh`` (:func:`search_space`).
 
     Raises:
+        ValueError: A key without a search range, or one out of its allowed values.
         TuneInterrupted: On Ctrl-C, carrying the :class:`TuneResult` of the finished trials.
     """
     optuna = require("optuna", "tune", "akkf tune")
@@ -236,7 +241,7 @@ def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed
     objectives = tuple(objectives)
     _check_options(objectives, prune, sampler)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    space = SEARCH_SPACE
+    space = SEARCH_SPACE if tuple(keys) == SEARCH_KEYS else search_space(tuple(dict.fromkeys(keys)))
     seq_dirs = find_sequences(data_dir)
     study = optuna.create_study(
         storage=storage, study_name=study_name or "akkf-tune", load_if_exists=True,
