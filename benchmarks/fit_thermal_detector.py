@@ -4,8 +4,9 @@ For every frame of every video in DATA (``<seq>/<seq>.mp4`` or ``<seq>/img1/``, 
 detector's candidates (:meth:`ThermalDetector.candidates`, raw blob boxes and their features) are matched to the
 labels of the class asked for: a candidate is a target when its centre lies in a label box. Then:
 
-- confidence: a logistic regression ``target ~ 1 + log(snr) + clip(z, -m_cap, m_cap)`` (L2 1e-3), whose coefficients
-  are ``c0, c_s, c_m`` of :class:`ThermalParams`;
+- confidence: a logistic regression ``target ~ 1 + log(snr) + clip(z, -m_cap, m_cap) + dwell_excess(dwell)`` (L2
+  1e-3, :meth:`ThermalDetector.dwell_excess` with the ``dwell_hold`` of ``--params``), whose coefficients are ``c0,
+  c_s, c_m, c_d`` of :class:`ThermalParams`;
 - box calibration: least squares ``label side = a * blob side + b`` per side and the mean centre offset
   (:func:`fit_box_calibration`) over the matched pairs whose side ratio is in [0.5, 4] (a blob merged with clutter is
   not a size sample).
@@ -33,7 +34,7 @@ from akkf_plugin.eval.video import find_labelled_videos, read_frames, read_gt
 
 def collect(data: Path, stride: int, classes: tuple[int, ...], params: dict | None = None,
             workers: int = 1) -> np.ndarray:
-    """Rows ``is_target, snr, z, blob x1 y1 x2 y2, label x1 y1 x2 y2`` over every candidate of every frame."""
+    """Rows ``is_target, snr, z, dwell, blob x1 y1 x2 y2, label x1 y1 x2 y2`` over every candidate of every frame."""
     return collect_sequences(find_labelled_videos(data)[::stride], classes, params, workers)
 
 
@@ -51,7 +52,7 @@ def collect_sequences(seqs: list[Path], classes: tuple[int, ...], params: dict |
 
 def _collect_sequence(seq: Path, classes: tuple[int, ...], params: dict) -> np.ndarray:
     """:func:`collect`'s rows of one sequence."""
-    rows = [np.zeros((0, 11))]
+    rows = [np.zeros((0, 12))]
     gt = read_gt(seq, classes)
     det = ThermalDetector(ThermalParams(**params))
     for f, frame in enumerate(read_frames(seq), 1):
@@ -65,32 +66,35 @@ def _collect_sequence(seq: Path, classes: tuple[int, ...], params: dict) -> np.n
         hit = inside.any(1)
         j = inside.argmax(1)
         label = np.column_stack([g[j, 2], g[j, 3], g[j, 2] + g[j, 4], g[j, 3] + g[j, 5]]) * hit[:, None]
-        rows.append(np.column_stack([hit, c["snr"], c["z"], c["xyxy"], label]))
+        rows.append(np.column_stack([hit, c["snr"], c["z"], c["dwell"], c["xyxy"], label]))
     return np.concatenate(rows)
 
 
-def fit_confidence(rows: np.ndarray, m_cap: float) -> tuple[float, float, float]:
-    """``(c0, c_s, c_m)`` of the logistic regression (maximum likelihood, L2 1e-3)."""
+def fit_confidence(rows: np.ndarray, detector: ThermalDetector) -> tuple[float, float, float, float]:
+    """``(c0, c_s, c_m, c_d)`` of the logistic regression (maximum likelihood, L2 1e-3)."""
     y = rows[:, 0]
-    x = np.column_stack([np.ones(len(rows)), np.log(np.maximum(rows[:, 1], 1e-6)), np.clip(rows[:, 2], -m_cap, m_cap)])
+    m_cap = detector.params.m_cap
+    x = np.column_stack([np.ones(len(rows)), np.log(np.maximum(rows[:, 1], 1e-6)), np.clip(rows[:, 2], -m_cap, m_cap),
+                         detector.dwell_excess(rows[:, 3])])
 
     def nll(w: np.ndarray) -> float:
         logit = x @ w
         return float(np.sum(np.logaddexp(0, logit) - y * logit) + 1e-3 * w @ w)
 
-    w = minimize(nll, np.zeros(3), method="BFGS").x
-    return float(w[0]), float(w[1]), float(w[2])
+    w = minimize(nll, np.zeros(x.shape[1]), method="BFGS").x
+    return float(w[0]), float(w[1]), float(w[2]), float(w[3])
 
 
-def fit_rows(rows: np.ndarray) -> dict:
-    """The fitted ``c0, c_s, c_m`` and box calibration (with counts and the median size ratio) from :func:`collect`."""
+def fit_rows(rows: np.ndarray, params: dict | None = None) -> dict:
+    """The fitted ``c0, c_s, c_m, c_d`` and box calibration (counts, the median size ratio) from :func:`collect`."""
     pos = rows[rows[:, 0] == 1]
-    c0, c_s, c_m = fit_confidence(rows, ThermalDetector().params.m_cap)
-    ratio = (pos[:, 9:11] - pos[:, 7:9]) / np.maximum(pos[:, 5:7] - pos[:, 3:5], 1)
+    c0, c_s, c_m, c_d = fit_confidence(rows, ThermalDetector(ThermalParams(**(params or {}))))
+    blob, label = pos[:, 4:8], pos[:, 8:12]
+    ratio = (label[:, 2:] - label[:, :2]) / np.maximum(blob[:, 2:] - blob[:, :2], 1)
     ok = ((ratio >= 0.5) & (ratio <= 4)).all(1)
-    cal = fit_box_calibration(pos[ok, 3:7], pos[ok, 7:11])
+    cal = fit_box_calibration(blob[ok], label[ok])
     return {"candidates": len(rows), "targets": len(pos), "size_pairs": int(ok.sum()),
-            "c0": round(c0, 4), "c_s": round(c_s, 4), "c_m": round(c_m, 4),
+            "c0": round(c0, 4), "c_s": round(c_s, 4), "c_m": round(c_m, 4), "c_d": round(c_d, 4),
             "a_w": round(cal.a_w, 4), "b_w": round(cal.b_w, 4), "a_h": round(cal.a_h, 4), "b_h": round(cal.b_h, 4),
             "d_x": round(cal.d_x, 4), "d_y": round(cal.d_y, 4),
             "median_label_over_blob": [round(float(v), 3) for v in np.median(ratio[ok], 0)]}
@@ -107,7 +111,7 @@ def main() -> None:
     args = ap.parse_args()
     params = json.loads(args.params)
     rows = collect(args.data, args.stride, tuple(args.classes), params, args.workers)
-    out = {**params, **fit_rows(rows)}
+    out = {**params, **fit_rows(rows, params)}
     print(json.dumps(out, indent=1))
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))

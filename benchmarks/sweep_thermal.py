@@ -80,7 +80,7 @@ def main() -> None:
     lines = ["| setting | recall | precision | mean IoU | MODA | fitted |", "|---|---:|---:|---:|---:|---|"]
     for spec in args.settings:
         setting = json.loads(spec)
-        fitted = fit_rows(collect_sequences(fit_half, classes, setting, args.workers))
+        fitted = fit_rows(collect_sequences(fit_half, classes, setting, args.workers), setting)
         params = {**setting, **{k: fitted[k] for k in FIELDS}}
         jobs = [(s, params, args.conf, classes) for s in score_half]
         with ProcessPoolExecutor(args.workers) as pool:

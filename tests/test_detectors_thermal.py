@@ -8,6 +8,7 @@ import pytest
 from akkf_plugin.detectors import ThermalDetector, load_detector, model_kind
 from akkf_plugin.detectors.thermal import (
     BoxCalibration,
+    DwellMap,
     FrameNormalizer,
     PhaseCorrelationMotion,
     RegisteredBackground,
@@ -69,18 +70,56 @@ def test_panning_clip_target_found_clutter_not():
     assert np.mean(shifts[1:]) == pytest.approx(-1.5, abs=0.3)  # the world moves left in the image
 
 
-def test_hovering_target_stays_detected():
-    """A target that stops keeps its track-continuing score; docs/detectors.md gives the hold time."""
+def test_hovering_target_stays_detected_for_the_hold_time():
+    """A target that stops keeps a track-continuing score for the documented hold time, then fades like clutter."""
     rng = np.random.default_rng(1)
     det = ThermalDetector()
-    scores = []
-    for t in range(200):
-        cx = 60 + 2 * min(t, 40)  # moves for 40 frames, then hovers for 160 (5.3 s at 30 fps)
-        out = det(add_target(scene(rng), cx, 90, 8, 6).clip(0, 255).astype(np.uint8), conf=0.1)
-        assert near(out, cx, 90, 4), t
-        scores.append(out[np.argmin(np.hypot(*(centres(out) - [cx, 90]).T)), 4])
-    assert min(scores[40:]) >= 0.25  # still above track_high_thresh of akkf.yaml while hovering
-    assert scores[39] > scores[-1]  # motion raised the score; hovering lowers it
+    hover_from, scores, snrs = 40, [], []
+    for t in range(400):
+        cx = 60 + 2 * min(t, hover_from)  # moves for 40 frames, then hovers
+        c = det.candidates(add_target(scene(rng), cx, 90, 8, 6).clip(0, 255).astype(np.uint8))
+        k = int(np.argmin(np.hypot(*(centres(c["xyxy"]) - [cx, 90]).T)))
+        assert near(c["xyxy"], cx, 90, 4), t
+        scores.append(float(det.confidence(c["snr"][k], c["z"][k], c["dwell"][k])))
+        snrs.append(c["snr"][k])
+        if t < hover_from:
+            assert c["dwell"][k] < 8, t  # moving 2 px a frame: its 8 px core leaves its pixels within 4 frames
+    scores = np.array(scores)
+    hold = det.hold_frames(float(np.median(snrs[hover_from:])), 0.25)
+    assert 20 < hold < 300  # finite: a warm spot that never moves is not kept for ever
+    assert scores[hover_from:hover_from + int(0.8 * hold)].min() >= 0.25  # above track_high_thresh of akkf.yaml
+    assert scores[hover_from + int(1.5 * hold):].max() < 0.25 and scores[-1] < scores[hover_from]
+
+
+def test_static_warm_spot_fades_while_a_slow_target_does_not():
+    """A compact warm cloud in view from the first frame loses its score; a drone drifting 0.5 px a frame keeps it."""
+    rng = np.random.default_rng(3)
+    det = ThermalDetector()
+    cloud, slow = [], []
+    for t in range(300):
+        f = add_target(scene(rng), 250, 60, 22, 9, heat=50.0)  # the static warm spot
+        sx = 40 + 0.5 * t
+        c = det(add_target(f, sx, 120, 8, 6).clip(0, 255).astype(np.uint8), conf=0.0)
+        d = np.hypot(*(centres(c) - [250, 60]).T)
+        cloud.append(c[np.argmin(d), 4] if len(c) and d.min() < 6 else 0.0)
+        d = np.hypot(*(centres(c) - [sx, 120]).T)
+        slow.append(c[np.argmin(d), 4] if len(c) and d.min() < 6 else 0.0)
+    cloud, slow = np.array(cloud), np.array(slow)
+    assert cloud[:20].min() > 0.25  # before the hold time it scores like a target
+    assert cloud[200:].max() < 0.1  # then below track_low_thresh: no track is kept on it
+    assert slow[10:].min() > 0.25
+
+
+def test_dwell_excess_and_hold_frames_hand_computed():
+    det = ThermalDetector(ThermalParams(c0=-2.0, c_s=1.0, c_m=0.5, c_d=-2.0, dwell_hold=30))
+    assert det.dwell_excess(np.array([0.0, 30.0, 61.0])).tolist() == pytest.approx([0.0, 0.0, np.log(2.0)])
+    # snr e^3, z 0: logit 1 at dwell <= 30; 1 - 2 ln((1 + d) / 31) = logit(0.5) = 0 at d = 31 e^0.5 - 1
+    assert det.hold_frames(np.e ** 3, 0.5) == pytest.approx(31 * np.exp(0.5) - 1)
+    assert det.confidence(np.e ** 3, 0.0, 31 * np.exp(0.5) - 1) == pytest.approx(0.5)
+    assert det.hold_frames(np.e, 0.5) == 0.0  # starts below
+    assert ThermalDetector(ThermalParams(c_d=0.0)).hold_frames(50.0, 0.25) == np.inf
+    with pytest.raises(ValueError, match="dwell_hold"):
+        ThermalParams(dwell_hold=-1)
 
 
 @pytest.mark.parametrize("size", [(26, 20), (44, 30), (60, 40)])
@@ -274,3 +313,25 @@ def test_background_hold_time():
     assert RegisteredBackground.hold_frames(0.02, 0.5) == pytest.approx(34.3, abs=0.1)
     with pytest.raises(ValueError, match="rate"):
         RegisteredBackground(rate=1.5)
+
+
+def test_dwell_map_counts_frames_in_place_registered_to_the_camera():
+    dwell = DwellMap()
+    mask = np.zeros((20, 30), bool)
+    mask[5:8, 10:14] = True
+    for _ in range(4):
+        out = dwell.update(mask)
+    assert out[6, 11] == 4 and out[0, 0] == 0
+    # the camera pans 2 px left (the scene moves 2 px right in the image): the same blob, registered, keeps counting
+    moved = np.roll(mask, 2, axis=1)
+    out = dwell.update(moved, (2.0, 0.0))
+    assert out[6, 13] == 5 and out[6, 10] == 0  # (10 is left of the moved blob)
+    # an unregistered blob at the old place starts again; one frame without the blob resets it
+    assert dwell.update(mask)[6, 11] == 1
+    assert dwell.update(np.zeros_like(mask))[6, 11] == 0
+    # pixels a pan brings into view start at 0, not a copy of the edge
+    edge = np.zeros((20, 30), bool)
+    edge[:, :3] = True
+    dwell.reset()
+    dwell.update(edge)
+    assert dwell.update(edge, (3.0, 0.0))[10, :3].tolist() == [1.0, 1.0, 1.0]

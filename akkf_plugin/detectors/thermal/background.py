@@ -22,7 +22,7 @@ import numpy as np
 
 from .motion import translate
 
-__all__ = ("RegisteredBackground",)
+__all__ = ("DwellMap", "RegisteredBackground")
 
 
 class RegisteredBackground:
@@ -55,13 +55,8 @@ class RegisteredBackground:
             return
         h, w = gray.shape
         self._bg, self._var = translate(self._bg, dx, dy), translate(self._var, dx, dy)
-        cx, cy = min(math.ceil(abs(dx)), w), min(math.ceil(abs(dy)), h)
-        if cx:
-            cols = slice(0, cx) if dx > 0 else slice(w - cx, w)
-            self._bg[:, cols] = gray[:, cols]
-        if cy:
-            rows = slice(0, cy) if dy > 0 else slice(h - cy, h)
-            self._bg[rows] = gray[rows]
+        for cols, rows in _new_strips(dx, dy, h, w):
+            self._bg[rows, cols] = gray[rows, cols]
 
     def update(self, gray: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """Register the model to this (H, W) float32 frame, return its motion z-score ``Z``, then learn the frame."""
@@ -81,3 +76,44 @@ class RegisteredBackground:
         cv2.accumulateWeighted(cv2.multiply(dev, dev), self._var, a, mask=background)
         cv2.accumulateWeighted(gray, self._bg, a)
         return z
+
+
+def _new_strips(dx: float, dy: float, h: int, w: int) -> list[tuple[slice, slice]]:
+    """``(cols, rows)`` index pairs of the strips a shift of (dx, dy) px brings into an (h, w) view."""
+    cx, cy = min(math.ceil(abs(dx)), w), min(math.ceil(abs(dy)), h)
+    strips = []
+    if cx:
+        strips.append((slice(0, cx) if dx > 0 else slice(w - cx, w), slice(None)))
+    if cy:
+        strips.append((slice(None), slice(0, cy) if dy > 0 else slice(h - cy, h)))
+    return strips
+
+
+class DwellMap:
+    """Per pixel, for how many frames in a row a detection's core has covered it, registered to camera motion.
+
+    ``update(mask, shift)`` moves the map by the frame's camera shift, adds 1 where ``mask`` (the cores of this
+    frame's blobs) is set and resets the rest to 0. A blob's dwell is the mean over its core: a target that moves
+    ``v`` px a frame relative to the scene dwells about ``core width / v`` frames, a static warm spot (a compact cloud,
+    a lamp) as long as it is in view, and a target that stops (hovers) one more frame for each frame it stays.
+    """
+
+    def __init__(self) -> None:
+        self._map: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the map."""
+        self._map = None
+
+    def update(self, mask: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """Register to this frame's (dx, dy) ``shift``, count the (H, W) bool ``mask``; returns the (H, W) map."""
+        if self._map is None or self._map.shape != mask.shape:
+            self._map = np.zeros(mask.shape, np.float32)
+        elif shift != (0.0, 0.0):
+            h, w = mask.shape
+            self._map = translate(self._map, *shift)
+            for cols, rows in _new_strips(*shift, h, w):
+                self._map[rows, cols] = 0.0
+        self._map += 1.0
+        self._map[~mask] = 0.0
+        return self._map

@@ -12,11 +12,15 @@ Per frame (OpenCV and NumPy, no weights):
    scores high, the same blob inside tree-line texture low, and a drone 40 px above a cloud bank is judged against
    the sky, while a 60 px target, which fills a 32 px block, still is against its 64 px surroundings;
    hysteresis components of ``snr`` (grow at ``k_grow``, a seed above ``k_seed``), with area and side limits;
-5. per component its peak ``snr`` and peak motion z-score ``z`` (:mod:`.background`), and a confidence
-   ``conf = sigmoid(c0 + c_s * log(snr) + c_m * clip(z, -m_cap, m_cap))``, a logistic regression fitted on the
-   train videos (``benchmarks/fit_thermal_detector.py``): isolated warm blobs that move score high, static clutter
-   low; a drone that hovers keeps its contrast score, and a track the tracker already has keeps going through its
-   second (low-score) association;
+5. per component its peak ``snr``, its peak motion z-score ``z`` and its ``dwell``, the frames its core pixels have
+   been inside a detection core in a row, registered to the camera motion (:mod:`.background`), and a confidence
+   ``conf = sigmoid(c0 + c_s * log(snr) + c_m * clip(z, -m_cap, m_cap) + c_d * max(0, log((1 + dwell) / (1 +
+   dwell_hold))))``, a logistic regression fitted on the train videos (``benchmarks/fit_thermal_detector.py``):
+   isolated warm blobs that move score high, static clutter low; a blob in place for longer than ``dwell_hold``
+   frames loses confidence. The motion z-score is weak on real footage, where far drones move under 1 px a
+   frame and the background takes them in; the dwell is not: a drone moving even 0.2 px a frame relative to the scene
+   leaves its core pixels within a few tens of frames, while a compact warm cloud stays for the whole video. A drone
+   that hovers therefore fades too, after the hold time in ``docs/detectors.md``;
 6. the blob box: the extent of the component's pixels above ``box_level`` of its peak ``snr`` (the hysteresis
    component over clean sky also takes in the faint halo around a drone, which labels leave out), calibrated to the
    labelled extent (:mod:`.calibration`).
@@ -28,13 +32,14 @@ Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
 from ..base import empty_detections, params_from_kwargs
-from .background import RegisteredBackground
+from .background import DwellMap, RegisteredBackground
 from .calibration import BoxCalibration
 from .motion import PhaseCorrelationMotion
 from .normalize import FrameNormalizer
@@ -58,10 +63,12 @@ class ThermalParams:
     noise_floor: float = 1.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
     bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
     motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
-    c0: float = -7.8668  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
-    c_s: float = 2.3538  # ... weight of log(snr)
-    c_m: float = 0.7536  # ... weight of clip(z, -m_cap, m_cap)
+    c0: float = -7.1627  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
+    c_s: float = 2.8563  # ... weight of log(snr)
+    c_m: float = 0.1769  # ... weight of clip(z, -m_cap, m_cap)
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
+    c_d: float = -4.1434  # ... weight of max(0, log((1 + dwell) / (1 + dwell_hold))), dwell: frames the core stayed
+    dwell_hold: float = 30.0  # frames a blob may stay in place before its dwell lowers its confidence
     a_w: float = 1.0373  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
     b_w: float = 8.9606
     a_h: float = 0.8815  # h' = a_h * h + b_h
@@ -83,8 +90,8 @@ class ThermalParams:
             raise ValueError(f"tile and fine_tile must be even (fine_tile 0: off), got {self.tile}, {self.fine_tile}")
         if not 0 <= self.box_level < 1:
             raise ValueError(f"box_level must be in [0, 1), got {self.box_level}")
-        if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0:
-            raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic) and m_cap > 0")
+        if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0 or self.dwell_hold < 0:
+            raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic), m_cap > 0 and dwell_hold >= 0")
         BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h, self.d_x, self.d_y)  # validates the calibration
 
 
@@ -112,6 +119,7 @@ class ThermalDetector:
         self.normalizer = FrameNormalizer()
         self.motion = PhaseCorrelationMotion(downscale=p.motion_downscale)
         self.background = RegisteredBackground(rate=p.bg_rate)
+        self.dwell = DwellMap()
         self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h, p.d_x, p.d_y)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
         self.last_shift = (0.0, 0.0)
@@ -126,6 +134,7 @@ class ThermalDetector:
         self.normalizer.reset()
         self.motion.reset()
         self.background.reset()
+        self.dwell.reset()
 
     def spatial_contrast(self, gray: np.ndarray) -> np.ndarray:
         """White top-hat ``S = I - open(I)``, the opening on a 2x min-pooled frame upsampled back."""
@@ -155,12 +164,17 @@ class ThermalDetector:
         return sigma
 
     def candidates(self, frame: np.ndarray) -> dict[str, np.ndarray]:
-        """Components of one frame: ``xyxy`` (N, 4) blob boxes, ``snr`` (local spatial), ``z`` (motion), ``area``."""
+        """Components of one frame: blob boxes ``xyxy`` (N, 4) and their features.
+
+        ``snr`` (local spatial contrast), ``z`` (motion), ``area``, ``dwell`` (frames in place, the mean over the
+        blob's core; :class:`DwellMap`).
+        """
         p = self.params
         gray = self.normalizer(frame)
         if self.normalizer.size_changed:
             self.motion.reset()
             self.background.reset()
+            self.dwell.reset()
         self.last_shift = self.motion(gray)
         if p.blur > 0:
             gray = cv2.GaussianBlur(gray, (0, 0), p.blur)
@@ -171,8 +185,10 @@ class ThermalDetector:
                                               interpolation=cv2.INTER_NEAREST) for t in (p.tile, p.fine_tile) if t])
         snr_map = spatial / sigma
         n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8), connectivity=8)
-        empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0)}
+        empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
+                 "dwell": np.zeros(0)}
         if n <= 1:
+            self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
         # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
         seed = snr_map > p.k_seed
@@ -182,8 +198,16 @@ class ThermalDetector:
         ok = (area >= p.min_area) & (w <= p.max_side) & (h <= p.max_side) & (peak > p.k_seed)
         ok[0] = False
         idx = np.flatnonzero(ok)
+        # the cores (pixels above box_level of the peak) of the kept components count towards their dwell
+        core = ok[labels]
+        if p.box_level > 0:
+            core &= snr_map >= (p.box_level * peak).astype(np.float32)[labels]
+        dwell_map = self.dwell.update(core, self.last_shift)
         if not len(idx):
             return empty
+        core_labels = labels[core]
+        dwell = (np.bincount(core_labels, dwell_map[core], n)[idx]
+                 / np.maximum(np.bincount(core_labels, minlength=n)[idx], 1))
         xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         peak_z = np.full(n, -np.inf)  # the peak motion z-score of each kept component
         if p.box_level > 0 or len(idx) <= 32:  # within each one's box (few: cheaper than the whole label image)
@@ -198,20 +222,40 @@ class ThermalDetector:
         else:
             kept = ok[labels]
             np.maximum.at(peak_z, labels[kept], z[kept])
-        return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float)}
+        return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float), "dwell": dwell}
 
-    def confidence(self, snr: np.ndarray, z: np.ndarray) -> np.ndarray:
-        """``sigmoid(c0 + c_s log(snr) + c_m clip(z, -m_cap, m_cap))`` per candidate (local contrast, motion)."""
+    def confidence(self, snr: np.ndarray, z: np.ndarray, dwell: np.ndarray | float = 0.0) -> np.ndarray:
+        """``sigmoid(c0 + c_s log(snr) + c_m clip(z, -m_cap, m_cap) + c_d dwell_excess(dwell))`` per candidate."""
         p = self.params
-        logit = p.c0 + p.c_s * np.log(np.maximum(snr, 1e-6)) + p.c_m * np.clip(z, -p.m_cap, p.m_cap)
+        logit = (p.c0 + p.c_s * np.log(np.maximum(snr, 1e-6)) + p.c_m * np.clip(z, -p.m_cap, p.m_cap)
+                 + p.c_d * self.dwell_excess(dwell))
         return 1.0 / (1.0 + np.exp(-logit))
+
+    def hold_frames(self, snr: float, conf: float, z: float = 0.0) -> float:
+        """Frames in place after which a blob of local contrast ``snr`` and motion ``z`` scores below ``conf``.
+
+        The dwell at which the confidence crosses ``conf``: 0 if it starts below, ``inf`` if the dwell never takes it
+        there (``c_d >= 0``). A hovering drone over sky has ``z`` near 0 once the background has taken it in.
+        """
+        p = self.params
+        margin = p.c0 + p.c_s * math.log(max(snr, 1e-6)) + p.c_m * float(np.clip(z, -p.m_cap, p.m_cap))
+        margin -= math.log(conf / (1.0 - conf))
+        if margin <= 0:
+            return 0.0
+        if p.c_d >= 0:
+            return math.inf
+        return (1.0 + p.dwell_hold) * math.exp(margin / -p.c_d) - 1.0
+
+    def dwell_excess(self, dwell: np.ndarray | float) -> np.ndarray:
+        """``max(0, log((1 + dwell) / (1 + dwell_hold)))``: 0 up to ``dwell_hold`` frames in place, then log-growing."""
+        return np.maximum(np.log1p(np.maximum(dwell, 0.0)) - np.log1p(self.params.dwell_hold), 0.0)
 
     def __call__(self, frame: np.ndarray, conf: float | None = None) -> np.ndarray:
         """Detect in one frame -> (N, 6) float32 ``x1, y1, x2, y2, conf, cls``; ``conf``: drop lower scores."""
         c = self.candidates(frame)
         if not len(c["xyxy"]):
             return empty_detections()
-        score = self.confidence(c["snr"], c["z"])
+        score = self.confidence(c["snr"], c["z"], c["dwell"])
         out = np.column_stack([self.calibration(c["xyxy"]), score, np.zeros(len(score))]).astype(np.float32)
         if conf is not None:
             out = out[out[:, 4] >= conf]
