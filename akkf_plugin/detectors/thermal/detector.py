@@ -61,7 +61,7 @@ class ThermalParams:
     tile: int = 64  # block side (px, even) of the local noise estimate
     fine_tile: int = 32  # also at this block side (px, even), the smaller sigma kept (0: off)
     noise_floor: float = 1.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
-    bg_rate: float = 0.02  # background learning rate a (see background.py for the hover hold time)
+    bg_rate: float = 0.02  # background learning rate a (background.py: how fast a hovering target's z fades)
     motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
     c0: float = -7.1627  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
     c_s: float = 2.8563  # ... weight of log(snr)
@@ -199,9 +199,8 @@ class ThermalDetector:
         ok[0] = False
         idx = np.flatnonzero(ok)
         # the cores (pixels above box_level of the peak) of the kept components count towards their dwell
-        core = ok[labels]
-        if p.box_level > 0:
-            core &= snr_map >= (p.box_level * peak).astype(np.float32)[labels]
+        kept = ok[labels]
+        core = kept & (snr_map >= (p.box_level * peak).astype(np.float32)[labels]) if p.box_level > 0 else kept
         dwell_map = self.dwell.update(core, self.last_shift)
         if not len(idx):
             return empty
@@ -220,7 +219,6 @@ class ThermalDetector:
                     rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
                     xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
         else:
-            kept = ok[labels]
             np.maximum.at(peak_z, labels[kept], z[kept])
         return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float), "dwell": dwell}
 
