@@ -100,20 +100,22 @@ class DwellMap:
 
     def __init__(self) -> None:
         self._map: np.ndarray | None = None
+        self._any = False  # whether the map holds any nonzero count (an empty one needs no warp)
 
     def reset(self) -> None:
         """Forget the map."""
-        self._map = None
+        self._map, self._any = None, False
 
     def update(self, mask: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """Register to this frame's (dx, dy) ``shift``, count the (H, W) bool ``mask``; returns the (H, W) map."""
         if self._map is None or self._map.shape != mask.shape:
             self._map = np.zeros(mask.shape, np.float32)
-        elif shift != (0.0, 0.0):
+        elif shift != (0.0, 0.0) and self._any:
             h, w = mask.shape
             self._map = translate(self._map, *shift)
             for cols, rows in _new_strips(*shift, h, w):
                 self._map[rows, cols] = 0.0
         self._map += 1.0
-        self._map[~mask] = 0.0
+        self._map *= mask
+        self._any = bool(mask.any())
         return self._map

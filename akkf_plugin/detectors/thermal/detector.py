@@ -198,28 +198,33 @@ class ThermalDetector:
         ok = (area >= p.min_area) & (w <= p.max_side) & (h <= p.max_side) & (peak > p.k_seed)
         ok[0] = False
         idx = np.flatnonzero(ok)
-        # the cores (pixels above box_level of the peak) of the kept components count towards their dwell
-        kept = ok[labels]
-        core = kept & (snr_map >= (p.box_level * peak).astype(np.float32)[labels]) if p.box_level > 0 else kept
-        dwell_map = self.dwell.update(core, self.last_shift)
         if not len(idx):
+            self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
-        core_labels = labels[core]
-        dwell = (np.bincount(core_labels, dwell_map[core], n)[idx]
-                 / np.maximum(np.bincount(core_labels, minlength=n)[idx], 1))
         xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         peak_z = np.full(n, -np.inf)  # the peak motion z-score of each kept component
+        # each kept component's core (its pixels above box_level of its peak) counts towards its dwell
         if p.box_level > 0 or len(idx) <= 32:  # within each one's box (few: cheaper than the whole label image)
+            core_mask = np.zeros(labels.shape, bool)
+            cores = []
             for k, i in enumerate(idx):
                 box = (slice(y[i], y[i] + h[i]), slice(x[i], x[i] + w[i]))
                 own = labels[box] == i
                 peak_z[i] = z[box][own].max()
-                if p.box_level > 0:  # the extent of the component's pixels above box_level of its peak
+                core = own
+                if p.box_level > 0:  # the box: the extent of the core
                     core = own & (snr_map[box] >= p.box_level * peak[i])
                     rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
                     xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
-        else:
+                core_mask[box] |= core
+                cores.append((box, core))
+            dwell_map = self.dwell.update(core_mask, self.last_shift)
+            dwell = np.array([dwell_map[box][core].mean() for box, core in cores])
+        else:  # many components, whole blobs: over the label image
+            kept = ok[labels]
             np.maximum.at(peak_z, labels[kept], z[kept])
+            dwell_map = self.dwell.update(kept, self.last_shift)
+            dwell = np.bincount(labels[kept], dwell_map[kept], n)[idx] / area[idx]
         return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float), "dwell": dwell}
 
     def confidence(self, snr: np.ndarray, z: np.ndarray, dwell: np.ndarray | float = 0.0) -> np.ndarray:
