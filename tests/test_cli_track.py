@@ -217,3 +217,25 @@ def test_track_with_an_rfdetr_checkpoint_and_a_tracker_yaml_path(tmp_path):
     rows = read_mot(tmp_path / "out" / "tiny.txt")
     assert len(rows) and set(rows[:, 0]) <= {1, 2, 3} and rows[:, 0].min() == 1  # tracks confirmed in frame 1
     assert video_frames(tmp_path / "out" / "tiny.mp4") == 3
+
+
+@pytest.mark.parametrize(("value", "needle"), [
+    ("{bad", "--detector-args is not valid JSON"),
+    ("[1, 2]", "--detector-args must be a JSON object"),
+    ('{"dwell_holdd": 90}', "unknown thermal detector parameter(s) ['dwell_holdd']"),
+    ('{"dwell_hold": -1}', "dwell_hold >= 0"),
+])
+def test_bad_detector_args_are_one_line_errors(value, needle, video, tmp_path, capsys):
+    assert main(["track", "--source", str(video), "--detector-args", value, "--out", str(tmp_path),
+                 "--no-progress", "--no-video"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("akkf track: error: ") and needle in err[-1]
+
+
+def test_detector_args_reach_the_detector(video, tmp_path):
+    """Seeds no blob can reach: no detections, so no tracks; the defaults on the same clip track the targets."""
+    assert main(["track", "--source", str(video), "--out", str(tmp_path / "off"), "--no-progress", "--no-video",
+                 "--detector-args", '{"k_seed": 1000, "k_grow": 1000}']) == 0
+    assert main(["track", "--source", str(video), "--out", str(tmp_path / "on"), "--no-progress", "--no-video"]) == 0
+    assert (tmp_path / "off" / "swarm.txt").read_text().strip() == ""
+    assert len(read_mot(tmp_path / "on" / "swarm.txt")) > 10

@@ -72,6 +72,19 @@ def test_eval_labelled_video_and_results_dir(tmp_path):
     assert tracked["HOTA"] == pytest.approx(res["HOTA"], abs=0.02)
 
 
+def test_eval_detector_args_reach_the_detector(tmp_path, capsys):
+    from akkf_plugin.cli import main
+
+    make_labelled_video(tmp_path / "data")
+    common = ["eval", str(tmp_path / "data"), "--trackers", "akkf.yaml", "--workers", "1", "--no-progress",
+              "--bootstrap", "0"]
+    assert main([*common, "--out", str(tmp_path / "off"), "--detector-args", '{"k_seed": 1000, "k_grow": 1000}']) == 0
+    assert (tmp_path / "off" / "detections" / "clip01" / "det" / "det.txt").read_text().strip() == ""
+    assert json.loads((tmp_path / "off" / "results.json").read_text())["akkf.yaml"]["HOTA"] == 0
+    assert main([*common, "--out", str(tmp_path / "bad"), "--detector-args", '{"kseed": 1}']) == 2
+    assert "unknown thermal detector parameter(s) ['kseed']" in capsys.readouterr().err
+
+
 def test_eval_results_dir_unknown_sequence_is_named(tmp_path):
     make_labelled_video(tmp_path / "data")
     (tmp_path / "res").mkdir()

@@ -14,8 +14,31 @@ from pathlib import Path
 
 from . import CommandError
 
-__all__ = ("add_backend_args", "add_comparison_args", "add_sequence_args", "backend_of", "compare", "require_sequences",
-           "sequences_dir")
+__all__ = ("add_backend_args", "add_comparison_args", "add_detector_args_arg", "add_sequence_args", "backend_of",
+           "compare", "detector_args", "require_sequences", "sequences_dir")
+
+
+def add_detector_args_arg(p: argparse.ArgumentParser) -> None:
+    """``--detector-args JSON``: keyword arguments of the detector (e.g. thermal ``ThermalParams`` fields)."""
+    p.add_argument("--detector-args", default=None, metavar="JSON",
+                   help="detector keyword arguments as a JSON object, e.g. '{\"dwell_hold\": 90}' or '{\"c_d\": 0}' "
+                        "for the hotspot detector (docs/detectors.md)")
+
+
+def detector_args(args: argparse.Namespace) -> dict:
+    """The parsed ``--detector-args`` (empty without it); ``CommandError`` unless it is a JSON object."""
+    import json
+
+    text = getattr(args, "detector_args", None)
+    if text is None:
+        return {}
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise CommandError(f"--detector-args is not valid JSON ({e.msg}): {text}") from None
+    if not isinstance(value, dict):
+        raise CommandError(f"--detector-args must be a JSON object of keyword arguments, got: {text}")
+    return value
 
 
 def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
@@ -27,6 +50,7 @@ def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
     p.add_argument("--detector", default=None,
                    help="detector run on the frames of labelled videos: hotspot (the default there), tophat, "
                         "rfdetr-nano..., an RF-DETR .pth or a YOLO .pt; given for det.txt data, it re-detects")
+    add_detector_args_arg(p)
     p.add_argument("--det-conf", type=float, default=0.05,
                    help="keep detections scored at least this (default: %(default)s; below every track_low_thresh)")
     p.add_argument("--classes", type=int, nargs="+", default=[1],
@@ -76,7 +100,8 @@ def sequences_dir(args: argparse.Namespace, backend=None) -> Path:
     from ..eval.video import prepare_detections
 
     require_sequences(args.data_dir)
-    if args.detector is None:
+    kwargs = detector_args(args)
+    if args.detector is None and not kwargs:
         try:
             find_sequences(args.data_dir)
         except FileNotFoundError:
@@ -86,8 +111,8 @@ def sequences_dir(args: argparse.Namespace, backend=None) -> Path:
     classes = None if args.classes == [0] else args.classes
     out = args.out / "detections"
     try:
-        prepare_detections(args.data_dir, out, args.detector, conf=args.det_conf, classes=classes,
-                           workers=args.workers, progress=not args.no_progress, backend=backend)
+        prepare_detections(args.data_dir, out, args.detector, detector_kwargs=kwargs, conf=args.det_conf,
+                           classes=classes, workers=args.workers, progress=not args.no_progress, backend=backend)
     except (FileNotFoundError, ValueError) as e:
         raise CommandError(str(e)) from None
     print(f"detections ({args.detector or 'hotspot'}) of {args.data_dir} written to {out}")

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import CommandError
+from ._data import add_detector_args_arg, detector_args
 
 __all__ = ("add_parser", "batch_videos", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length",
            "track_source")
@@ -60,6 +61,7 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
                    help="tracker config: packaged (akkf.yaml...), Ultralytics (botsort.yaml...) or a path")
     p.add_argument("--imgsz", type=int, nargs="+", default=None,
                    help="inference size: N or H W (RF-DETR: multiples of 32, e.g. 512 640)")
+    add_detector_args_arg(p)
     p.add_argument("--conf", type=float, default=None,
                    help="detection threshold (default: the tracker's track_low_thresh; 0.1 for YOLO)")
     p.add_argument("--device", default=None, help="device for the model (cpu, 0, cuda:0...)")
@@ -166,7 +168,11 @@ def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) ->
     except ValueError as e:
         raise CommandError(str(e)) from None
     imgsz = _imgsz(args.imgsz)
+    extra = detector_args(args)
     if kind == "yolo":
+        if extra:
+            raise CommandError("--detector-args is for the hotspot, tophat and RF-DETR detectors; a YOLO model runs "
+                               "through model.track (use its own options)")
         from ultralytics import YOLO
 
         try:
@@ -179,7 +185,12 @@ def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) ->
         return model.track(source=source, stream=True, persist=True, tracker=tracker_path, conf=args.conf,
                            vid_stride=getattr(args, "vid_stride", 1), verbose=False, **kw)
     kw = {"device": args.device} if args.device is not None and kind == "rfdetr" else {}
-    detector = load_detector(args.model, imgsz=imgsz, **kw)
+    try:
+        detector = load_detector(args.model, imgsz=imgsz, **kw, **extra)
+    except (TypeError, ValueError) as e:
+        if not extra:
+            raise
+        raise CommandError(f"--detector-args {args.detector_args}: {e}") from None
     pipeline = TrackedDetector(detector, tracker_path, conf=args.conf)
     return pipeline.track(source, vid_stride=getattr(args, "vid_stride", 1))
 
