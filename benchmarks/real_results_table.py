@@ -49,7 +49,7 @@ def main() -> None:
             res = evaluate(det_dir, [TrackerSetting.of(t, label=label) for t, label in trackers],
                            workers=args.workers)
             rows.extend(res.items())
-    n_frames = _frames(args.data)
+    n_frames = rows[0][1]["frames"]  # every pipeline tracks the same videos
     n_videos = len(_seqs(args.data))
     lines = [f"Real thermal drone videos: {args.data.name} split of svanstrom_ir, {n_videos} videos, "
              f"{n_frames} frames, 320x256; drone labels only ({provenance(time.perf_counter() - t0)}). "
@@ -58,7 +58,7 @@ def main() -> None:
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for label, r in rows:
         lines.append(f"| {label} | {100 * r['HOTA']:.1f} | {100 * r['HOTA0']:.1f} | {100 * r['MOTA']:.1f} | "
-                     f"{100 * r['IDF1']:.1f} | {r['IDSW']} | {r['FP']} | {r['FN']} | {r['FP'] / n_frames:.3f} |")
+                     f"{100 * r['IDF1']:.1f} | {r['IDSW']} | {r['FP']} | {r['FN']} | {r['FP'] / r['frames']:.3f} |")
     table = "\n".join(lines)
     args.out.write_text("# Pipelines on real thermal video\n\n" + table + "\n")
     write_block("real", table)
@@ -69,17 +69,6 @@ def _seqs(data: Path):
     from akkf_plugin.eval.video import find_labelled_videos
 
     return find_labelled_videos(data)
-
-
-def _frames(data: Path) -> int:
-    import configparser
-
-    n = 0
-    for s in _seqs(data):
-        ini = configparser.ConfigParser()
-        ini.read(s / "seqinfo.ini")
-        n += int(ini["Sequence"]["seqLength"])
-    return n
 
 
 if __name__ == "__main__":

@@ -16,7 +16,6 @@ The val videos are not read. ``{"dwell_hold": 1e9}`` is the detector without its
 from __future__ import annotations
 
 import argparse
-import configparser
 import json
 import tempfile
 import time
@@ -119,12 +118,7 @@ def track_scores(seqs: list[Path], params: dict, tracker: str, classes: tuple[in
         dets = prepare_detections(videos, Path(tmp) / "dets", "hotspot", detector_kwargs=params, classes=classes,
                                   workers=workers, progress=False)
         r = evaluate(dets, [TrackerSetting.of(tracker)], workers=workers, progress=False)[tracker]
-    frames = 0
-    for s in seqs:  # every frame of every video, labelled or not
-        ini = configparser.ConfigParser()
-        ini.read(s / "seqinfo.ini")
-        frames += int(ini["Sequence"]["seqLength"])
-    return [f"{100 * r[k]:.1f}" for k in ("HOTA", "HOTA0", "MOTA", "IDF1")] + [f"{r['FP'] / frames:.3f}"]
+    return [f"{100 * r[k]:.1f}" for k in ("HOTA", "HOTA0", "MOTA", "IDF1")] + [f"{r['FP'] / r['frames']:.3f}"]
 
 
 if __name__ == "__main__":

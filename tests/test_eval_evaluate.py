@@ -55,6 +55,7 @@ def test_perfect_detections_score_near_one(tmp_path, data_dir):
     r = evaluate(tmp_path, [TrackerSetting.of("akkf.yaml")], workers=1, progress=False)["akkf.yaml"]
     assert r["HOTA"] > 0.85 and r["IDSW"] == 0 and r["FP"] == 0
     assert r["fps"] > 0 and r["ms_per_frame"] > 0
+    assert r["frames"] == len(load_sequence(seq).frames) > 0  # the sequence's seqLength, for per-frame rates
 
 
 def test_parallel_equals_serial(data_dir):

@@ -15,7 +15,7 @@ from pathlib import Path
 from . import CommandError
 
 __all__ = ("add_backend_args", "add_comparison_args", "add_detector_args_arg", "add_sequence_args", "backend_of",
-           "compare", "detector_args", "require_sequences", "sequences_dir")
+           "compare", "detector_args", "load_detector_with_args", "require_sequences", "sequences_dir")
 
 
 def add_detector_args_arg(p: argparse.ArgumentParser) -> None:
@@ -39,6 +39,19 @@ def detector_args(args: argparse.Namespace) -> dict:
     if not isinstance(value, dict):
         raise CommandError(f"--detector-args must be a JSON object of keyword arguments, got: {text}")
     return value
+
+
+def load_detector_with_args(args: argparse.Namespace, model: str | None, **kwargs):
+    """``load_detector(model, **kwargs)`` with ``--detector-args``; arguments it rejects are a ``CommandError``."""
+    from ..detectors import load_detector
+
+    extra = detector_args(args)
+    try:
+        return load_detector(model, **kwargs, **extra)
+    except (TypeError, ValueError) as e:
+        if not extra:
+            raise
+        raise CommandError(f"--detector-args {args.detector_args}: {e}") from None
 
 
 def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:

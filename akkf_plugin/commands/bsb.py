@@ -54,9 +54,9 @@ def run(args: argparse.Namespace) -> int:
     from ultralytics.utils import TQDM
 
     from ..bsb import find_sequences, read_first_frame_labels, track_sequence, write_submission
-    from ..detectors import iter_source, load_detector, model_kind
+    from ..detectors import iter_source, model_kind
     from ..runner import build_tracker
-    from ._data import detector_args
+    from ._data import load_detector_with_args
     from .track import _imgsz, resolve_tracker_arg
 
     images, labels_dir = _folders(args)
@@ -76,13 +76,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as e:
         raise CommandError(str(e)) from None
     kw = {"device": args.device} if args.device is not None and kind not in ("hotspot", "tophat") else {}
-    extra = detector_args(args)
-    try:
-        detector = load_detector(model, imgsz=_imgsz(args.imgsz), **kw, **extra)
-    except (TypeError, ValueError) as e:
-        if not extra:
-            raise
-        raise CommandError(f"--detector-args {args.detector_args}: {e}") from None
+    detector = load_detector_with_args(args, model, imgsz=_imgsz(args.imgsz), **kw)
     tracker = build_tracker(tracker_path)
     rows = {}
     bar = TQDM(seqs.items(), total=len(seqs), desc="akkf bsb", unit="seq", disable=args.no_progress, file=sys.stderr)

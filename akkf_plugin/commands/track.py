@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import CommandError
-from ._data import add_detector_args_arg, detector_args
+from ._data import add_detector_args_arg, detector_args, load_detector_with_args
 
 __all__ = ("add_parser", "batch_videos", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length",
            "track_source")
@@ -161,16 +161,15 @@ def _imgsz(values: list[int] | None) -> Any:
 
 def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) -> Iterator[Any]:
     """Tracked ``Results`` of the source: ``model.track()`` for YOLO, :class:`TrackedDetector` otherwise."""
-    from ..detectors import TrackedDetector, load_detector, model_kind
+    from ..detectors import TrackedDetector, model_kind
 
     try:
         kind = model_kind(args.model)
     except ValueError as e:
         raise CommandError(str(e)) from None
     imgsz = _imgsz(args.imgsz)
-    extra = detector_args(args)
     if kind == "yolo":
-        if extra:
+        if detector_args(args):
             raise CommandError("--detector-args is for the hotspot, tophat and RF-DETR detectors; a YOLO model runs "
                                "through model.track (use its own options)")
         from ultralytics import YOLO
@@ -185,12 +184,7 @@ def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) ->
         return model.track(source=source, stream=True, persist=True, tracker=tracker_path, conf=args.conf,
                            vid_stride=getattr(args, "vid_stride", 1), verbose=False, **kw)
     kw = {"device": args.device} if args.device is not None and kind == "rfdetr" else {}
-    try:
-        detector = load_detector(args.model, imgsz=imgsz, **kw, **extra)
-    except (TypeError, ValueError) as e:
-        if not extra:
-            raise
-        raise CommandError(f"--detector-args {args.detector_args}: {e}") from None
+    detector = load_detector_with_args(args, args.model, imgsz=imgsz, **kw)
     pipeline = TrackedDetector(detector, tracker_path, conf=args.conf)
     return pipeline.track(source, vid_stride=getattr(args, "vid_stride", 1))
 

@@ -165,8 +165,9 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
     process pool of ``workers`` (serial for 1); every backend gives the same result.
 
     Returns:
-        ``{label: {HOTA, HOTA0, DetA, AssA, MOTA, IDF1, IDSW, FP, FN, fps, ms_per_frame, state_kib, name,
-        overrides, per_sequence, tracks}}`` where ``fps`` is frames divided by the total time in tracker updates,
+        ``{label: {HOTA, HOTA0, DetA, AssA, MOTA, IDF1, IDSW, FP, FN, frames, fps, ms_per_frame, state_kib, name,
+        overrides, per_sequence, tracks}}`` where ``frames`` is the frames tracked over every sequence (each
+        sequence's ``seqLength``), ``fps`` those frames divided by the total time in tracker updates,
         ``state_kib`` the mean pickled tracker size, ``per_sequence`` the per-sequence metrics, and ``tracks`` the
         ``{sequence: (M, 7) array}`` tracker output (not written to JSON).
     """
@@ -186,7 +187,7 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
         n_frames = sum(len(v["update_s"]) for v in runs.values())
         sizes = [v["state_kib"] for v in runs.values() if v["state_kib"] is not None]
         metrics = score(gt, tracks)
-        results[s.label] = {**metrics, "name": s.name, "overrides": dict(s.overrides),
+        results[s.label] = {**metrics, "name": s.name, "overrides": dict(s.overrides), "frames": n_frames,
                             "fps": n_frames / total_s if total_s > 0 else float("inf"),
                             "ms_per_frame": 1000 * total_s / max(n_frames, 1),
                             "state_kib": float(np.mean(sizes)) if sizes else None, "tracks": tracks}
