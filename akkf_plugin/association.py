@@ -177,37 +177,51 @@ def candidate_pairs(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(rows, cols)`` of the (track, detection) pairs whose centres may lie within ``reach`` (N, 2) of each other.
 
-    A uniform grid with cells as large as the largest reach: each detection falls in one cell, and every detection
-    within reach of a track lies in the 3 x 3 cells around it, found by binary search in the cell-sorted detections.
-    The work grows with the number of tracks and candidates, not with N x M. A superset: the cost decides.
+    A uniform grid with cells at least as large as the largest reach: each detection falls in one cell, and every
+    detection within reach of a track lies in the 3 x 3 cells around it. Detections are sorted by cell (column-major
+    keys) with a table of where each cell's run starts, so each of the three columns of that block is one run. Cells
+    grow where the detections' extent would need more than about ``4 (N + M)`` of them (few, scattered detections).
+    The work grows with the number of tracks and candidates, not with N x M. Pairs whose centres are further apart
+    than ``reach`` on either axis are dropped; the rest is a superset of the pairs that can match: the cost decides.
     """
     n, m = len(tracks_xywh), len(dets_xywh)
     if n == 0 or m == 0:
         return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+    centres = dets_xywh[:, :2]
     cell = max(float(reach.max()), 1e-6) * (1 + 1e-9)
-    d_cell = np.floor(dets_xywh[:, :2] / cell).astype(np.int64)
-    t_cell = np.floor(tracks_xywh[:, :2] / cell).astype(np.int64)
+    d_cell = np.floor(centres / cell).astype(np.int64)
     lo = d_cell.min(axis=0)
     span = d_cell.max(axis=0) - lo + 1  # cells per axis holding detections
+    if span[0] * span[1] > 4 * (n + m) + 1024:  # larger cells, about 4 (N + M) of them
+        cell *= float(np.sqrt(span[0] * span[1] / (4 * (n + m) + 1024))) + 1.0
+        d_cell = np.floor(centres / cell).astype(np.int64)
+        lo = d_cell.min(axis=0)
+        span = d_cell.max(axis=0) - lo + 1
     d_key = (d_cell[:, 0] - lo[0]) * span[1] + (d_cell[:, 1] - lo[1])
     order = np.argsort(d_key, kind="stable")
-    sorted_key = d_key[order]
+    run_start = np.zeros(span[0] * span[1] + 1, dtype=np.int64)  # detections in cells before each key
+    np.cumsum(np.bincount(d_key, minlength=span[0] * span[1]), out=run_start[1:])
+    t_cell = np.floor(tracks_xywh[:, :2] / cell).astype(np.int64) - lo
+    cy_lo, cy_hi = np.maximum(t_cell[:, 1] - 1, 0), np.minimum(t_cell[:, 1] + 1, span[1] - 1)
     starts, counts, owners = [], [], []
     for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            cx, cy = t_cell[:, 0] + dx - lo[0], t_cell[:, 1] + dy - lo[1]
-            inside = (cx >= 0) & (cx < span[0]) & (cy >= 0) & (cy < span[1])
-            key = cx[inside] * span[1] + cy[inside]
-            first = np.searchsorted(sorted_key, key, "left")
-            starts.append(first)
-            counts.append(np.searchsorted(sorted_key, key, "right") - first)
-            owners.append(np.flatnonzero(inside))
+        cx = t_cell[:, 0] + dx
+        inside = np.flatnonzero((cx >= 0) & (cx < span[0]) & (cy_lo <= cy_hi))
+        base = cx[inside] * span[1]
+        first = run_start[base + cy_lo[inside]]
+        starts.append(first)
+        counts.append(run_start[base + cy_hi[inside] + 1] - first)
+        owners.append(inside)
     starts, counts, owners = np.concatenate(starts), np.concatenate(counts), np.concatenate(owners)
     total = int(counts.sum())
     rows = np.repeat(owners, counts)
     within = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
     cols = order[np.repeat(starts, counts) + within]
-    return rows, cols
+    # np.take: row gathers at a tenth of the cost of fancy indexing, the same values
+    limit = np.take(reach, rows, axis=0) * (1 + 1e-9) + 1e-9  # rounding margin: the cost decides at the edge
+    offset = np.abs(np.take(tracks_xywh, rows, axis=0)[:, :2] - np.take(dets_xywh, cols, axis=0)[:, :2])
+    near = (offset[:, 0] <= limit[:, 0]) & (offset[:, 1] <= limit[:, 1])
+    return rows[near], cols[near]
 
 
 def sparse_match_cost(
@@ -232,17 +246,16 @@ def sparse_match_cost(
         return empty, empty, np.empty(0)
     reach = match_reach(metric, t, buffer, gate, d[:, 2:4].max(axis=0), tracks_cov)
     rows, cols = candidate_pairs(t, reach, d)
-    tp, dp = t[rows], d[cols]
-    cost = 1.0 - _biou(tp, dp, (0.5 + buffer)[rows, None])
+    tp, dp = np.take(t, rows, axis=0), np.take(d, cols, axis=0)
+    cost = 1.0 - _biou(tp, dp, np.take(0.5 + buffer, rows)[:, None])
     if metric == "centre":
         cost = np.minimum(cost, _centre(tp, dp, gate))
     elif metric == "maha":
         sxx, syy, sxy = (v[rows] for v in _innovation_xy(t, tracks_cov))
         cost = np.minimum(cost, _maha(tp, dp, sxx, syy, sxy, gate))
-    keep = cost < 1.0
-    rows, cols, cost = rows[keep], cols[keep], cost[keep]
-    order = np.lexsort((cols, rows))
-    return rows[order], cols[order], cost[order]
+    keep = np.flatnonzero(cost < 1.0)
+    keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind="stable")]  # row-major, as a dense matrix is read
+    return rows[keep], cols[keep], cost[keep]
 
 
 def to_dense(n: int, m: int, rows: np.ndarray, cols: np.ndarray, cost: np.ndarray) -> np.ndarray:

@@ -15,17 +15,54 @@ from typing import Any
 
 import numpy as np
 from ultralytics.trackers.basetrack import TrackState
-from ultralytics.trackers.bot_sort import BOTSORT
+from ultralytics.trackers.bot_sort import BOTSORT, BOTrack
 from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
+from ultralytics.trackers.utils.stracks import parse_bboxes
 from ultralytics.utils import LOGGER
+from ultralytics.utils.ops import xywh2ltwh
 
 from ..association import first_stage_assignment, gating_applies, pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
 
-__all__ = ("AKKF", "BoTSORTHooks", "ByteTrackHooks")
+__all__ = ("AKKF", "AKKFTrack", "BoTSORTHooks", "ByteTrackHooks")
+
+
+class AKKFTrack(BOTrack):
+    """Ultralytics' ``BOTrack`` with its box properties in scalar arithmetic (swarm scale, issue 11).
+
+    ``tlwh``, ``xyxy`` and ``xywh`` of a track with a state are computed from ``mean[:4]`` in Python floats, the same
+    IEEE double operations in the same order as ``BOTrack``'s slice arithmetic, so the values are identical; they cost
+    a fifth. A detection (no state yet) returns BOTrack's values of its own box.
+    """
+
+    @property
+    def tlwh(self) -> np.ndarray:
+        """Box ``(left, top, w, h)``."""
+        if self.mean is None:
+            return self._tlwh.copy()  # a detection: its own box, as BOTrack
+        x, y, w, h = self.mean[:4].tolist()
+        return np.array((x - w / 2, y - h / 2, w, h))
+
+    @property
+    def xyxy(self) -> np.ndarray:
+        """Box ``(x1, y1, x2, y2)``."""
+        if self.mean is None:
+            return super().xyxy
+        x, y, w, h = self.mean[:4].tolist()
+        left, top = x - w / 2, y - h / 2
+        return np.array((left, top, left + w, top + h))
+
+    @property
+    def xywh(self) -> np.ndarray:
+        """Box ``(xc, yc, w, h)`` as ``BOTrack`` derives it from ``tlwh``."""
+        if self.mean is None:
+            return super().xywh
+        x, y, w, h = self.mean[:4].tolist()
+        left, top = x - w / 2, y - h / 2
+        return np.array((left + w / 2, top + h / 2, w, h))
 
 
 class PipelineHooks:
@@ -216,15 +253,71 @@ class AKKF(PipelineHooks, BOTSORT):
         """A new AKKF filter with this tracker's parameters."""
         return AKKFKalmanFilter(**vars(self.config.filter_params()))
 
+    def init_track(self, results, img: np.ndarray | None = None) -> list:
+        """Detections as :class:`AKKFTrack` objects, built in bulk (swarm scale, issue 11).
+
+        The first one is built by ``BOTrack``'s constructor; the others copy its attributes and take their own box,
+        score, class and index, computed for all rows at once with ``BOTrack``'s arithmetic (the same values).
+        Appearance features (``with_reid``) and rotated boxes take Ultralytics' own path.
+        """
+        if len(results) == 0:
+            return []
+        bboxes = parse_bboxes(results)  # (M, 5) xc, yc, w, h, idx; (M, 6) for rotated boxes
+        if bboxes.shape[1] != 5 or (self.args.with_reid and self.encoder is not None and img is not None):
+            return super().init_track(results, img)
+        conf, cls = results.conf, results.cls
+        first = AKKFTrack(bboxes[0], conf[0], cls[0])
+        tlwh = np.asarray(xywh2ltwh(bboxes[:, :4]), dtype=np.float32)  # STrack's _tlwh of every row
+        template, new = vars(first), AKKFTrack.__new__
+        tracks = [first]
+        for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=True):
+            track, attrs = new(AKKFTrack), template.copy()
+            attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, idx
+            track.__dict__ = attrs
+            tracks.append(track)
+        return tracks
+
     def _apply_matches(self, matches, pool, detections, activated, refind) -> None:
-        """Apply a stage's matches with one stacked filter update (:func:`akkf_plugin.kalman.update_matched`)."""
+        """Apply a stage's matches with one stacked filter update (:func:`akkf_plugin.kalman.update_matched`).
+
+        Matches whose tracks and detections are all :class:`AKKFTrack` without appearance features or angles (every
+        match of a config without ReID) take :meth:`_apply_plain_matches`; others Ultralytics' per-track update.
+        """
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
         tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
         z = np.asarray([d.tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement: tlwh -> xc, yc, w, h
         z[:, :2] += z[:, 2:] / 2
+        if self._plain_tracks(tracks) and self._plain_tracks(dets):
+            return self._apply_plain_matches(tracks, dets, z, activated, refind)
         update_matched(self.kalman_filter, tracks, z,
                        lambda k: self._apply_match(tracks[k], dets[k], activated, refind))
+
+    @staticmethod
+    def _plain_tracks(tracks: list) -> bool:
+        """Whether every track is an axis-aligned :class:`AKKFTrack` without an appearance feature."""
+        return all(type(t) is AKKFTrack and t.curr_feat is None and t.angle is None for t in tracks)
+
+    def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list) -> None:
+        """``BOTrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter step stacked.
+
+        The bookkeeping of those two methods for tracks without features or angles, in one loop (swarm scale,
+        issue 11): state Tracked and activated, this frame's id, the detection's score, class and index; the
+        tracklet length grows by one on an update and restarts at 0 on a re-activation.
+        """
+        mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks]),
+                                                    np.asarray([t.covariance for t in tracks]), z)
+        frame_id, tracked = self.frame_id, TrackState.Tracked
+        for track, det, m, c in zip(tracks, dets, mean, cov, strict=True):
+            if track.state == tracked:
+                track.tracklet_len += 1
+                activated.append(track)
+            else:
+                track.tracklet_len = 0
+                refind.append(track)
+            track.mean, track.covariance = m, c
+            track.state, track.is_activated, track.frame_id = tracked, True, frame_id
+            track.score, track.cls, track.idx = det.score, det.cls, det.idx
 
     def multi_predict(self, tracks: list) -> None:
         """Predict all tracks with this tracker's filter, one vectorized call with a per-track ``F_k``.
