@@ -63,11 +63,24 @@ def test_sparse_cost_is_the_dense_matrix_bit_for_bit(metric):
 
 def test_candidate_pairs_are_the_grid_neighbours_within_reach():
     tracks = np.array([[5.0, 5.0, 4, 4], [50.0, 50.0, 4, 4]])
-    dets = np.array([[9.0, 5.0, 4, 4], [5.0, 14.9, 4, 4], [30.0, 30.0, 4, 4], [51.0, 49.0, 4, 4]])
+    dets = np.array([[9.0, 5.0, 4, 4], [5.0, 14.9, 4, 4], [30.0, 30.0, 4, 4], [51.0, 49.0, 4, 4], [5.0, 15.1, 4, 4]])
     rows, cols = candidate_pairs(tracks, np.full((2, 2), 10.0), dets)
     pairs = set(zip(rows.tolist(), cols.tolist(), strict=True))
-    assert {(0, 0), (0, 1), (1, 3)} <= pairs  # all within reach are candidates
-    assert (0, 3) not in pairs and (1, 0) not in pairs  # cells far apart are never scored
+    assert pairs == {(0, 0), (0, 1), (1, 3)}  # within reach on both axes; 10.1 px off in y is not, nor far cells
+
+
+@pytest.mark.parametrize(("n", "m", "extent", "reach"), [(50, 40, 1e6, 5.0), (300, 200, 4e4, 20.0),
+                                                         (900, 800, 2500.0, 48.0)])
+def test_candidate_pairs_are_exactly_the_pairs_within_reach(n, m, extent, reach):
+    """Against brute force; the first two cases spread few detections so widely that the grid's cells grow."""
+    rng = np.random.default_rng(n)
+    t = np.c_[rng.uniform(0, extent, (n, 2)), np.ones((n, 2))]
+    d = np.c_[t[rng.integers(0, n, m), :2] + rng.normal(0, reach / 2, (m, 2)), np.ones((m, 2))]
+    r = rng.uniform(reach / 2, reach, (n, 2))
+    rows, cols = candidate_pairs(t, r, d)
+    want = np.nonzero((np.abs(t[:, None, :2] - d[None, :, :2]) <= r[:, None]).all(axis=2))
+    assert len(rows) == len(want[0]) > n // 4
+    assert set(zip(rows.tolist(), cols.tolist(), strict=True)) == set(zip(*(w.tolist() for w in want), strict=True))
 
 
 def test_sparse_assignment_equals_ultralytics_dense_assignment():
@@ -156,3 +169,109 @@ def test_the_gated_comparison_would_see_a_wrong_gate(make_tracker, monkeypatch):
     monkeypatch.setattr(association, "match_reach", lambda *a, **k: real(*a, **k) / 100)
     gated = list(run_tracker(make_tracker("akkf.yaml", gating_min_pairs=0), dets, shape))
     assert any(a.shape != b.shape or not np.allclose(by_id(a), by_id(b)) for a, b in zip(gated, dense, strict=True))
+
+
+# ----------------------------------------------------------------------------------------------------------------------
+# The swarm-scale bookkeeping of Ultralytics AKKF (AKKFTrack, bulk init_track, the stacked matched-track update and
+# the overlap-only duplicate test of AKKF.update) against Ultralytics' own.
+# ----------------------------------------------------------------------------------------------------------------------
+def doubled(n: int, frames: int, seed: int = 0) -> tuple[list[np.ndarray], tuple[int, int]]:
+    """Slow targets, 30 % misses, and 30 % of the detections doubled: tracked and lost tracks on one object, which
+    Ultralytics' end-of-frame duplicate test resolves."""
+    rng = np.random.default_rng(seed)
+    side = 640 * np.sqrt(n / 50)
+    pos, vel, size = rng.uniform(20, side - 20, (n, 2)), rng.normal(0, 0.3, (n, 2)), rng.uniform(8, 20, (n, 2))
+    out = []
+    for _ in range(frames):
+        pos = pos + vel
+        seen = rng.random(n) > 0.3
+        c, wh = pos[seen] + rng.normal(0, 0.3, (seen.sum(), 2)), size[seen]
+        twice = rng.random(len(c)) < 0.3
+        c2, wh2 = c[twice] + rng.normal(0, 0.5, (twice.sum(), 2)), wh[twice]
+        out.append(np.vstack([np.c_[c - wh / 2, c + wh / 2, rng.uniform(0.3, 0.95, len(c)), np.zeros(len(c))],
+                              np.c_[c2 - wh2 / 2, c2 + wh2 / 2, rng.uniform(0.3, 0.95, len(c2)), np.zeros(len(c2))]]))
+    return out, (int(side) + 1, int(side) + 1)
+
+
+def pool_state(tracker) -> list[tuple]:
+    return [(t.track_id, t.state, t.is_activated, t.frame_id, t.start_frame, t.tracklet_len, float(t.score),
+             float(t.cls), int(t.idx), *t.mean.tolist(), *t.covariance.ravel().tolist())
+            for t in tracker.tracked_stracks + tracker.lost_stracks]
+
+
+@pytest.mark.parametrize(("n", "frames", "settings"), [
+    (5, 60, {}), (60, 40, {"match_thresh": 0.3}), (60, 40, {"match_metric": "iou", "iou_buffer": 0.0,
+                                                            "iou_buffer_lost": 0.0}),
+    (300, 25, {"gating_min_pairs": 0}), (300, 25, {"gating_min_pairs": 0, "match_thresh": 0.3}),
+], ids=["5targets", "60targets-thresh0.3", "60targets-plain-iou", "300targets-gated", "300targets-thresh0.3"])
+def test_akkf_bookkeeping_equals_ultralytics_own(make_tracker, monkeypatch, n, frames, settings):
+    """AKKF.update and its fast steps give Ultralytics' tracks and pools bit for bit.
+
+    The twin runs ``BYTETracker.update`` (``merge_track_pools``' dense duplicate test), ``BOTSORT.init_track``
+    (``BOTrack`` detections) and so the per-track ``BOTrack.update`` / ``re_activate``; the scenes make it drop
+    duplicates, on pools above and below the size where AKKF scores only overlapping pairs.
+    """
+    from types import MethodType
+
+    import ultralytics.trackers.utils.stracks as stracks
+    from ultralytics.trackers.bot_sort import BOTSORT
+    from ultralytics.trackers.byte_tracker import BYTETracker
+
+    from akkf_plugin.integrations.ultralytics_trackers import AKKFTrack
+
+    dropped, stock_dedup = [0], stracks.remove_duplicate_stracks
+
+    def counting(a, b, dup_thresh=0.15):
+        ra, rb = stock_dedup(a, b, dup_thresh)
+        dropped[0] += len(a) + len(b) - len(ra) - len(rb)
+        return ra, rb
+
+    monkeypatch.setattr(stracks, "remove_duplicate_stracks", counting)
+    dets, shape = doubled(n, frames, seed=n)
+    fast, stock = make_tracker("akkf.yaml", **settings), make_tracker("akkf.yaml", **settings)
+    stock.update, stock.init_track = MethodType(BYTETracker.update, stock), MethodType(BOTSORT.init_track, stock)
+    for k, (a, b) in enumerate(zip(run_tracker(fast, dets, shape), run_tracker(stock, dets, shape), strict=True)):
+        assert a.shape == b.shape and np.array_equal(a, b), f"frame {k + 1}"
+        assert pool_state(fast) == pool_state(stock), f"frame {k + 1}"
+    assert dropped[0] >= n // 3  # the duplicate test had work to do
+    assert all(type(t) is AKKFTrack for t in fast.tracked_stracks + fast.lost_stracks)
+    assert not any(type(t) is AKKFTrack for t in stock.tracked_stracks + stock.lost_stracks)
+
+
+def test_akkf_track_boxes_equal_botrack_boxes():
+    from ultralytics.trackers.bot_sort import BOTrack
+
+    from akkf_plugin.integrations.ultralytics_trackers import AKKFTrack
+
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        row = np.r_[rng.uniform(-50, 700, 2), rng.uniform(0.3, 90, 2), 3.0]
+        mine, theirs = AKKFTrack(row, np.float32(0.7), np.float32(2)), BOTrack(row, np.float32(0.7), np.float32(2))
+        for state in (None, np.r_[rng.uniform(-50, 700, 2), rng.uniform(0.3, 90, 2), rng.normal(0, 2, 4)]):
+            mine.mean = theirs.mean = state
+            for prop in ("tlwh", "xyxy", "xywh"):
+                a, b = getattr(mine, prop), getattr(theirs, prop)
+                assert a.dtype == b.dtype and np.array_equal(a, b), prop
+            assert mine.result[:4] == theirs.result[:4]
+
+
+def test_bulk_init_track_equals_botsort_init_track(make_tracker):
+    from ultralytics.trackers.bot_sort import BOTSORT
+
+    from akkf_plugin.runner import to_boxes
+
+    dets, shape = swarm(40, 1, seed=3)
+    tracker = make_tracker("akkf.yaml")
+    results = to_boxes(dets[0], shape)
+    mine, theirs = tracker.init_track(results), BOTSORT.init_track(tracker, results)
+    assert len(mine) == len(theirs) == len(dets[0])
+    for a, b in zip(mine, theirs, strict=True):
+        va, vb = vars(a), vars(b)
+        assert va.keys() == vb.keys()
+        for key in va:
+            x, y = va[key], vb[key]
+            if isinstance(x, np.ndarray):
+                assert x.dtype == y.dtype and np.array_equal(x, y), key
+            else:
+                assert type(x) is type(y) and (x == y or (x is None and y is None)), key
+    assert len({id(t._tlwh) for t in mine}) == len(mine) and mine[0].score != mine[1].score  # rows of their own

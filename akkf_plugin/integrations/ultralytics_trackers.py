@@ -18,11 +18,12 @@ from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT, BOTrack
 from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
-from ultralytics.trackers.utils.stracks import parse_bboxes
+from ultralytics.trackers.utils.stracks import joint_stracks, parse_bboxes, sub_stracks
 from ultralytics.utils import LOGGER
+from ultralytics.utils.metrics import bbox_ioa
 from ultralytics.utils.ops import xywh2ltwh
 
-from ..association import first_stage_assignment, gating_applies, pool_cost
+from ..association import candidate_pairs, first_stage_assignment, gating_applies, pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -141,7 +142,10 @@ class PipelineHooks:
     def _boxes(self, tracks: list, detections: list) -> tuple[np.ndarray, np.ndarray]:
         """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and new detections (M, 4)."""
         # XYWH-state tracks (BoT-SORT family) hold their centre box in mean[:4]; others convert through .xywh
-        t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t in tracks], float)
+        if self.xywh_state:  # stacking whole states, then slicing, costs half of stacking their slices
+            t_xywh = np.asarray([t.mean for t in tracks], dtype=np.float64).reshape(-1, 8)[:, :4].copy()
+        else:
+            t_xywh = np.asarray([t.xywh for t in tracks], dtype=np.float64)
         d_xywh = np.asarray([d.tlwh for d in detections], dtype=np.float64).reshape(-1, 4)  # their own boxes
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
         return t_xywh.reshape(-1, 4), d_xywh
@@ -215,9 +219,10 @@ class PipelineHooks:
         )
         tracks = shown + coasted
         if self.xywh_state and tracks and tracks[0].angle is None:  # axis-aligned centre-box states: vectorized
-            mean = np.asarray([t.mean[:4] for t in tracks])
+            mean = np.asarray([t.mean for t in tracks])[:, :4]
             top_left = mean[:, :2] - mean[:, 2:] / 2  # the arithmetic of BOTrack.tlwh / .xyxy
-            meta = np.asarray([(t.track_id, t.score, t.cls, t.idx) for t in tracks], dtype=np.float64)
+            meta = np.array([[t.track_id for t in tracks], [t.score for t in tracks], [t.cls for t in tracks],
+                             [t.idx for t in tracks]], dtype=np.float64).T
             meta[len(shown):, 3] = -1
             return np.concatenate([top_left, mean[:, 2:] + top_left, meta], axis=1).astype(np.float32)
         rows = [t.result for t in shown] + [[*t.result[:-1], -1] for t in coasted]
@@ -253,6 +258,74 @@ class AKKF(PipelineHooks, BOTSORT):
         """A new AKKF filter with this tracker's parameters."""
         return AKKFKalmanFilter(**vars(self.config.filter_params()))
 
+    def update(self, results, img: np.ndarray | None = None, feats: np.ndarray | None = None, **kwargs) -> np.ndarray:
+        """One frame: ``BYTETracker.update``'s stages in order; the end-of-frame bookkeeping is :meth:`_merge_pools`.
+
+        Returns the (M, 8) rows ``[x1, y1, x2, y2, track_id, score, cls, det_idx]`` as Ultralytics' trackers do.
+        """
+        self.frame_id += 1
+        activated, refind, lost, removed = [], [], [], []
+        results_high, results_low, mask_high, mask_low = self._split_detections(results)
+        detections = self.init_track(results_high, self._input_for(img, feats, mask_high))
+        detections_second = self.init_track(results_low, self._input_for(img, feats, mask_low))
+        next_id = self._ids.__next__  # IDs are per tracker
+        for tracks, mask in ((detections, mask_high), (detections_second, mask_low)):
+            for track, i in zip(tracks, np.flatnonzero(mask), strict=True):
+                track.idx, track.next_id = i, next_id  # idx in the full detection set
+        unconfirmed, tracked = self._split_tracked()
+        pool = joint_stracks(tracked, self.lost_stracks)
+        self.multi_predict(pool)
+        self._pre_first_associate(pool, unconfirmed, img, results_high)
+        u_track, u_detection = self._first_association(pool, detections, activated, refind)
+        u_track, u_detection = self._post_first_association(pool, detections, u_track, u_detection, activated, refind)
+        self._second_association(pool, u_track, detections_second, activated, refind, lost)
+        u_detection, detections = self._unconfirmed_association(unconfirmed, u_detection, detections, activated,
+                                                                removed)
+        self._init_new_tracks(u_detection, detections, activated, refind)
+        self._remove_stale_lost(removed)
+        self._merge_pools(activated, refind, lost, removed)
+        return self._format_output()
+
+    def _merge_pools(self, activated: list, refind: list, lost: list, removed: list, removed_buffer: int = 1000,
+                     dup_thresh: float = 0.15) -> None:
+        """Ultralytics' ``merge_track_pools``, its duplicate test scored on overlapping pairs only (issue 11).
+
+        The tracked pool gains this frame's activated and re-found tracks, the lost pool its newly lost ones and
+        loses those tracked again or removed; a tracked and a lost track whose IoU exceeds ``1 - dup_thresh`` are one
+        object, and the younger is dropped (ties drop the tracked one). The stock step scores every (tracked, lost)
+        pair; here only pairs whose boxes overlap are, with the same float32 IoU (``bbox_ioa``) on those.
+        """
+        tracked_state = TrackState.Tracked
+        pool = joint_stracks([t for t in self.tracked_stracks if t.state == tracked_state], activated)
+        pool = joint_stracks(pool, refind)
+        lost_pool = sub_stracks(sub_stracks(self.lost_stracks, pool) + lost, self.removed_stracks)
+        if pool and lost_pool:
+            a, b = (np.asarray([t.mean for t in ts])[:, :4] for ts in (pool, lost_pool))
+            if len(a) * len(b) <= 4096:  # small pools: every pair, as the stock step
+                rows, cols = (x.ravel() for x in np.indices((len(a), len(b))))
+            else:
+                rows, cols = candidate_pairs(a, (a[:, 2:4] + b[:, 2:4].max(axis=0)) / 2, b)  # boxes that may overlap
+            if len(rows):
+                r, ri = np.unique(rows, return_inverse=True)
+                c, ci = np.unique(cols, return_inverse=True)
+                corners = [np.concatenate([x[:, :2] - x[:, 2:] / 2, x[:, :2] - x[:, 2:] / 2 + x[:, 2:]], axis=1)
+                           for x in (a[r], b[c])]  # BOTrack.xyxy of each
+                iou = bbox_ioa(*(np.ascontiguousarray(x, dtype=np.float32) for x in corners), iou=True)
+                dup = (1 - iou[ri, ci]) < dup_thresh
+                drop_a, drop_b = set(), set()
+                for p, q in zip(rows[dup].tolist(), cols[dup].tolist(), strict=True):
+                    older_a = pool[p].frame_id - pool[p].start_frame > lost_pool[q].frame_id - lost_pool[q].start_frame
+                    (drop_b.add(q) if older_a else drop_a.add(p))
+                if drop_a:
+                    pool = [t for i, t in enumerate(pool) if i not in drop_a]
+                if drop_b:
+                    lost_pool = [t for i, t in enumerate(lost_pool) if i not in drop_b]
+        self.tracked_stracks, self.lost_stracks = pool, lost_pool
+        self.removed_stracks_frame = removed
+        self.removed_stracks.extend(removed)
+        if len(self.removed_stracks) > removed_buffer:
+            self.removed_stracks = self.removed_stracks[-removed_buffer:]
+
     def init_track(self, results, img: np.ndarray | None = None) -> list:
         """Detections as :class:`AKKFTrack` objects, built in bulk (swarm scale, issue 11).
 
@@ -280,23 +353,26 @@ class AKKF(PipelineHooks, BOTSORT):
     def _apply_matches(self, matches, pool, detections, activated, refind) -> None:
         """Apply a stage's matches with one stacked filter update (:func:`akkf_plugin.kalman.update_matched`).
 
-        Matches whose tracks and detections are all :class:`AKKFTrack` without appearance features or angles (every
-        match of a config without ReID) take :meth:`_apply_plain_matches`; others Ultralytics' per-track update.
+        Without appearance features or angles (:meth:`_plain_detections`) the matches take
+        :meth:`_apply_plain_matches`; otherwise Ultralytics' per-track update.
         """
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
         tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
         z = np.asarray([d.tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement: tlwh -> xc, yc, w, h
         z[:, :2] += z[:, 2:] / 2
-        if self._plain_tracks(tracks) and self._plain_tracks(dets):
+        if self._plain_detections(dets):
             return self._apply_plain_matches(tracks, dets, z, activated, refind)
         update_matched(self.kalman_filter, tracks, z,
                        lambda k: self._apply_match(tracks[k], dets[k], activated, refind))
 
-    @staticmethod
-    def _plain_tracks(tracks: list) -> bool:
-        """Whether every track is an axis-aligned :class:`AKKFTrack` without an appearance feature."""
-        return all(type(t) is AKKFTrack and t.curr_feat is None and t.angle is None for t in tracks)
+    def _plain_detections(self, dets: list) -> bool:
+        """Whether this frame's detections (and so the tracks they started) carry no appearance feature or angle.
+
+        Without ReID :meth:`init_track` builds every axis-aligned detection as an :class:`AKKFTrack` without a
+        feature; rotated boxes and ReID take Ultralytics' path, for a whole run.
+        """
+        return not getattr(self.args, "with_reid", False) and type(dets[0]) is AKKFTrack and dets[0].angle is None
 
     def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list) -> None:
         """``BOTrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter step stacked.
