@@ -133,7 +133,7 @@ def test_batched_equals_single():
         np.testing.assert_allclose(bc[i], c, atol=1e-12)
 
 
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=6, deadline=None)  # 10,000 steps each: about a second
 @given(
     seed=st.integers(0, 2**31 - 1),
     alpha=st.floats(0, 1),

@@ -146,7 +146,8 @@ class PipelineHooks:
             t_xywh = np.asarray([t.mean for t in tracks], dtype=np.float64).reshape(-1, 8)[:, :4].copy()
         else:
             t_xywh = np.asarray([t.xywh for t in tracks], dtype=np.float64)
-        d_xywh = np.asarray([d.tlwh for d in detections], dtype=np.float64).reshape(-1, 4)  # their own boxes
+        # a detection (no state) has tlwh = a copy of its _tlwh: read without the copies
+        d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64).reshape(-1, 4)
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
         return t_xywh.reshape(-1, 4), d_xywh
 
@@ -359,7 +360,7 @@ class AKKF(PipelineHooks, BOTSORT):
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
         tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
-        z = np.asarray([d.tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement: tlwh -> xc, yc, w, h
+        z = np.asarray([d._tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement (tlwh -> xc, yc, w, h)
         z[:, :2] += z[:, 2:] / 2
         if self._plain_detections(dets):
             return self._apply_plain_matches(tracks, dets, z, activated, refind)
