@@ -18,7 +18,7 @@ from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT, BOTrack
 from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
-from ultralytics.trackers.utils.stracks import joint_stracks, parse_bboxes, sub_stracks
+from ultralytics.trackers.utils.stracks import joint_stracks, parse_bboxes, remove_duplicate_stracks, sub_stracks
 from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
 from ultralytics.utils.ops import xywh2ltwh
@@ -300,12 +300,11 @@ class AKKF(PipelineHooks, BOTSORT):
         pool = joint_stracks([t for t in self.tracked_stracks if t.state == tracked_state], activated)
         pool = joint_stracks(pool, refind)
         lost_pool = sub_stracks(sub_stracks(self.lost_stracks, pool) + lost, self.removed_stracks)
-        if pool and lost_pool:
+        if len(pool) * len(lost_pool) <= 4096:  # small pools: Ultralytics' own dense test is as fast
+            pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, dup_thresh)
+        else:
             a, b = (np.asarray([t.mean for t in ts])[:, :4] for ts in (pool, lost_pool))
-            if len(a) * len(b) <= 4096:  # small pools: every pair, as the stock step
-                rows, cols = (x.ravel() for x in np.indices((len(a), len(b))))
-            else:
-                rows, cols = candidate_pairs(a, (a[:, 2:4] + b[:, 2:4].max(axis=0)) / 2, b)  # boxes that may overlap
+            rows, cols = candidate_pairs(a, (a[:, 2:4] + b[:, 2:4].max(axis=0)) / 2, b)  # boxes that may overlap
             if len(rows):
                 r, ri = np.unique(rows, return_inverse=True)
                 c, ci = np.unique(cols, return_inverse=True)
@@ -340,6 +339,8 @@ class AKKF(PipelineHooks, BOTSORT):
         if bboxes.shape[1] != 5 or (self.args.with_reid and self.encoder is not None and img is not None):
             return super().init_track(results, img)
         conf, cls = results.conf, results.cls
+        if len(bboxes) < 16:  # few: the constructor of each is as fast
+            return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, strict=True)]
         first = AKKFTrack(bboxes[0], conf[0], cls[0])
         tlwh = np.asarray(xywh2ltwh(bboxes[:, :4]), dtype=np.float32)  # STrack's _tlwh of every row
         template, new = vars(first), AKKFTrack.__new__
