@@ -9,10 +9,13 @@ Swarm scale (issue 11, ``--scale-sizes``, default 300, 1000 and 3000 targets): t
 in 640 x 512 on a frame that grows with the swarm (1920 x 1080 holds about 900), 6-16 px boxes, 10 % misses; the
 growth factor of each config from the smallest to the largest of these sizes is printed too.
 
-The trackers are interleaved frame by frame (the order rotating every frame) over several passes in one process;
-each ratio is of median per-frame times against stock BOTSORT.
+Small swarms: the trackers are interleaved frame by frame (the order rotating every frame) over several passes in one
+process, so VM noise hits all alike. Swarm scale: each tracker runs the whole scene alone in each pass (the order
+rotating every pass), because there one tracker's working set (thousands of track objects) evicts the other's from
+the caches between interleaved frames, which no user's single-tracker pipeline does; ``--scale-interleaved``
+measures it interleaved too. Each ratio is of median per-frame times against stock BOTSORT.
 Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]
-[--scale-sizes 300 1000 3000] [--scale-frames 40]``.
+[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 2] [--scale-interleaved]``.
 """
 
 from __future__ import annotations
@@ -75,17 +78,31 @@ def swarm_scene(n_targets: int, n_frames: int, seed: int = 0) -> tuple[list[np.n
 
 
 def time_trackers(
-    names: list[str], frames: list[np.ndarray], passes: int, shape: tuple[int, int] = (512, 640)
+    names: list[str], frames: list[np.ndarray], passes: int, shape: tuple[int, int] = (512, 640),
+    interleave: bool = True,
 ) -> dict[str, np.ndarray]:
-    """Per-frame seconds of each named tracker config over all passes, interleaved frame by frame."""
+    """Per-frame seconds of each named tracker config over all passes.
+
+    ``interleave``: the trackers take turns frame by frame (the order rotating every frame), so all see the same
+    machine; otherwise each runs the whole scene alone, the order rotating every pass.
+    """
     boxes = [to_boxes(f, shape) for f in frames]
     times: dict[str, list[float]] = {n: [] for n in names}
     for p in range(passes):
         trackers = [(n, build_tracker(n, gmc_method="none")) for n in names]
         gc.collect()
-        for k, b in enumerate(boxes):
-            shift = (k + p) % len(trackers)
-            for name, tracker in trackers[shift:] + trackers[:shift]:
+        if interleave:
+            for k, b in enumerate(boxes):
+                shift = (k + p) % len(trackers)
+                for name, tracker in trackers[shift:] + trackers[:shift]:
+                    t0 = time.perf_counter()
+                    tracker.update(b)
+                    times[name].append(time.perf_counter() - t0)
+            continue
+        shift = p % len(trackers)
+        for name, tracker in trackers[shift:] + trackers[:shift]:
+            gc.collect()
+            for b in boxes:
                 t0 = time.perf_counter()
                 tracker.update(b)
                 times[name].append(time.perf_counter() - t0)
@@ -100,7 +117,9 @@ def main() -> None:
     parser.add_argument("--configs", nargs="+", default=["akkf_paper.yaml", "akkf.yaml"])
     parser.add_argument("--scale-sizes", type=int, nargs="*", default=[300, 1000, 3000])
     parser.add_argument("--scale-frames", type=int, default=40, help="frames per swarm-scale pass (10 more warm up)")
-    parser.add_argument("--scale-passes", type=int, default=1)
+    parser.add_argument("--scale-passes", type=int, default=2, help="passes per swarm-scale size, order rotating")
+    parser.add_argument("--scale-interleaved", action="store_true",
+                        help="swarm scale interleaved frame by frame too (default: each tracker runs the scene alone)")
     args = parser.parse_args()
     print(f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
           f"python {platform.python_version()}, numpy {np.__version__}; median ms per update(), ratio to botsort")
@@ -115,12 +134,13 @@ def main() -> None:
     if not args.scale_sizes:
         return
     print(f"\nswarm scale: {90 / (640 * 512) * 1e6:.0f} targets per megapixel, 6-16 px boxes, 10 % misses; "
-          f"median of {args.scale_frames} frames after 10 warm-up frames")
+          f"median of {args.scale_frames} frames after 10 warm-up frames x {args.scale_passes} passes, "
+          + ("interleaved" if args.scale_interleaved else "each tracker alone"))
     print(header)
     medians = {}
     for n in args.scale_sizes:
         frames, shape = swarm_scene(n, args.scale_frames + 10, seed=n)
-        times = time_trackers(names, frames, args.scale_passes, shape)
+        times = time_trackers(names, frames, args.scale_passes, shape, interleave=args.scale_interleaved)
         warm = {k: v.reshape(args.scale_passes, -1)[:, 10:].ravel() for k, v in times.items()}
         medians[n] = print_row(n, names, args.configs, warm, f" ({shape[1]}x{shape[0]})")
     lo, hi = min(medians), max(medians)
