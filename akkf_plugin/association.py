@@ -192,8 +192,9 @@ def candidate_pairs(
     d_cell = np.floor(centres / cell).astype(np.int64)
     lo = d_cell.min(axis=0)
     span = d_cell.max(axis=0) - lo + 1  # cells per axis holding detections
-    if span[0] * span[1] > 4 * (n + m) + 1024:  # larger cells, about 4 (N + M) of them
-        cell *= float(np.sqrt(span[0] * span[1] / (4 * (n + m) + 1024))) + 1.0
+    max_cells = 4 * (n + m) + 1024
+    while float(span[0]) * float(span[1]) > max_cells:  # larger cells, at most about 4 (N + M) (floats: no overflow)
+        cell *= float(np.sqrt(float(span[0]) * float(span[1]) / max_cells)) + 1.0
         d_cell = np.floor(centres / cell).astype(np.int64)
         lo = d_cell.min(axis=0)
         span = d_cell.max(axis=0) - lo + 1

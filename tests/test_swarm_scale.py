@@ -83,6 +83,15 @@ def test_candidate_pairs_are_exactly_the_pairs_within_reach(n, m, extent, reach)
     assert set(zip(rows.tolist(), cols.tolist(), strict=True)) == set(zip(*(w.tolist() for w in want), strict=True))
 
 
+def test_candidate_pairs_with_tiny_reach_over_a_wide_line():
+    """A reach of 1e-3 px over 1e7 px on one axis: the cell table stays small and each track finds its own."""
+    x = np.linspace(0, 1e7, 300)
+    t = np.c_[x, np.zeros(300), np.ones((300, 2))]
+    rows, cols = candidate_pairs(t, np.full((300, 2), 1e-3), t.copy())
+    np.testing.assert_array_equal(np.sort(rows), np.arange(300))
+    np.testing.assert_array_equal(cols[np.argsort(rows)], np.arange(300))
+
+
 def test_sparse_assignment_equals_ultralytics_dense_assignment():
     from ultralytics.trackers.utils.matching import linear_assignment
 
