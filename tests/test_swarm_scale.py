@@ -284,3 +284,24 @@ def test_bulk_init_track_equals_botsort_init_track(make_tracker):
             else:
                 assert type(x) is type(y) and (x == y or (x is None and y is None)), key
     assert len({id(t._tlwh) for t in mine}) == len(mine) and mine[0].score != mine[1].score  # rows of their own
+
+
+def test_predicted_batch_is_not_reused_after_camera_motion_compensation(make_tracker):
+    """The first association reads the pool's states from the prediction's arrays; GMC replaces them, so with a
+    panning camera the tracks must equal those of a twin that always re-reads the states from the tracks."""
+    rng = np.random.default_rng(8)
+    texture = (rng.random((600, 760)) * 255).astype(np.uint8)
+    texture = np.ascontiguousarray(np.repeat(np.repeat(texture, 2, 0), 2, 1))  # coarse texture GMC can follow
+    dets, shape = swarm(60, 20, seed=8)
+    images = []
+    for k in range(len(dets)):
+        y, x = 40 + k, 60 + 2 * k  # the camera pans: the scene moves by (-2, -1) px a frame
+        images.append(np.dstack([texture[y:y + shape[0], x:x + shape[1]]] * 3))
+    settings = {"gmc_method": "sparseOptFlow", "gating_min_pairs": 0}
+    fast, twin, still = (make_tracker("akkf.yaml", **settings), make_tracker("akkf.yaml", **settings),
+                         make_tracker("akkf.yaml", gating_min_pairs=0))
+    twin._predicted_batch = lambda tracks: None
+    a, b, c = (list(run_tracker(t, dets, shape, images)) for t in (fast, twin, still))
+    for k, (x, y) in enumerate(zip(a, b, strict=True)):
+        assert x.shape == y.shape and np.array_equal(x, y), f"frame {k + 1}"
+    assert any(x.shape != z.shape or not np.array_equal(x, z) for x, z in zip(a, c, strict=True))  # GMC acted

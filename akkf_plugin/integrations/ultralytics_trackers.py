@@ -141,15 +141,17 @@ class PipelineHooks:
 
     def _boxes(self, tracks: list, detections: list) -> tuple[np.ndarray, np.ndarray]:
         """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and new detections (M, 4)."""
-        # XYWH-state tracks (BoT-SORT family) hold their centre box in mean[:4]; others convert through .xywh
-        if self.xywh_state:  # stacking whole states, then slicing, costs half of stacking their slices
-            t_xywh = np.asarray([t.mean for t in tracks], dtype=np.float64).reshape(-1, 8)[:, :4].copy()
-        else:
-            t_xywh = np.asarray([t.xywh for t in tracks], dtype=np.float64)
         # a detection (no state) has tlwh = a copy of its _tlwh: read without the copies
         d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64).reshape(-1, 4)
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
-        return t_xywh.reshape(-1, 4), d_xywh
+        return self._track_boxes(tracks), d_xywh
+
+    def _track_boxes(self, tracks: list) -> np.ndarray:
+        """Centre boxes ``xc, yc, w, h`` (N, 4) of tracks."""
+        # XYWH-state tracks (BoT-SORT family) hold their centre box in mean[:4]; others convert through .xywh
+        if self.xywh_state:  # stacking whole states, then slicing, costs half of stacking their slices
+            return np.asarray([t.mean for t in tracks], dtype=np.float64).reshape(-1, 8)[:, :4].copy()
+        return np.asarray([t.xywh for t in tracks], dtype=np.float64).reshape(-1, 4)
 
     def _cost(self, tracks: list, detections: list) -> np.ndarray:
         """Cost matrix (N, M) in [0, 1] of the configured metric; lost tracks use ``iou_buffer_lost``."""
@@ -363,8 +365,15 @@ class AKKF(PipelineHooks, BOTSORT):
         tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
         z = np.asarray([d._tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement (tlwh -> xc, yc, w, h)
         z[:, :2] += z[:, 2:] / 2
+        batch = self._predicted_batch(pool)
+        self._predicted = None  # the matched tracks' states change now
         if self._plain_detections(dets):
-            return self._apply_plain_matches(tracks, dets, z, activated, refind)
+            if batch is not None:  # the states, gathered from the prediction's arrays
+                rows = np.asarray(matches, dtype=np.intp)[:, 0]
+                states = np.take(batch[0], rows, axis=0), np.take(batch[1], rows, axis=0)
+            else:
+                states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
+            return self._apply_plain_matches(tracks, dets, z, activated, refind, *states)
         update_matched(self.kalman_filter, tracks, z,
                        lambda k: self._apply_match(tracks[k], dets[k], activated, refind))
 
@@ -376,15 +385,16 @@ class AKKF(PipelineHooks, BOTSORT):
         """
         return not getattr(self.args, "with_reid", False) and type(dets[0]) is AKKFTrack and dets[0].angle is None
 
-    def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list) -> None:
+    def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list,
+                             mean: np.ndarray, cov: np.ndarray) -> None:
         """``BOTrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter step stacked.
 
-        The bookkeeping of those two methods for tracks without features or angles, in one loop (swarm scale,
-        issue 11): state Tracked and activated, this frame's id, the detection's score, class and index; the
-        tracklet length grows by one on an update and restarts at 0 on a re-activation.
+        ``mean`` (K, 8) and ``cov`` (K, 8, 8) are the tracks' states. The bookkeeping of those two methods for tracks
+        without features or angles, in one loop (swarm scale, issue 11): state Tracked and activated, this frame's
+        id, the detection's score, class and index; the tracklet length grows by one on an update and restarts at 0
+        on a re-activation.
         """
-        mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks]),
-                                                    np.asarray([t.covariance for t in tracks]), z)
+        mean, cov = self.kalman_filter.multi_update(mean, cov, z)
         frame_id, tracked = self.frame_id, TrackState.Tracked
         for track, det, m, c in zip(tracks, dets, mean, cov, strict=True):
             if track.state == tracked:
@@ -411,6 +421,33 @@ class AKKF(PipelineHooks, BOTSORT):
         mean, cov = self.kalman_filter.multi_predict(mean, cov, unobserved=untracked)
         for t, m, c in zip(tracks, mean, cov, strict=True):
             t.mean, t.covariance = m, c
+        self._predicted = (tracks, mean, cov)  # read by the first association until a state changes
+
+    def _predicted_batch(self, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:
+        """The (N, 8) means and (N, 8, 8) covariances of ``tracks`` if they are the pool just predicted, unchanged.
+
+        Each predicted track's state is a row of the prediction's arrays; camera-motion compensation and updates
+        replace them (:meth:`_pre_first_associate`, :meth:`_apply_matches` drop the batch), which the check of the
+        first and last track's arrays also sees. Saves stacking the pool's states again (swarm scale, issue 11).
+        """
+        predicted = getattr(self, "_predicted", None)
+        if predicted is None or predicted[0] is not tracks or not tracks:
+            return None
+        _, mean, cov = predicted
+        if any(t.mean.base is not mean or t.covariance.base is not cov for t in (tracks[0], tracks[-1])):
+            return None
+        return mean, cov
+
+    def _pre_first_associate(self, strack_pool: list, unconfirmed: list, img, results_high) -> None:
+        """Ultralytics' step before the first association (camera-motion compensation), then the batch is dropped."""
+        super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
+        if getattr(self.gmc, "method", None) is not None and img is not None:
+            self._predicted = None  # the warp replaced the states
+
+    def _track_boxes(self, tracks: list) -> np.ndarray:
+        """Centre boxes (N, 4) of tracks, from the predicted batch when ``tracks`` is that pool."""
+        batch = self._predicted_batch(tracks)
+        return batch[0][:, :4].copy() if batch is not None else super()._track_boxes(tracks)
 
 
 # Importing this module can be what loads Ultralytics' tracker module (and fires the start-up hook) before the classes
