@@ -11,11 +11,12 @@ growth factor of each config from the smallest to the largest of these sizes is 
 
 Small swarms: the trackers are interleaved frame by frame (the order rotating every frame) over several passes in one
 process, so VM noise hits all alike. Swarm scale: each tracker runs the whole scene alone in each pass (the order
-rotating every pass), because there one tracker's working set (thousands of track objects) evicts the other's from
+rotating every pass; the sizes take turns pass by pass, so the machine's drift does not fall on one size), because
+there one tracker's working set (thousands of track objects) evicts the other's from
 the caches between interleaved frames, which no user's single-tracker pipeline does; ``--scale-interleaved``
 measures it interleaved too. Each ratio is of median per-frame times against stock BOTSORT.
 Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]
-[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 2] [--scale-interleaved]``.
+[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 3] [--scale-interleaved]``.
 """
 
 from __future__ import annotations
@@ -79,16 +80,17 @@ def swarm_scene(n_targets: int, n_frames: int, seed: int = 0) -> tuple[list[np.n
 
 def time_trackers(
     names: list[str], frames: list[np.ndarray], passes: int, shape: tuple[int, int] = (512, 640),
-    interleave: bool = True,
+    interleave: bool = True, first_pass: int = 0,
 ) -> dict[str, np.ndarray]:
     """Per-frame seconds of each named tracker config over all passes.
 
     ``interleave``: the trackers take turns frame by frame (the order rotating every frame), so all see the same
-    machine; otherwise each runs the whole scene alone, the order rotating every pass.
+    machine; otherwise each runs the whole scene alone, the order rotating every pass (``first_pass``: the index of
+    the first, for callers that run one pass at a time).
     """
     boxes = [to_boxes(f, shape) for f in frames]
     times: dict[str, list[float]] = {n: [] for n in names}
-    for p in range(passes):
+    for p in range(first_pass, first_pass + passes):
         trackers = [(n, build_tracker(n, gmc_method="none")) for n in names]
         gc.collect()
         if interleave:
@@ -117,7 +119,8 @@ def main() -> None:
     parser.add_argument("--configs", nargs="+", default=["akkf_paper.yaml", "akkf.yaml"])
     parser.add_argument("--scale-sizes", type=int, nargs="*", default=[300, 1000, 3000])
     parser.add_argument("--scale-frames", type=int, default=40, help="frames per swarm-scale pass (10 more warm up)")
-    parser.add_argument("--scale-passes", type=int, default=2, help="passes per swarm-scale size, order rotating")
+    parser.add_argument("--scale-passes", type=int, default=3,
+                        help="passes over the swarm-scale sizes (the sizes take turns; tracker order rotating)")
     parser.add_argument("--scale-interleaved", action="store_true",
                         help="swarm scale interleaved frame by frame too (default: each tracker runs the scene alone)")
     args = parser.parse_args()
@@ -137,12 +140,18 @@ def main() -> None:
           f"median of {args.scale_frames} frames after 10 warm-up frames x {args.scale_passes} passes, "
           + ("interleaved" if args.scale_interleaved else "each tracker alone"))
     print(header)
+    # the sizes take turns pass by pass, so a drift of the machine's speed does not fall on one size (the growth)
+    scenes = {n: swarm_scene(n, args.scale_frames + 10, seed=n) for n in args.scale_sizes}
+    warm = {n: {k: [] for k in names} for n in args.scale_sizes}
+    for p in range(args.scale_passes):
+        for n, (frames, shape) in scenes.items():
+            times = time_trackers(names, frames, 1, shape, interleave=args.scale_interleaved, first_pass=p)
+            for k, v in times.items():
+                warm[n][k].append(v[10:])
     medians = {}
-    for n in args.scale_sizes:
-        frames, shape = swarm_scene(n, args.scale_frames + 10, seed=n)
-        times = time_trackers(names, frames, args.scale_passes, shape, interleave=args.scale_interleaved)
-        warm = {k: v.reshape(args.scale_passes, -1)[:, 10:].ravel() for k, v in times.items()}
-        medians[n] = print_row(n, names, args.configs, warm, f" ({shape[1]}x{shape[0]})")
+    for n, (_, shape) in scenes.items():
+        medians[n] = print_row(n, names, args.configs, {k: np.concatenate(v) for k, v in warm[n].items()},
+                               f" ({shape[1]}x{shape[0]})")
     lo, hi = min(medians), max(medians)
     if hi > lo:
         print(f"growth {lo} -> {hi} targets ({hi / lo:.1f}x): "
