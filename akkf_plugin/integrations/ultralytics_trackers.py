@@ -39,21 +39,24 @@ class AKKFTrack(BOTrack):
     a fifth. A detection (no state yet) returns BOTrack's values of its own box.
     """
 
+    def _corner_box(self) -> tuple[float, float, float, float]:
+        """``left, top, w, h`` of the state's box in Python floats (``BOTrack.tlwh``'s arithmetic)."""
+        x, y, w, h = self.mean[:4].tolist()
+        return x - w / 2, y - h / 2, w, h
+
     @property
     def tlwh(self) -> np.ndarray:
         """Box ``(left, top, w, h)``."""
         if self.mean is None:
             return self._tlwh.copy()  # a detection: its own box, as BOTrack
-        x, y, w, h = self.mean[:4].tolist()
-        return np.array((x - w / 2, y - h / 2, w, h))
+        return np.array(self._corner_box())
 
     @property
     def xyxy(self) -> np.ndarray:
         """Box ``(x1, y1, x2, y2)``."""
         if self.mean is None:
             return super().xyxy
-        x, y, w, h = self.mean[:4].tolist()
-        left, top = x - w / 2, y - h / 2
+        left, top, w, h = self._corner_box()
         return np.array((left, top, left + w, top + h))
 
     @property
@@ -61,8 +64,7 @@ class AKKFTrack(BOTrack):
         """Box ``(xc, yc, w, h)`` as ``BOTrack`` derives it from ``tlwh``."""
         if self.mean is None:
             return super().xywh
-        x, y, w, h = self.mean[:4].tolist()
-        left, top = x - w / 2, y - h / 2
+        left, top, w, h = self._corner_box()
         return np.array((left + w / 2, top + h / 2, w, h))
 
 
@@ -310,9 +312,12 @@ class AKKF(PipelineHooks, BOTSORT):
             if len(rows):
                 r, ri = np.unique(rows, return_inverse=True)
                 c, ci = np.unique(cols, return_inverse=True)
-                corners = [np.concatenate([x[:, :2] - x[:, 2:] / 2, x[:, :2] - x[:, 2:] / 2 + x[:, 2:]], axis=1)
-                           for x in (a[r], b[c])]  # BOTrack.xyxy of each
-                iou = bbox_ioa(*(np.ascontiguousarray(x, dtype=np.float32) for x in corners), iou=True)
+                corners = []
+                for x in (a[r], b[c]):  # BOTrack.xyxy of each
+                    top_left = x[:, :2] - x[:, 2:] / 2
+                    corners.append(np.ascontiguousarray(np.concatenate([top_left, top_left + x[:, 2:]], axis=1),
+                                                        dtype=np.float32))
+                iou = bbox_ioa(*corners, iou=True)
                 dup = (1 - iou[ri, ci]) < dup_thresh
                 drop_a, drop_b = set(), set()
                 for p, q in zip(rows[dup].tolist(), cols[dup].tolist(), strict=True):
@@ -360,13 +365,13 @@ class AKKF(PipelineHooks, BOTSORT):
         Without appearance features or angles (:meth:`_plain_detections`) the matches take
         :meth:`_apply_plain_matches`; otherwise Ultralytics' per-track update.
         """
+        batch = self._predicted_batch(pool)
+        self._predicted = None  # the matched tracks' states change now
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
         tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
         z = np.asarray([d._tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement (tlwh -> xc, yc, w, h)
         z[:, :2] += z[:, 2:] / 2
-        batch = self._predicted_batch(pool)
-        self._predicted = None  # the matched tracks' states change now
         if self._plain_detections(dets):
             if batch is not None:  # the states, gathered from the prediction's arrays
                 rows = np.asarray(matches, dtype=np.intp)[:, 0]
