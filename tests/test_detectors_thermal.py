@@ -2,6 +2,7 @@
 
 import warnings
 
+import cv2
 import numpy as np
 import pytest
 
@@ -335,3 +336,77 @@ def test_dwell_map_counts_frames_in_place_registered_to_the_camera():
     dwell.reset()
     dwell.update(edge)
     assert dwell.update(edge, (3.0, 0.0))[10, :3].tolist() == [1.0, 1.0, 1.0]
+
+
+def test_overlap_thread_gives_the_same_detections_and_state():
+    """Camera motion and background on the second thread (the default) or on the caller's: the same detections, shifts
+    and models frame by frame through a pan; a bad frame mid-stream raises before either model moves."""
+    rng = np.random.default_rng(21)
+    both, clean = ThermalDetector(), ThermalDetector(ThermalParams(overlap=False))
+    assert both.params.overlap
+    for t in range(30):
+        f = add_target(scene(rng, pan=1.5, t=t), 40 + 3 * t, 80, 8, 6).clip(0, 255).astype(np.uint8)
+        if t == 15:
+            with pytest.raises(ValueError, match="shape"):
+                both(np.zeros((4, 5, 2), np.uint8))
+        a, b = both(f), clean(f)
+        assert np.array_equal(a, b) and both.last_shift == clean.last_shift, t
+    assert np.array_equal(both.background._bg, clean.background._bg)
+    assert np.array_equal(both.dwell._map, clean.dwell._map)
+    assert both._pool is not None and clean._pool is None  # only the overlapping one started a thread
+
+
+def test_detector_pickles_without_its_thread():
+    import pickle
+
+    rng = np.random.default_rng(22)
+    det = ThermalDetector()
+    frames = [add_target(scene(rng), 40 + 3 * t, 80, 8, 6).clip(0, 255).astype(np.uint8) for t in range(14)]
+    for f in frames[:10]:
+        det(f)
+    copy = pickle.loads(pickle.dumps(det))
+    assert copy._pool is None
+    for f in frames[10:]:
+        assert np.array_equal(copy(f), det(f))
+
+
+@pytest.mark.parametrize("n", [255, 256, 1, 2])
+def test_row_medians_equal_numpy(n):
+    from akkf_plugin.detectors.thermal.detector import _row_medians
+
+    a = np.random.default_rng(n).normal(0, 3, (7, n)).astype(np.float32)
+    a[0] = 2.0  # ties
+    want = np.median(a, axis=1)
+    got = _row_medians(a.copy())
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("shape, tiles", [((256, 320), (64, 32)), ((256, 320), (32, 64)), ((250, 300), (64, 32)),
+                                          ((211, 333), (48, 16)), ((512, 640), (64, 32)), ((256, 320), (64, 0)),
+                                          ((64, 80), (4, 2)), ((2, 80), (2, 0))])
+def test_noise_sigma_is_the_per_pixel_minimum_of_the_block_maps(shape, tiles):
+    """Whole power-of-two tiles take the minimum on the fine block grid: the same per pixel as resizing both block
+    maps to the frame (how other sizes are done), on a top-hat with texture in one corner."""
+    det = ThermalDetector(ThermalParams(tile=tiles[0], fine_tile=tiles[1]))
+    rng = np.random.default_rng(5)
+    spatial = np.abs(rng.normal(0, 1.0, shape)).astype(np.float32)
+    spatial[: max(1, shape[0] // 3), : shape[1] // 4] *= 8.0
+    spatial[::7, ::5] = 0.0
+    h, w = shape
+    before = spatial.copy()
+    want = np.minimum.reduce([cv2.resize(det.local_noise(spatial, t), (w, h), interpolation=cv2.INTER_NEAREST)
+                              for t in tiles if t])
+    got = det.noise_sigma(spatial)
+    assert np.array_equal(spatial, before)  # the medians reorder copies, never the frame
+    assert got.shape == shape and np.array_equal(got, want)
+    if min(t for t in tiles if t) > 2:  # (a 2 px block has one sample: no spread)
+        assert got.min() < got.max()  # the texture raised its blocks
+
+
+def test_local_noise_hand_computed():
+    """One 4x4 block (2x2 samples at stride 2): median of {0, 2, 4, 10} = 3, MAD = median{3, 1, 1, 7} = 2."""
+    det = ThermalDetector(ThermalParams(tile=4, fine_tile=0, noise_floor=0.5))
+    s = np.zeros((4, 4), np.float32)
+    s[0, 0], s[0, 2], s[2, 0], s[2, 2] = 0, 2, 4, 10
+    s[1, 1] = 99.0  # not a sample
+    assert det.local_noise(s).tolist() == [[pytest.approx(1.4826 * 2 + 0.5)]]

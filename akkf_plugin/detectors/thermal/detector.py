@@ -33,6 +33,7 @@ Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import cv2
@@ -76,6 +77,7 @@ class ThermalParams:
     d_x: float = 1.0066  # centre offset of the calibrated box (px)
     d_y: float = 0.8681
     max_detections: int = 300  # keep at most this many, highest confidence first
+    overlap: bool = True  # camera motion + background on a second thread beside the spatial contrast (same output)
 
     def __post_init__(self) -> None:
         if self.kernel < 3 or self.kernel % 2 == 0:
@@ -123,6 +125,7 @@ class ThermalDetector:
         self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h, p.d_x, p.d_y)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
         self.last_shift = (0.0, 0.0)
+        self._pool: ThreadPoolExecutor | None = None
 
     @classmethod
     def from_kwargs(cls, **kwargs) -> ThermalDetector:
@@ -155,13 +158,52 @@ class ThermalDetector:
         h, w = spatial.shape
         t = tile or p.tile
         th, tw = -(-h // t), -(-w // t)
-        pad = np.pad(spatial[::2, ::2], ((0, th * t // 2 - (h + 1) // 2), (0, tw * t // 2 - (w + 1) // 2)),
-                     mode="edge")
-        blocks = pad.reshape(th, t // 2, tw, t // 2).transpose(0, 2, 1, 3).reshape(th, tw, -1)
-        med = np.median(blocks, axis=2)
-        mad = np.median(np.abs(blocks - med[..., None]), axis=2)
-        sigma = cv2.dilate((1.4826 * mad + p.noise_floor).astype(np.float32), np.ones((3, 3), np.uint8))
-        return sigma
+        sub = spatial[::2, ::2]
+        pad_h, pad_w = th * t // 2 - sub.shape[0], tw * t // 2 - sub.shape[1]
+        if pad_h or pad_w:
+            sub = np.pad(sub, ((0, pad_h), (0, pad_w)), mode="edge")
+        blocks = sub.reshape(th, t // 2, tw, t // 2).transpose(0, 2, 1, 3).reshape(th * tw, -1)
+        if np.may_share_memory(blocks, spatial):  # the medians below reorder the blocks in place
+            blocks = blocks.copy()
+        med = _row_medians(blocks)
+        np.abs(np.subtract(blocks, med[:, None], out=blocks), out=blocks)
+        mad = _row_medians(blocks).reshape(th, tw)
+        return cv2.dilate((1.4826 * mad + p.noise_floor).astype(np.float32), np.ones((3, 3), np.uint8))
+
+    def noise_sigma(self, spatial: np.ndarray) -> np.ndarray:
+        """Per pixel, the smaller of the ``tile`` and ``fine_tile`` block sigmas (:meth:`local_noise`), (H, W).
+
+        Each block sigma covers its block's pixels as ``cv2.resize`` with ``INTER_NEAREST`` maps them. Where both
+        tiles are powers of two that divide the frame, that mapping is exactly tile membership, so the minimum is
+        taken on the fine block grid and resized once.
+        """
+        p = self.params
+        h, w = spatial.shape
+        tiles = [t for t in (p.tile, p.fine_tile) if t]
+        maps = [self.local_noise(spatial, t) for t in tiles]
+        if len(maps) == 2 and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles):
+            (coarse, tc), (fine, tf) = sorted(zip(maps, tiles, strict=True), key=lambda m: -m[1])
+            r = tc // tf
+            grid = np.minimum(fine, np.repeat(np.repeat(coarse, r, axis=0), r, axis=1))
+            return cv2.resize(grid, (w, h), interpolation=cv2.INTER_NEAREST)
+        return np.minimum.reduce([cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in maps])
+
+    def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
+        """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
+        self.last_shift = self.motion(gray)
+        return self.background.update(smooth, self.last_shift)
+
+    def _worker(self) -> ThreadPoolExecutor:
+        """This detector's one worker thread (started on first use; it ends when the detector is collected)."""
+        if self._pool is None:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="akkf-thermal")
+        return self._pool
+
+    def __getstate__(self) -> dict:
+        """Pickle without the worker thread (a copy starts its own)."""
+        state = self.__dict__.copy()
+        state["_pool"] = None
+        return state
 
     def candidates(self, frame: np.ndarray) -> dict[str, np.ndarray]:
         """Components of one frame: blob boxes ``xyxy`` (N, 4) and their features.
@@ -175,16 +217,19 @@ class ThermalDetector:
             self.motion.reset()
             self.background.reset()
             self.dwell.reset()
-        self.last_shift = self.motion(gray)
-        if p.blur > 0:
-            gray = cv2.GaussianBlur(gray, (0, 0), p.blur)
-        z = self.background.update(gray, self.last_shift)
-        spatial = self.spatial_contrast(gray)
-        # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
-        sigma = np.minimum.reduce([cv2.resize(self.local_noise(spatial, t), spatial.shape[::-1],
-                                              interpolation=cv2.INTER_NEAREST) for t in (p.tile, p.fine_tile) if t])
-        snr_map = spatial / sigma
-        n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8), connectivity=8)
+        smooth = cv2.GaussianBlur(gray, (0, 0), p.blur) if p.blur > 0 else gray
+        # the camera motion and the background (one chain, reading the frames only) run beside the spatial contrast
+        pending = self._worker().submit(self._register, gray, smooth) if p.overlap else None
+        try:
+            z = self._register(gray, smooth) if pending is None else None
+            spatial = self.spatial_contrast(smooth)
+            # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
+            snr_map = spatial / self.noise_sigma(spatial)
+            n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8),
+                                                                   connectivity=8)
+        finally:  # the models are never left mid-update, also when this thread raised
+            if pending is not None:
+                z = pending.result()
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
                  "dwell": np.zeros(0)}
         if n <= 1:
@@ -266,3 +311,13 @@ class ThermalDetector:
             out = out[np.argsort(-out[:, 4], kind="stable")[: self.params.max_detections]]
         return out
 
+
+
+def _row_medians(a: np.ndarray) -> np.ndarray:
+    """The median of each row of the 2-D float array ``a``, equal to ``np.median(a, axis=1)``; reorders ``a``'s rows."""
+    k = a.shape[1] // 2
+    if a.shape[1] % 2:
+        a.partition(k, axis=1)
+        return a[:, k].copy()
+    a.partition((k - 1, k), axis=1)
+    return (a[:, k - 1] + a[:, k]) / a.dtype.type(2)
