@@ -143,10 +143,22 @@ class PipelineHooks:
 
     def _boxes(self, tracks: list, detections: list) -> tuple[np.ndarray, np.ndarray]:
         """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and new detections (M, 4)."""
-        # a detection (no state) has tlwh = a copy of its _tlwh: read without the copies
+        return self._track_boxes(tracks), self._detection_boxes(detections)
+
+    def _detection_boxes(self, detections: list, rows: np.ndarray | None = None) -> np.ndarray:
+        """Centre boxes (M, 4) float64 of detections (or of their ``rows``), as ``BOTrack`` forms its measurement.
+
+        A detection (no state) has ``tlwh`` = a copy of its ``_tlwh``: read without the copies; for a list that the
+        bulk :meth:`init_track` built this frame, from its array.
+        """
+        for built, boxes in getattr(self, "_built", ()):
+            if built is detections:
+                return boxes.copy() if rows is None else np.take(boxes, rows, axis=0)
+        if rows is not None:
+            detections = [detections[j] for j in rows.tolist()]
         d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64).reshape(-1, 4)
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
-        return self._track_boxes(tracks), d_xywh
+        return d_xywh
 
     def _track_boxes(self, tracks: list) -> np.ndarray:
         """Centre boxes ``xc, yc, w, h`` (N, 4) of tracks."""
@@ -226,8 +238,10 @@ class PipelineHooks:
         if self.xywh_state and tracks and tracks[0].angle is None:  # axis-aligned centre-box states: vectorized
             mean = np.asarray([t.mean for t in tracks])[:, :4]
             top_left = mean[:, :2] - mean[:, 2:] / 2  # the arithmetic of BOTrack.tlwh / .xyxy
-            meta = np.array([[t.track_id for t in tracks], [t.score for t in tracks], [t.cls for t in tracks],
-                             [t.idx for t in tracks]], dtype=np.float64).T
+            meta = np.empty((len(tracks), 4))  # each column in its own dtype first: NumPy converts a list of float32
+            for k, column in enumerate(([t.track_id for t in tracks], [t.score for t in tracks],  # scalars to float64
+                                        [t.cls for t in tracks], [t.idx for t in tracks])):  # slowly
+                meta[:, k] = np.array(column)
             meta[len(shown):, 3] = -1
             return np.concatenate([top_left, mean[:, 2:] + top_left, meta], axis=1).astype(np.float32)
         rows = [t.result for t in shown] + [[*t.result[:-1], -1] for t in coasted]
@@ -269,13 +283,14 @@ class AKKF(PipelineHooks, BOTSORT):
         Returns the (M, 8) rows ``[x1, y1, x2, y2, track_id, score, cls, det_idx]`` as Ultralytics' trackers do.
         """
         self.frame_id += 1
+        self._built = []  # the detection lists init_track builds in bulk this frame, with their boxes
         activated, refind, lost, removed = [], [], [], []
         results_high, results_low, mask_high, mask_low = self._split_detections(results)
         detections = self.init_track(results_high, self._input_for(img, feats, mask_high))
         detections_second = self.init_track(results_low, self._input_for(img, feats, mask_low))
         next_id = self._ids.__next__  # IDs are per tracker
         for tracks, mask in ((detections, mask_high), (detections_second, mask_low)):
-            for track, i in zip(tracks, np.flatnonzero(mask), strict=True):
+            for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=True):
                 track.idx, track.next_id = i, next_id  # idx in the full detection set
         unconfirmed, tracked = self._split_tracked()
         pool = joint_stracks(tracked, self.lost_stracks)
@@ -357,6 +372,9 @@ class AKKF(PipelineHooks, BOTSORT):
             attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, idx
             track.__dict__ = attrs
             tracks.append(track)
+        boxes = tlwh.astype(np.float64)
+        boxes[:, :2] += boxes[:, 2:] / 2
+        self._built = [*getattr(self, "_built", ())[-1:], (tracks, boxes)]  # read by _detection_boxes this frame
         return tracks
 
     def _apply_matches(self, matches, pool, detections, activated, refind) -> None:
@@ -369,12 +387,11 @@ class AKKF(PipelineHooks, BOTSORT):
         self._predicted = None  # the matched tracks' states change now
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
-        tracks, dets = [pool[i] for i, _ in matches], [detections[j] for _, j in matches]
-        z = np.asarray([d._tlwh for d in dets], dtype=np.float64)  # BOTrack's measurement (tlwh -> xc, yc, w, h)
-        z[:, :2] += z[:, 2:] / 2
+        rows, cols = (np.asarray(matches, dtype=np.intp).reshape(-1, 2)[:, k] for k in (0, 1))
+        tracks, dets = [pool[i] for i in rows.tolist()], [detections[j] for j in cols.tolist()]
+        z = self._detection_boxes(detections, cols)  # BOTrack's measurement (tlwh -> xc, yc, w, h)
         if self._plain_detections(dets):
             if batch is not None:  # the states, gathered from the prediction's arrays
-                rows = np.asarray(matches, dtype=np.intp)[:, 0]
                 states = np.take(batch[0], rows, axis=0), np.take(batch[1], rows, axis=0)
             else:
                 states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
