@@ -31,6 +31,7 @@ __all__ = (
     "cascade_assignment",
     "centre_gate_cost",
     "dense_entries",
+    "duplicate_drops",
     "first_stage_assignment",
     "fuse_score_entries",
     "gating_applies",
@@ -39,6 +40,7 @@ __all__ = (
     "mahalanobis_gate_cost",
     "match_cost",
     "match_reach",
+    "overlapping_pairs",
     "pool_cost",
     "sparse_assignment",
     "sparse_match_cost",
@@ -223,6 +225,30 @@ def candidate_pairs(
     offset = np.abs(np.take(tracks_xywh, rows, axis=0)[:, :2] - np.take(dets_xywh, cols, axis=0)[:, :2])
     near = (offset[:, 0] <= limit[:, 0]) & (offset[:, 1] <= limit[:, 1])
     return rows[near], cols[near]
+
+
+def overlapping_pairs(a_xywh: np.ndarray, b_xywh: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)``: a superset of the pairs of centre boxes ``a[i]``, ``b[j]`` that overlap, on the grid.
+
+    Two boxes overlap only if their centres are closer than half their summed widths and heights; each ``a`` box
+    takes the widest and tallest ``b`` as its partner for that reach (:func:`candidate_pairs`).
+    """
+    if not len(a_xywh) or not len(b_xywh):
+        return np.empty(0, dtype=np.intp), np.empty(0, dtype=np.intp)
+    return candidate_pairs(a_xywh, (a_xywh[:, 2:4] + b_xywh[:, 2:4].max(axis=0)) / 2, b_xywh)
+
+
+def duplicate_drops(rows: np.ndarray, cols: np.ndarray, duplicate: np.ndarray, age_a: Any, age_b: Any
+                    ) -> tuple[set[int], set[int]]:
+    """Indices to drop from two track pools, for pairs ``(rows[k], cols[k])`` flagged ``duplicate``.
+
+    The younger track of each duplicate pair goes (a tie drops the ``a`` one), as both libraries' end-of-frame
+    duplicate tests decide; ``age_a(i)`` / ``age_b(j)`` give a track's age (frames since its start).
+    """
+    drop_a, drop_b = set(), set()
+    for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=True):
+        (drop_b.add(q) if age_a(p) > age_b(q) else drop_a.add(p))
+    return drop_a, drop_b
 
 
 def sparse_match_cost(

@@ -305,3 +305,69 @@ def test_predicted_batch_is_not_reused_after_camera_motion_compensation(make_tra
     for k, (x, y) in enumerate(zip(a, b, strict=True)):
         assert x.shape == y.shape and np.array_equal(x, y), f"frame {k + 1}"
     assert any(x.shape != z.shape or not np.array_equal(x, z) for x, z in zip(a, c, strict=True))  # GMC acted
+
+
+def boxmot_pool_state(tracker) -> list[tuple]:
+    return [(t.id, t.state, t.is_activated, t.frame_id, t.start_frame, t.tracklet_len, float(t.conf), float(t.cls),
+             int(t.det_ind), *t.mean.tolist(), *t.covariance.ravel().tolist())
+            for t in tracker.active_tracks + tracker.lost_stracks]
+
+
+@pytest.mark.parametrize(("n", "frames", "settings"), [
+    (5, 40, {}), (120, 30, {"coast_frames": 0, "track_buffer": 4}), (300, 20, {"tfps": False, "coast_frames": 2}),
+], ids=["5targets", "120targets", "300targets-tfps-off"])
+def test_boxmot_bookkeeping_equals_boxmot_own(monkeypatch, n, frames, settings):
+    """BoxMOT AKKF's end-of-frame step (overlap-only duplicate test, all-at-once output rows) gives the tracks, pools
+    and rows of BoxMOT's own ``BotSort._prepare_output`` and ``format_outputs``, bit for bit, on scenes with doubled
+    detections, on pools above and below the size where only overlapping pairs are scored."""
+    from types import MethodType
+
+    import boxmot.trackers.box.botsort.tracker as botsort_module
+    from boxmot.trackers.box.botsort.tracker import BotSort
+    from boxmot.trackers.common.tracking.formatting import TrackFormattingMixin
+
+    dropped, stock_dedup = [0], botsort_module.remove_duplicate_stracks
+
+    def counting(a, b, **kwargs):
+        ra, rb = stock_dedup(a, b, **kwargs)
+        dropped[0] += len(a) + len(b) - len(ra) - len(rb)
+        return ra, rb
+
+    monkeypatch.setattr(botsort_module, "remove_duplicate_stracks", counting)
+    fast, stock = boxmot_tracker(**settings), boxmot_tracker(**settings)
+    stock._prepare_output = MethodType(
+        lambda self, *pools: self._with_births_and_coasted(BotSort._prepare_output(self, *pools)), stock)
+    stock.format_outputs = MethodType(TrackFormattingMixin.format_outputs, stock)
+    dets, _ = doubled(n, frames, seed=n)
+    for k, frame in enumerate(dets):
+        a, b = fast.update(frame), stock.update(frame)
+        assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b), f"frame {k + 1}"
+        assert boxmot_pool_state(fast) == boxmot_pool_state(stock), f"frame {k + 1}"
+    assert dropped[0] >= n // 3  # the duplicate test had work to do
+
+
+def test_boxmot_output_rows_equal_boxmot_formatting():
+    """The all-at-once rows equal BoxMOT's per-track ``format_outputs``, also for ids, classes and scores that its
+    ``int`` / ``float`` conversions round, and they fall back to it for other track types."""
+    from boxmot.trackers.common.tracking.formatting import TrackFormattingMixin
+
+    tracker = boxmot_tracker()
+    dets, _ = swarm(60, 6, seed=3)
+    for frame in dets:
+        tracker.update(frame)
+    tracks = list(tracker.active_tracks)
+    assert len(tracks) > 30
+    tracks[0].cls, tracks[1].conf, tracks[2].det_ind = 2.7, np.float32(0.123456789), np.int64(7)
+    tracks[3].mean = tracks[3].mean + np.array([0.1, 0.2, 0.3, 0.4, 0, 0, 0, 0]) / 3
+    want = TrackFormattingMixin.format_outputs(tracker, tracks, dtype=np.float32)
+    got = tracker.format_outputs(tracks, dtype=np.float32)
+    assert got.dtype == want.dtype and np.array_equal(got, want)
+    assert got[0, 6] == 2  # int() of the class, as BoxMOT
+
+    class Other(type(tracks[0])):
+        @property
+        def xyxy(self):
+            return np.array([1.0, 2.0, 3.0, 4.0])
+
+    tracks[4].__class__ = Other  # not a plain STrack: BoxMOT's own formatting
+    assert tracker.format_outputs(tracks)[4, :4].tolist() == [1.0, 2.0, 3.0, 4.0]

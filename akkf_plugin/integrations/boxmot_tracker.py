@@ -19,8 +19,14 @@ import numpy as np
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
+from boxmot.trackers.common.tracking.lifecycle import (
+    joint_stracks,
+    remove_duplicate_stracks,
+    sub_stracks,
+    track_duration,
+)
 
-from ..association import first_stage_assignment, gating_applies, pool_cost
+from ..association import duplicate_drops, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -30,6 +36,22 @@ __all__ = ("AKKFBotSort", "BoxMOTAKKFFilter")
 _FILTER_DEFAULTS = FilterParams()  # constructor defaults come from the one validated source
 _HOOK_DEFAULTS = AKKFConfig()  # the AKKF tracker's pipeline and association defaults, as Ultralytics akkf.yaml
 MIN_BOX_SIZE = 1e-4  # BoxMOT's KalmanFilterXYWH keeps w, h >= 1e-4 after every step; we keep its invariant
+# BoxMOT's output formatting reads the first of these a track has before ``xyxy``; STrack has none of them
+_STRACK_BOX_OVERRIDES = [name for name in ("output_box", "box", "bbox") if hasattr(STrack, name)]
+
+
+def _xyxy(xywh: np.ndarray) -> np.ndarray:
+    """BoxMOT's ``xywh2xyxy`` of (K, 4) centre boxes, the same float operations for all rows at once."""
+    half = xywh[:, 2:4] / 2
+    return np.concatenate([xywh[:, :2] - half, xywh[:, :2] + half], axis=1)
+
+
+def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """BoxMOT's ``iou_batch`` of the (K, 4) ``xyxy`` box pairs ``a[k]``, ``b[k]``: its elementwise steps, per pair."""
+    w = np.maximum(0.0, np.minimum(a[:, 2], b[:, 2]) - np.maximum(a[:, 0], b[:, 0]))
+    h = np.maximum(0.0, np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1]))
+    wh = w * h
+    return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
 
 
 class BoxMOTAKKFFilter(AKKFKalmanFilter):
@@ -223,7 +245,8 @@ class AKKFBotSort(BotSort):
 
     def _apply_first_matches(self, matches, strack_pool, detections, activated_stracks, refind_stracks) -> None:
         """BotSort's update / re-activation of the matched tracks, with one stacked filter update."""
-        tracks, dets = [strack_pool[i] for i, _ in matches], [detections[j] for _, j in matches]
+        pairs = np.asarray(matches, dtype=np.intp).reshape(-1, 2).tolist()  # Python ints: NumPy rows index slowly
+        tracks, dets = [strack_pool[i] for i, _ in pairs], [detections[j] for _, j in pairs]
 
         def apply(k: int) -> None:
             track, det = tracks[k], dets[k]
@@ -260,8 +283,63 @@ class AKKFBotSort(BotSort):
                          self.gate_thresh, TrackState.Tracked, self.lost_buffer_reach)
 
     def _prepare_output(self, activated_stracks, refind_stracks, lost_stracks, removed_stracks) -> np.ndarray:
-        """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32."""
-        confirmed = super()._prepare_output(activated_stracks, refind_stracks, lost_stracks, removed_stracks)
+        """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32.
+
+        The bookkeeping is BotSort's, in its order, with the end-of-frame duplicate test scored on overlapping pairs
+        only (:meth:`_merge_pools`); the rows are :meth:`format_outputs`' (swarm scale, issue 11).
+        """
+        self._merge_pools(activated_stracks, refind_stracks, lost_stracks, removed_stracks)
+        confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], dtype=np.float32)
+        return self._with_births_and_coasted(confirmed)
+
+    def _merge_pools(self, activated: list, refind: list, lost: list, removed: list, dup_thresh: float = 0.15) -> None:
+        """``BotSort._prepare_output``'s pool updates; the tracked-vs-lost duplicate test on overlapping pairs.
+
+        BoxMOT's ``remove_duplicate_stracks`` scores every (tracked, lost) pair with ``iou_batch``; above 4096 pairs
+        only those whose boxes may overlap are scored, with the same float64 IoU of the same ``xyxy`` boxes, and the
+        younger track of a duplicate pair goes (a tie drops the tracked one), as there.
+        """
+        tracked = joint_stracks([t for t in self.active_tracks if t.state == TrackState.Tracked], activated)
+        tracked = joint_stracks(tracked, refind)
+        lost_pool = sub_stracks(self.lost_stracks, tracked)
+        lost_pool.extend(lost)
+        lost_pool = sub_stracks(lost_pool, self.removed_stracks)
+        self.removed_stracks.extend(removed)
+        if len(tracked) * len(lost_pool) <= 4096 or not self._plain_boxes(tracked + lost_pool):
+            self.active_tracks, self.lost_stracks = remove_duplicate_stracks(tracked, lost_pool)
+            return
+        a, b = (np.asarray([t.mean[:4] for t in ts], dtype=np.float64) for ts in (tracked, lost_pool))
+        rows, cols = overlapping_pairs(a, b)
+        drop_a, drop_b = set(), set()
+        if len(rows):
+            xa, xb = (_xyxy(np.take(x, k, axis=0)) for x, k in ((a, rows), (b, cols)))
+            cost = 1 - _pair_iou(xa, xb)  # iou_distance's float64 cost of each pair
+            drop_a, drop_b = duplicate_drops(rows, cols, cost < dup_thresh, lambda i: track_duration(tracked[i]),
+                                             lambda j: track_duration(lost_pool[j]))
+        self.active_tracks = [t for i, t in enumerate(tracked) if i not in drop_a] if drop_a else tracked
+        self.lost_stracks = [t for i, t in enumerate(lost_pool) if i not in drop_b] if drop_b else lost_pool
+
+    def _plain_boxes(self, tracks: list) -> bool:
+        """Whether ``tracks`` are BoxMOT ``STrack`` objects whose box is their state's ``xyxy`` (no OBB, override)."""
+        return not self.is_obb and not _STRACK_BOX_OVERRIDES and all(
+            type(t) is STrack and t.mean is not None for t in tracks)
+
+    def format_outputs(self, tracks, dtype=np.float32) -> np.ndarray:
+        """BoxMOT's output rows ``x1, y1, x2, y2, id, conf, cls, det_ind`` of ``tracks``, built for all at once.
+
+        For plain ``STrack`` tracks (:meth:`_plain_boxes`) the same values as BoxMOT's per-track
+        ``format_outputs``: the state's ``xyxy`` in float64, then every column cast to ``dtype``; ``int`` of the id,
+        class and detection index and ``float`` of the score first. Other tracks take BoxMOT's own method.
+        """
+        tracks = list(tracks)
+        if not tracks or not self._plain_boxes(tracks):
+            return super().format_outputs(tracks, dtype=dtype)
+        box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64)).astype(dtype)
+        meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in tracks], dtype=np.float64)
+        return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), dtype=dtype)
+
+    def _with_births_and_coasted(self, confirmed: np.ndarray) -> np.ndarray:
+        """``confirmed`` rows plus, with TFPS off, tracks born this frame and, with coasting, coasted lost tracks."""
         if self.tfps and not self.coast_frames:
             return confirmed
         shown, coasted = select_output_tracks(

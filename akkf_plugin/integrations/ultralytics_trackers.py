@@ -23,7 +23,7 @@ from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
 from ultralytics.utils.ops import xywh2ltwh
 
-from ..association import candidate_pairs, first_stage_assignment, gating_applies, pool_cost
+from ..association import duplicate_drops, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -323,7 +323,7 @@ class AKKF(PipelineHooks, BOTSORT):
             pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, dup_thresh)
         else:
             a, b = (np.asarray([t.mean for t in ts])[:, :4] for ts in (pool, lost_pool))
-            rows, cols = candidate_pairs(a, (a[:, 2:4] + b[:, 2:4].max(axis=0)) / 2, b)  # boxes that may overlap
+            rows, cols = overlapping_pairs(a, b)
             if len(rows):
                 r, ri = np.unique(rows, return_inverse=True)
                 c, ci = np.unique(cols, return_inverse=True)
@@ -333,11 +333,9 @@ class AKKF(PipelineHooks, BOTSORT):
                     corners.append(np.ascontiguousarray(np.concatenate([top_left, top_left + x[:, 2:]], axis=1),
                                                         dtype=np.float32))
                 iou = bbox_ioa(*corners, iou=True)
-                dup = (1 - iou[ri, ci]) < dup_thresh
-                drop_a, drop_b = set(), set()
-                for p, q in zip(rows[dup].tolist(), cols[dup].tolist(), strict=True):
-                    older_a = pool[p].frame_id - pool[p].start_frame > lost_pool[q].frame_id - lost_pool[q].start_frame
-                    (drop_b.add(q) if older_a else drop_a.add(p))
+                drop_a, drop_b = duplicate_drops(rows, cols, (1 - iou[ri, ci]) < dup_thresh,
+                                                 lambda i: pool[i].frame_id - pool[i].start_frame,
+                                                 lambda j: lost_pool[j].frame_id - lost_pool[j].start_frame)
                 if drop_a:
                     pool = [t for i, t in enumerate(pool) if i not in drop_a]
                 if drop_b:
