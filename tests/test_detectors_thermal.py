@@ -410,3 +410,30 @@ def test_local_noise_hand_computed():
     s[0, 0], s[0, 2], s[2, 0], s[2, 2] = 0, 2, 4, 10
     s[1, 1] = 99.0  # not a sample
     assert det.local_noise(s).tolist() == [[pytest.approx(1.4826 * 2 + 0.5)]]
+
+
+def _detect_in_child(det, frame, want, out):
+    out.put(bool(np.array_equal(det(frame), want)))
+
+
+@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs fork")
+def test_detector_in_a_forked_process_starts_its_own_thread():
+    """The worker thread does not survive a fork: a detector used before the fork still works in the child."""
+    import multiprocessing as mp
+
+    rng = np.random.default_rng(23)
+    frames = [add_target(scene(rng), 40 + 3 * t, 80, 8, 6).clip(0, 255).astype(np.uint8) for t in range(12)]
+    det, twin = ThermalDetector(), ThermalDetector()
+    for f in frames[:-1]:
+        det(f), twin(f)
+    want = twin(frames[-1])
+    ctx = mp.get_context("fork")
+    out = ctx.Queue()
+    child = ctx.Process(target=_detect_in_child, args=(det, frames[-1], want, out))
+    child.start()
+    child.join(timeout=20)
+    alive = child.is_alive()
+    if alive:
+        child.kill()
+    assert not alive, "the forked detector hung on its parent's thread"
+    assert child.exitcode == 0 and out.get(timeout=5)

@@ -33,6 +33,7 @@ Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``
 from __future__ import annotations
 
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -126,6 +127,7 @@ class ThermalDetector:
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
         self.last_shift = (0.0, 0.0)
         self._pool: ThreadPoolExecutor | None = None
+        self._pool_pid = 0
 
     @classmethod
     def from_kwargs(cls, **kwargs) -> ThermalDetector:
@@ -194,9 +196,13 @@ class ThermalDetector:
         return self.background.update(smooth, self.last_shift)
 
     def _worker(self) -> ThreadPoolExecutor:
-        """This detector's one worker thread (started on first use; it ends when the detector is collected)."""
-        if self._pool is None:
+        """This detector's one worker thread (started on first use; it ends when the detector is collected).
+
+        A process forked after the thread started has none (threads do not survive a fork): it starts its own.
+        """
+        if self._pool is None or self._pool_pid != os.getpid():
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="akkf-thermal")
+            self._pool_pid = os.getpid()
         return self._pool
 
     def __getstate__(self) -> dict:
