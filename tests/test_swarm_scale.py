@@ -152,10 +152,11 @@ def test_gated_tracks_equal_dense_tracks_ultralytics(make_tracker, n, frames, se
 
 
 @pytest.mark.parametrize("settings", SETTINGS[:2], ids=["akkf", "cascade"])
-@pytest.mark.parametrize(("n", "frames"), [(5, 40), (50, 40), (300, 12)], ids=["5targets", "50targets", "300targets"])
+@pytest.mark.parametrize(("n", "frames"), [(5, 40), (50, 40), (300, 12), (1000, 6)],
+                         ids=["5targets", "50targets", "300targets", "1000targets"])
 def test_gated_tracks_equal_dense_tracks_boxmot(n, frames, settings):
-    if n == 300 and settings:
-        pytest.skip("300 targets: the shipped config only (time)")
+    if n >= 300 and settings:
+        pytest.skip("300 and 1000 targets: the shipped config only (time)")
     dets, _ = swarm(n, frames, seed=n)
     gated, dense = boxmot_tracker(gating_min_pairs=0, **settings), boxmot_tracker(gating_min_pairs=DENSE, **settings)
     rows = 0
