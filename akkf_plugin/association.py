@@ -31,7 +31,7 @@ __all__ = (
     "cascade_assignment",
     "centre_gate_cost",
     "dense_entries",
-    "duplicate_drops",
+    "drop_duplicates",
     "first_stage_assignment",
     "fuse_score_entries",
     "gating_applies",
@@ -238,17 +238,21 @@ def overlapping_pairs(a_xywh: np.ndarray, b_xywh: np.ndarray) -> tuple[np.ndarra
     return candidate_pairs(a_xywh, (a_xywh[:, 2:4] + b_xywh[:, 2:4].max(axis=0)) / 2, b_xywh)
 
 
-def duplicate_drops(rows: np.ndarray, cols: np.ndarray, duplicate: np.ndarray, age_a: Any, age_b: Any
-                    ) -> tuple[set[int], set[int]]:
-    """Indices to drop from two track pools, for pairs ``(rows[k], cols[k])`` flagged ``duplicate``.
+def drop_duplicates(pool_a: list, pool_b: list, rows: np.ndarray, cols: np.ndarray, duplicate: np.ndarray,
+                    age: Any) -> tuple[list, list]:
+    """``pool_a`` and ``pool_b`` without the younger track of each pair ``(rows[k], cols[k])`` flagged ``duplicate``.
 
-    The younger track of each duplicate pair goes (a tie drops the ``a`` one), as both libraries' end-of-frame
-    duplicate tests decide; ``age_a(i)`` / ``age_b(j)`` give a track's age (frames since its start).
+    A tie drops the ``pool_a`` one, as both libraries' end-of-frame duplicate tests decide; ``age(track)`` is a
+    track's age (frames since its start). Pools without drops are returned as they are.
     """
     drop_a, drop_b = set(), set()
     for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=True):
-        (drop_b.add(q) if age_a(p) > age_b(q) else drop_a.add(p))
-    return drop_a, drop_b
+        (drop_b.add(q) if age(pool_a[p]) > age(pool_b[q]) else drop_a.add(p))
+    if drop_a:
+        pool_a = [t for i, t in enumerate(pool_a) if i not in drop_a]
+    if drop_b:
+        pool_b = [t for i, t in enumerate(pool_b) if i not in drop_b]
+    return pool_a, pool_b
 
 
 def sparse_match_cost(

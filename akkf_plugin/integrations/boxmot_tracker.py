@@ -26,7 +26,7 @@ from boxmot.trackers.common.tracking.lifecycle import (
     track_duration,
 )
 
-from ..association import duplicate_drops, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
+from ..association import drop_duplicates, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -310,14 +310,10 @@ class AKKFBotSort(BotSort):
             return
         a, b = (np.asarray([t.mean[:4] for t in ts], dtype=np.float64) for ts in (tracked, lost_pool))
         rows, cols = overlapping_pairs(a, b)
-        drop_a, drop_b = set(), set()
-        if len(rows):
-            xa, xb = (_xyxy(np.take(x, k, axis=0)) for x, k in ((a, rows), (b, cols)))
-            cost = 1 - _pair_iou(xa, xb)  # iou_distance's float64 cost of each pair
-            drop_a, drop_b = duplicate_drops(rows, cols, cost < dup_thresh, lambda i: track_duration(tracked[i]),
-                                             lambda j: track_duration(lost_pool[j]))
-        self.active_tracks = [t for i, t in enumerate(tracked) if i not in drop_a] if drop_a else tracked
-        self.lost_stracks = [t for i, t in enumerate(lost_pool) if i not in drop_b] if drop_b else lost_pool
+        xa, xb = (_xyxy(np.take(x, k, axis=0)) for x, k in ((a, rows), (b, cols)))
+        cost = 1 - _pair_iou(xa, xb)  # iou_distance's float64 cost of each pair
+        self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, cols, cost < dup_thresh,
+                                                                track_duration)
 
     def _plain_boxes(self, tracks: list) -> bool:
         """Whether ``tracks`` are BoxMOT ``STrack`` objects whose box is their state's ``xyxy`` (no OBB, override)."""

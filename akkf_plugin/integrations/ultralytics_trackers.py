@@ -23,7 +23,7 @@ from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
 from ultralytics.utils.ops import xywh2ltwh
 
-from ..association import duplicate_drops, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
+from ..association import drop_duplicates, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -333,13 +333,8 @@ class AKKF(PipelineHooks, BOTSORT):
                     corners.append(np.ascontiguousarray(np.concatenate([top_left, top_left + x[:, 2:]], axis=1),
                                                         dtype=np.float32))
                 iou = bbox_ioa(*corners, iou=True)
-                drop_a, drop_b = duplicate_drops(rows, cols, (1 - iou[ri, ci]) < dup_thresh,
-                                                 lambda i: pool[i].frame_id - pool[i].start_frame,
-                                                 lambda j: lost_pool[j].frame_id - lost_pool[j].start_frame)
-                if drop_a:
-                    pool = [t for i, t in enumerate(pool) if i not in drop_a]
-                if drop_b:
-                    lost_pool = [t for i, t in enumerate(lost_pool) if i not in drop_b]
+                pool, lost_pool = drop_duplicates(pool, lost_pool, rows, cols, (1 - iou[ri, ci]) < dup_thresh,
+                                                  lambda t: t.frame_id - t.start_frame)
         self.tracked_stracks, self.lost_stracks = pool, lost_pool
         self.removed_stracks_frame = removed
         self.removed_stracks.extend(removed)

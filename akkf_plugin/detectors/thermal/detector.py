@@ -318,7 +318,6 @@ class ThermalDetector:
         return out
 
 
-
 def _row_medians(a: np.ndarray) -> np.ndarray:
     """The median of each row of the 2-D float array ``a``, equal to ``np.median(a, axis=1)``; reorders ``a``'s rows."""
     k = a.shape[1] // 2
