@@ -6,7 +6,10 @@ motion and background on the detector's second thread, ``overlap=True``) and eve
 (``overlap=False``); both give the same detections. Each runs once over the frames for warm-up, then ``--repeat``
 timed passes on a fresh detector each; the best pass is reported.
 
-    python benchmarks/bench_thermal.py [--frames 300] [--repeat 3]
+``--processes N`` runs the same measurement in N processes at once (as a process-pool ``akkf eval`` runs detectors)
+and prints each process's figures: what the second thread gives when the cores are already busy.
+
+    python benchmarks/bench_thermal.py [--frames 300] [--repeat 3] [--processes 1]
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import argparse
 import os
 import platform
 import time
+from concurrent.futures import ProcessPoolExecutor
 
 import cv2
 
@@ -23,18 +27,14 @@ from akkf_plugin.detectors import ThermalDetector, ThermalParams
 from akkf_plugin.eval.video import find_labelled_videos, read_frames
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=300)
-    ap.add_argument("--repeat", type=int, default=3)
-    args = ap.parse_args()
-    frames = [f for _, f in zip(range(args.frames), read_frames(find_labelled_videos(REAL_CLIPS)[0]), strict=False)]
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, OpenCV threads "
-          f"{cv2.getNumThreads()}")
+def measure(n_frames: int, repeat: int) -> list[str]:
+    """The report lines of one process: FPS of both settings at both frame sizes."""
+    frames = [f for _, f in zip(range(n_frames), read_frames(find_labelled_videos(REAL_CLIPS)[0]), strict=False)]
+    lines = []
     for scale in (1, 2):
         fr = [cv2.resize(f, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR) for f in frames]
         best = {True: float("inf"), False: float("inf")}
-        for _ in range(args.repeat + 1):
+        for _ in range(repeat + 1):
             for overlap in best:
                 det = ThermalDetector(ThermalParams(overlap=overlap))
                 t0 = time.perf_counter()
@@ -43,7 +43,27 @@ def main() -> None:
                 best[overlap] = min(best[overlap], time.perf_counter() - t0)
         h, w = fr[0].shape[:2]
         for overlap, label in ((True, "default (overlap)"), (False, "one thread")):
-            print(f"{w}x{h} {label}: {len(fr) / best[overlap]:.0f} FPS ({1000 * best[overlap] / len(fr):.2f} ms/frame)")
+            lines.append(f"{w}x{h} {label}: {len(fr) / best[overlap]:.0f} FPS "
+                         f"({1000 * best[overlap] / len(fr):.2f} ms/frame)")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=300)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--processes", type=int, default=1, help="measure in this many processes at once")
+    args = ap.parse_args()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, OpenCV threads "
+          f"{cv2.getNumThreads()}")
+    if args.processes <= 1:
+        print("\n".join(measure(args.frames, args.repeat)))
+        return
+    with ProcessPoolExecutor(args.processes) as pool:
+        reports = list(pool.map(measure, [args.frames] * args.processes, [args.repeat] * args.processes))
+    for k, lines in enumerate(reports):
+        print(f"process {k + 1} of {args.processes} (all at once):")
+        print("\n".join(f"  {line}" for line in lines))
 
 
 if __name__ == "__main__":
