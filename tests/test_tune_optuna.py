@@ -72,24 +72,29 @@ def test_trial_zero_is_the_base_and_trials_are_seeded(tiny_scenes):
                 assert bounds[0] <= p[key] <= bounds[1], (key, p[key])
 
 
-def test_interrupted_study_resumes_to_the_same_trials(tiny_scenes, tmp_path, monkeypatch):
-    uninterrupted = tune(tiny_scenes, "akkf.yaml", 5, seed=2, workers=1, progress=False, n_boot=0)
-    storage = f"sqlite:///{tmp_path / 'study.db'}"
+def interrupt_at(monkeypatch, call: int) -> None:
+    """Make the ``call``-th objective call of the next studies raise KeyboardInterrupt (Ctrl-C)."""
     calls = {"n": 0}
     real_call = tune_mod._Objective.__call__
 
-    def interrupt_third(self, trial, params):
+    def interrupted(self, trial, params):
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == call:
             raise KeyboardInterrupt
         return real_call(self, trial, params)
 
-    monkeypatch.setattr(tune_mod._Objective, "__call__", interrupt_third)
-    with pytest.raises(TuneInterrupted) as stopped:
-        tune(tiny_scenes, "akkf.yaml", 5, seed=2, workers=1, progress=False, n_boot=0, storage=storage,
-             study_name="s")
+    monkeypatch.setattr(tune_mod._Objective, "__call__", interrupted)
+
+
+def test_interrupted_study_resumes_to_the_same_trials(tiny_scenes, tmp_path, monkeypatch):
+    uninterrupted = tune(tiny_scenes, "akkf.yaml", 5, seed=2, workers=1, progress=False, n_boot=0)
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    with monkeypatch.context() as m:
+        interrupt_at(m, 3)
+        with pytest.raises(TuneInterrupted) as stopped:
+            tune(tiny_scenes, "akkf.yaml", 5, seed=2, workers=1, progress=False, n_boot=0, storage=storage,
+                 study_name="s")
     assert len(stopped.value.result.rows) == 2  # what finished before Ctrl-C is kept
-    monkeypatch.setattr(tune_mod._Objective, "__call__", real_call)
     resumed = tune(tiny_scenes, "akkf.yaml", 5, seed=2, workers=1, progress=False, n_boot=0, storage=storage,
                    study_name="s")
     assert len(resumed.rows) == 5
@@ -97,6 +102,31 @@ def test_interrupted_study_resumes_to_the_same_trials(tiny_scenes, tmp_path, mon
     assert sorted(r["HOTA"] for r in resumed.rows) == sorted(r["HOTA"] for r in uninterrupted.rows)
     states = [t.state.name for t in resumed.study.trials]
     assert states.count("FAIL") == 1 and states.count("COMPLETE") == 5  # the interrupted trial is marked failed
+
+
+def test_gp_sampler_starts_as_random_search_then_models_and_resumes(tiny_scenes, tmp_path, monkeypatch):
+    gp = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="gp")
+    rnd = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="random")
+    assert type(gp.study.sampler).__name__ == "GPSampler"
+    # its 8 startup trials (trial 0 the base) are random search's; from the 9th on the Gaussian process proposes
+    assert params_of(gp)[:8] == params_of(rnd)[:8]
+    assert all(a != b for a, b in zip(params_of(gp)[8:], params_of(rnd)[8:], strict=True))
+    storage = f"sqlite:///{tmp_path / 'gp.db'}"
+    with monkeypatch.context() as m:
+        interrupt_at(m, 10)  # Ctrl-C in trial 9: trials 0-8 (one of them modelled) are kept
+        with pytest.raises(TuneInterrupted):
+            tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="gp",
+                 storage=storage, study_name="gp")
+    resumed = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="gp",
+                   storage=storage, study_name="gp")
+    assert params_of(resumed) == params_of(gp)
+
+
+def test_gp_sampler_searches_two_objectives(tiny_scenes):
+    result = tune(tiny_scenes, "akkf.yaml", 9, seed=1, workers=1, progress=False, n_boot=0, sampler="gp",
+                  objectives=("HOTA", "fps"))
+    assert len(result.rows) == 9 and result.pareto
+    assert max(result.rows, key=lambda r: r["HOTA"])["trial"] in result.pareto
 
 
 def test_pruned_trial_reports_its_partial_hota(tiny_scenes):

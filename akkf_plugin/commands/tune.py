@@ -36,7 +36,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--trials", type=int, default=30,
                    help="trials in the study in all, incl. trial 0 and those of a resumed study (default: %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="search seed (default: %(default)s)")
-    p.add_argument("--sampler", choices=("tpe", "random"), default="tpe", help="Optuna sampler (default: %(default)s)")
+    p.add_argument("--sampler", choices=("tpe", "random", "gp"), default="tpe",
+                   help="Optuna sampler: tpe, random, or gp (Gaussian process) (default: %(default)s)")
     p.add_argument("--storage", default=None,
                    help="Optuna storage URL, e.g. sqlite:///study.db: persists the study; an existing study resumes")
     p.add_argument("--study-name", default="akkf-tune", help="study name in --storage (default: %(default)s)")

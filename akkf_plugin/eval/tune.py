@@ -1,4 +1,4 @@
-"""``akkf tune`` on Optuna: seeded TPE (or random) search of the AKKF parameters, persisted, resumable, prunable.
+"""``akkf tune`` on Optuna: seeded TPE (or random, or GP) search of the AKKF parameters, persisted, resumable, prunable.
 
 - **Search space**, from one source: the ``range`` / ``options`` of each searched key in the packaged BoxMOT config
   ``trackers_cfg/boxmot/akkf.yaml`` (the space ``boxmot tune`` searches too), checked against the key's allowed range
@@ -34,7 +34,7 @@ __all__ = ("SEARCH_KEYS", "SEARCH_SPACE", "SAMPLERS", "TuneInterrupted", "TuneRe
 # the searched keys: the AKKF filter, association and coasting (the booleans aamd / pavb / dmne stay as in the base)
 SEARCH_KEYS = ("alpha", "beta", "gamma", "kappa", "eps", "coast_frames", "aamd_mode", "match_metric", "iou_buffer",
                "iou_buffer_lost", "gate_thresh", "lost_cascade", "lost_buffer_reach")
-SAMPLERS = ("tpe", "random")
+SAMPLERS = ("tpe", "random", "gp")
 OBJECTIVES = ("HOTA", "fps")
 _KINDS = ("uniform", "loguniform", "randint", "choice")
 
@@ -104,12 +104,16 @@ def _sampler(kind: str, seed: int, index: int, n_objectives: int) -> Any:
     trial_seed = int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
     if kind == "random":
         return optuna.samplers.RandomSampler(seed=trial_seed)
-    if kind == "tpe":
-        import warnings
+    import warnings
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # multivariate TPE
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # multivariate TPE
+        if kind == "tpe":
             return optuna.samplers.TPESampler(seed=trial_seed, n_startup_trials=8, multivariate=True)
+        if kind == "gp":
+            # HOTA is deterministic (the same trial gives the same value): no noise term then; fps is measured
+            return optuna.samplers.GPSampler(seed=trial_seed, n_startup_trials=8,
+                                             deterministic_objective=n_objectives == 1)
     raise ValueError(f"unknown sampler {kind!r}; expected one of {SAMPLERS}")
 
 
@@ -222,7 +226,7 @@ def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed
         baseline: A tracker config run on the same data as the reference of the comparison; None: trial 0.
         n_boot: Resamples of the paired bootstrap of each trial's HOTA difference to the baseline; 0: none.
         boot_seed: Seed of the resampling.
-        sampler: ``"tpe"`` (default) or ``"random"``.
+        sampler: ``"tpe"`` (default), ``"random"`` or ``"gp"`` (Optuna's ``GPSampler``).
         storage: Optuna storage URL (``sqlite:///study.db``) to persist the study; None keeps it in memory.
         study_name: Name of the study in ``storage`` (default ``akkf-tune``); an existing one is resumed.
         objectives: ``("HOTA",)`` or ``("HOTA", "fps")``, all maximized.
