@@ -12,7 +12,13 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def git_state() -> str:
-    """Short commit of HEAD, with " with uncommitted changes" if tracked files differ; "unknown commit" outside git."""
+    """Short commit of HEAD, with " with uncommitted changes" if tracked files differ; "unknown commit" outside git.
+
+    A copy of the tree run outside git (a snapshot, so the working tree can change meanwhile) names the commit it
+    was taken from in ``AKKF_SNAPSHOT_OF``.
+    """
+    if os.environ.get("AKKF_SNAPSHOT_OF"):
+        return f"{os.environ['AKKF_SNAPSHOT_OF']} (run from a snapshot of it)"
     try:
         head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True,
                               check=True).stdout.strip()

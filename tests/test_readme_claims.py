@@ -7,6 +7,7 @@ import os
 import subprocess
 import sys
 import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -415,3 +416,16 @@ def test_examples_run_offline(args):
                        check=False)
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip()
+
+
+def test_benchmark_provenance_names_the_commit_of_a_snapshot(monkeypatch):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    try:
+        import _report
+    finally:
+        sys.path.pop(0)
+    monkeypatch.setenv("AKKF_SNAPSHOT_OF", "a73f447")
+    assert _report.provenance(12.4).startswith("code a73f447 (run from a snapshot of it), ")
+    assert _report.provenance(12.4).endswith(" cores, 12 s")
+    monkeypatch.delenv("AKKF_SNAPSHOT_OF")
+    assert "snapshot" not in _report.git_state()
