@@ -108,6 +108,7 @@ def test_gp_sampler_starts_as_random_search_then_models_and_resumes(tiny_scenes,
     gp = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="gp")
     rnd = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="random")
     assert type(gp.study.sampler).__name__ == "GPSampler"
+    assert gp.study.sampler._deterministic  # HOTA alone is deterministic: no noise term
     # its 8 startup trials (trial 0 the base) are random search's; from the 9th on the Gaussian process proposes
     assert params_of(gp)[:8] == params_of(rnd)[:8]
     assert all(a != b for a, b in zip(params_of(gp)[8:], params_of(rnd)[8:], strict=True))
@@ -126,6 +127,7 @@ def test_gp_sampler_searches_two_objectives(tiny_scenes):
     result = tune(tiny_scenes, "akkf.yaml", 9, seed=1, workers=1, progress=False, n_boot=0, sampler="gp",
                   objectives=("HOTA", "fps"))
     assert len(result.rows) == 9 and result.pareto
+    assert not result.study.sampler._deterministic  # fps is measured, so it is noisy
     assert max(result.rows, key=lambda r: r["HOTA"])["trial"] in result.pareto
 
 
