@@ -99,6 +99,27 @@ def test_track_video_writes_mot_and_annotated_video(video, clip, tmp_path):
     assert "akkf track" in r.stderr  # the progress bar
 
 
+@pytest.mark.parametrize("model, given, backend, expected", [
+    (None, None, "process", {"overlap": False}),  # the jobs fill the cores: one thread per thermal detector
+    ("hotspot", '{"dwell_hold": 90}', "ray", {"dwell_hold": 90, "overlap": False}),
+    (None, '{"overlap": true}', "process", {"overlap": True}),  # the user's choice is kept
+    (None, None, "serial", None),
+    ("tophat", None, "process", None),
+    ("nosuch-model", '{"k": 1}', "process", {"k": 1}),  # unchanged: the job reports the unknown model
+])
+def test_batch_track_jobs_get_the_parallel_detector_args(model, given, backend, expected):
+    import argparse
+    import json
+    import os
+    from types import SimpleNamespace
+
+    from akkf_plugin.commands.track import _parallel_detector_args
+
+    args = argparse.Namespace(model=model, detector_args=given)
+    out = _parallel_detector_args(args, SimpleNamespace(workers=os.cpu_count(), name=backend))
+    assert (None if out is None else json.loads(out)) == expected
+
+
 @pytest.mark.slow
 def test_batch_track_of_a_video_folder_equals_one_video_at_a_time(tmp_path):
     """--backend process: each video one job; the files equal those of tracking each video alone, in process."""

@@ -85,6 +85,41 @@ def test_eval_detector_args_reach_the_detector(tmp_path, capsys):
     assert "unknown thermal detector parameter(s) ['kseed']" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("model, given, workers, backend, overlap", [
+    (None, {}, os.cpu_count(), "process", False),  # a pool that fills the cores: one thread per detector
+    ("hotspot", {"dwell_hold": 90}, os.cpu_count(), "process", False),
+    (None, {}, 1, "ray", False),  # Ray schedules a task per CPU
+    (None, {"overlap": True}, os.cpu_count(), "process", True),  # the user's choice is kept
+    (None, {}, 1, "serial", None),  # one stream: the second thread pays
+    (None, {}, os.cpu_count() + 1, "serial", None),
+    (None, {}, 1, "process", None),
+    ("tophat", {}, os.cpu_count(), "process", None),  # other detectors have no such parameter
+])
+def test_parallel_detection_jobs_turn_the_thermal_overlap_thread_off(model, given, workers, backend, overlap):
+    from akkf_plugin.eval.video import parallel_detector_kwargs
+
+    kwargs = parallel_detector_kwargs(model, given, workers, backend)
+    assert kwargs.get("overlap") == overlap and {k: v for k, v in kwargs.items() if k != "overlap"} == {
+        k: v for k, v in given.items() if k != "overlap"}
+
+
+def test_prepare_detections_passes_the_parallel_kwargs_to_every_job(tmp_path, monkeypatch):
+    import akkf_plugin.eval.evaluate as evaluate_mod
+    from akkf_plugin.eval.video import prepare_detections
+
+    make_labelled_video(tmp_path / "data", "a", n=3)
+    make_labelled_video(tmp_path / "data", "b", n=3)
+    seen = []
+    monkeypatch.setattr(evaluate_mod, "run_jobs", lambda fn, jobs, *a, **k: seen.extend(jobs))
+    prepare_detections(tmp_path / "data", tmp_path / "out", detector_kwargs={"dwell_hold": 60},
+                       workers=max(2, os.cpu_count()), progress=False)
+    assert [job[3] for job in seen] == [{"dwell_hold": 60, "overlap": False}] * 2
+    seen.clear()
+    prepare_detections(tmp_path / "data", tmp_path / "out", detector_kwargs={"dwell_hold": 60}, workers=1,
+                       progress=False)
+    assert [job[3] for job in seen] == [{"dwell_hold": 60}] * 2
+
+
 def test_eval_results_dir_unknown_sequence_is_named(tmp_path):
     make_labelled_video(tmp_path / "data")
     (tmp_path / "res").mkdir()

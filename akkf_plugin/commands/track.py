@@ -215,6 +215,26 @@ def batch_videos(source: str, kind: str) -> list[Path]:
     return videos
 
 
+def _parallel_detector_args(args: argparse.Namespace, backend: Any) -> str | None:
+    """``--detector-args`` of batch jobs: the thermal detector's second thread off where the jobs fill the cores.
+
+    :func:`akkf_plugin.eval.video.parallel_detector_kwargs`; unchanged for other detectors and unknown models (their
+    error comes from the job).
+    """
+    import json
+
+    from ..detectors import model_kind
+    from ..eval.video import parallel_detector_kwargs
+
+    given = detector_args(args)
+    try:
+        model_kind(args.model)
+    except ValueError:
+        return args.detector_args
+    kwargs = parallel_detector_kwargs(args.model, given, backend.workers, backend.name)
+    return json.dumps(kwargs) if kwargs != given else args.detector_args
+
+
 def _track_job(options: dict, video: str) -> list[str]:
     """Worker entry point of batch mode: track one video with the command's options; returns its summary lines."""
     args = argparse.Namespace(**{**options, "source": video, "no_progress": True})
@@ -237,6 +257,7 @@ def run(args: argparse.Namespace) -> int:
             options = {k: v for k, v in vars(args).items() if k != "func"}
             try:
                 with make_backend(backend_name, args.workers, args.address) as backend:
+                    options["detector_args"] = _parallel_detector_args(args, backend)
                     lines = backend.map(_track_job, [(options, str(v)) for v in videos], not args.no_progress,
                                         "akkf track")
             except (MissingExtraError, ValueError) as e:

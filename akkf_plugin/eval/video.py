@@ -16,6 +16,7 @@ the frames again for its image-based steps (BoT-SORT's camera-motion compensatio
 from __future__ import annotations
 
 import configparser
+import os
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -132,6 +133,25 @@ def _detect_job(seq_dir: str, out_dir: str, model: str | None, detector_kwargs: 
     return seq.name, n, len(det)
 
 
+def parallel_detector_kwargs(model: str | None, detector_kwargs: dict[str, Any] | None, workers: int,
+                             backend: str) -> dict[str, Any]:
+    """The detector's keyword arguments for jobs that run side by side: the thermal detector's second thread off.
+
+    The thermal detector's ``overlap`` thread only pays where a core is idle. Detection jobs that fill the cores
+    (a process pool of at least as many workers as this machine has cores, or Ray tasks, which Ray schedules one per
+    CPU) run it on one thread (``overlap=False``; the same detections, tested): with two detector processes on two
+    cores the thread cost 2-5 % at 320x256 and 13-19 % at 640x512 (``benchmarks/bench_thermal.py --processes 2``).
+    An ``overlap`` the user gave is kept; other detectors are unchanged.
+    """
+    from ..detectors import model_kind
+
+    kwargs = dict(detector_kwargs or {})
+    fills_cores = backend == "ray" or (backend != "serial" and workers > 1 and workers >= (os.cpu_count() or 1))
+    if fills_cores and "overlap" not in kwargs and model_kind(model) == "hotspot":
+        kwargs["overlap"] = False
+    return kwargs
+
+
 def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | None = None,
                        detector_kwargs: dict[str, Any] | None = None, conf: float = 0.05,
                        classes: Sequence[int] | None = (1,), workers: int = 2, progress: bool = True,
@@ -156,7 +176,9 @@ def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | N
 
     seqs = find_labelled_videos(data_dir)
     out_dir = Path(out_dir)
-    jobs = [(str(s), str(out_dir), model, dict(detector_kwargs or {}), float(conf),
-             None if classes is None else tuple(classes)) for s in seqs]
+    kwargs = parallel_detector_kwargs(model, detector_kwargs, backend.workers if backend is not None else workers,
+                                      getattr(backend, "name", "process" if workers > 1 else "serial"))
+    jobs = [(str(s), str(out_dir), model, kwargs, float(conf), None if classes is None else tuple(classes))
+            for s in seqs]
     run_jobs(_detect_job, jobs, workers, progress, "detecting", backend)
     return out_dir
