@@ -223,15 +223,13 @@ def _parallel_detector_args(args: argparse.Namespace, backend: Any) -> str | Non
     """
     import json
 
-    from ..detectors import model_kind
     from ..eval.video import parallel_detector_kwargs
 
     given = detector_args(args)
     try:
-        model_kind(args.model)
-    except ValueError:
+        kwargs = parallel_detector_kwargs(args.model, given, backend.workers, backend.name)
+    except ValueError:  # an unknown model
         return args.detector_args
-    kwargs = parallel_detector_kwargs(args.model, given, backend.workers, backend.name)
     return json.dumps(kwargs) if kwargs != given else args.detector_args
 
 

@@ -107,7 +107,7 @@ def _sampler(kind: str, seed: int, index: int, n_objectives: int) -> Any:
     import warnings
 
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # multivariate TPE
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # multivariate TPE, GP's flag
         if kind == "tpe":
             return optuna.samplers.TPESampler(seed=trial_seed, n_startup_trials=8, multivariate=True)
         if kind == "gp":

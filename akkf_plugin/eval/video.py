@@ -18,6 +18,7 @@ from __future__ import annotations
 import configparser
 import os
 from collections.abc import Iterator, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
@@ -172,13 +173,14 @@ def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | N
     Returns:
         ``out_dir`` as a ``Path``.
     """
+    from .backends import make_backend
     from .evaluate import run_jobs
 
     seqs = find_labelled_videos(data_dir)
     out_dir = Path(out_dir)
-    kwargs = parallel_detector_kwargs(model, detector_kwargs, backend.workers if backend is not None else workers,
-                                      getattr(backend, "name", "process" if workers > 1 else "serial"))
-    jobs = [(str(s), str(out_dir), model, kwargs, float(conf), None if classes is None else tuple(classes))
-            for s in seqs]
-    run_jobs(_detect_job, jobs, workers, progress, "detecting", backend)
+    with nullcontext(backend) if backend is not None else make_backend(None, workers) as runner:
+        kwargs = parallel_detector_kwargs(model, detector_kwargs, runner.workers, runner.name)
+        jobs = [(str(s), str(out_dir), model, kwargs, float(conf), None if classes is None else tuple(classes))
+                for s in seqs]
+        run_jobs(_detect_job, jobs, workers, progress, "detecting", runner)
     return out_dir
