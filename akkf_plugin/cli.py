@@ -7,7 +7,6 @@ with one line ``akkf <command>: error: <message>`` on stderr and exit status 2; 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 
 __all__ = ("build_parser", "main")
@@ -41,7 +40,6 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run ``akkf`` with ``argv`` (default: ``sys.argv[1:]``); returns the exit status."""
-    os.environ.setdefault("YOLO_VERBOSE", "False")  # our own progress output replaces Ultralytics' per-frame log
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -166,10 +166,12 @@ def test_tracked_boxes_follow_the_targets(video, clip, tmp_path):
 
 @pytest.mark.slow
 def test_track_with_yolo_goes_through_model_track(video, tmp_path):
-    r = akkf("track", "--source", video, "--model", "yolo26n.yaml", "--imgsz", 320, "--out", tmp_path,
+    r = akkf("track", "--source", video, "--model", "yolo26n.yaml", "--imgsz", 300, "--out", tmp_path,
              "--no-progress")
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "swarm.txt").exists() and video_frames(tmp_path / "swarm.mp4") == 15
+    # Ultralytics' warnings reach the user (the command once set YOLO_VERBOSE=False, which hides them)
+    assert "imgsz=[300] must be multiple of max stride 32, updating to [320]" in r.stdout + r.stderr
 
 
 @pytest.mark.parametrize(
