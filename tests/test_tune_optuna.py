@@ -104,6 +104,16 @@ def test_interrupted_study_resumes_to_the_same_trials(tiny_scenes, tmp_path, mon
     assert states.count("FAIL") == 1 and states.count("COMPLETE") == 5  # the interrupted trial is marked failed
 
 
+def test_tpe_sampler_starts_as_random_search_then_models(tiny_scenes):
+    tpe = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0)
+    rnd = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="random")
+    sampler = tpe.study.sampler
+    assert type(sampler).__name__ == "TPESampler" and sampler._multivariate and sampler._n_ei_candidates == 128
+    # its 8 startup trials (trial 0 the base) are random search's; from the 9th on the Parzen estimators propose
+    assert params_of(tpe)[:8] == params_of(rnd)[:8]
+    assert all(a != b for a, b in zip(params_of(tpe)[8:], params_of(rnd)[8:], strict=True))
+
+
 def test_gp_sampler_starts_as_random_search_then_models_and_resumes(tiny_scenes, tmp_path, monkeypatch):
     gp = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="gp")
     rnd = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="random")

@@ -109,7 +109,10 @@ def _sampler(kind: str, seed: int, index: int, n_objectives: int) -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # multivariate TPE, GP's flag
         if kind == "tpe":
-            return optuna.samplers.TPESampler(seed=trial_seed, n_startup_trials=8, multivariate=True)
+            # 128 candidates for the expected improvement (Optuna: 24): measured to reach random search's 60-trial
+            # best within 30 trials on more seeds (docs/tune_samplers.md)
+            return optuna.samplers.TPESampler(seed=trial_seed, n_startup_trials=8, multivariate=True,
+                                              n_ei_candidates=128)
         if kind == "gp":
             # HOTA is deterministic (the same trial gives the same value): no noise term then; fps is measured
             return optuna.samplers.GPSampler(seed=trial_seed, n_startup_trials=8,
