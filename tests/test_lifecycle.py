@@ -73,6 +73,17 @@ def test_coasting_off_and_removal(make_tracker, name):
     assert ids(later) == [2]
 
 
+@pytest.mark.parametrize("name", HOOKED)
+def test_a_coasted_prediction_of_no_size_is_not_output(make_tracker, name):
+    """A target shrinking 10 px a frame, then missed: its predicted size goes below zero while it is coasted."""
+    sides = [40, 40, 40, 30, 20, 10, 4]
+    frames = frames_from([[box(100, 100, s, s)] for s in sides] + [[], []])
+    outs = list(run_tracker(make_tracker(name, coast_frames=2), frames))
+    assert all(len(o) == 1 for o in outs[1:7])  # tracked while detected
+    assert all(len(o) == 0 or ((o[:, 2] > o[:, 0]) & (o[:, 3] > o[:, 1])).all() for o in outs)
+    assert len(outs[7]) == 0 and len(outs[8]) == 0  # both coasted frames' boxes would have a negative size
+
+
 def test_coasted_state_is_the_prediction_without_update(make_tracker):
     tracker = make_tracker("akkf.yaml", coast_frames=1)
     list(run_tracker(tracker, scripted("1111")))

@@ -234,6 +234,8 @@ class PipelineHooks:
             self.tracked_stracks, self.lost_stracks, self.frame_id,
             tfps=self.config.tfps, coast_frames=self.config.coast_frames, lost_state=TrackState.Lost,
         )
+        # a shrinking target's prediction can reach a non-positive size: not a box, not output (as on the BoxMOT side)
+        coasted = [t for t in coasted if (t.tlwh[2:] > 0).all()]
         tracks = shown + coasted
         if self.xywh_state and tracks and tracks[0].angle is None:  # axis-aligned centre-box states: vectorized
             mean = np.asarray([t.mean for t in tracks])[:, :4]
