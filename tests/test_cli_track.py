@@ -174,6 +174,52 @@ def test_track_with_yolo_goes_through_model_track(video, tmp_path):
     assert "imgsz=[300] must be multiple of max stride 32, updating to [320]" in r.stdout + r.stderr
 
 
+def test_yolo_tracks_of_one_video_do_not_carry_into_the_next(tmp_path, monkeypatch):
+    """Folders through model.track: the tracker is reset per video (no coasted ghost, IDs from 1), not per image."""
+    import torch
+    import ultralytics
+
+    folder = tmp_path / "videos"
+    folder.mkdir()
+    background = np.random.default_rng(0).integers(0, 40, (128, 128, 3), dtype=np.uint8)
+    for name in ("a", "b"):
+        writer = cv2.VideoWriter(str(folder / f"{name}.mp4"), cv2.VideoWriter_fourcc(*"mp4v"), 10, (128, 128))
+        for _ in range(6):
+            writer.write(background)
+        writer.release()
+
+    class InjectedYOLO(ultralytics.YOLO):
+        """Random weights; each frame's detections replaced by one target: left in a.mp4, right in b.mp4."""
+
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+
+            def inject(predictor):
+                for r in predictor.results:
+                    x = 20 if r.path.endswith("a.mp4") else 80
+                    seen = not r.path.endswith("4.png")  # the images' target is missed in the last one
+                    rows = torch.tensor([[x, 20, x + 20, 40, 0.9, 0]] * seen, dtype=torch.float32)
+                    r.update(boxes=rows.reshape(-1, 6))
+
+            self.add_callback("on_predict_postprocess_end", inject)
+
+    monkeypatch.setattr(ultralytics, "YOLO", InjectedYOLO)
+    out = tmp_path / "o"
+    assert main(["track", "--source", str(folder), "--model", "yolo26n.yaml", "--imgsz", "64", "--out", str(out),
+                 "--no-video", "--no-progress", "--tracker", "akkf.yaml"]) == 0
+    a, b = read_mot(out / "a.txt"), read_mot(out / "b.txt")
+    assert set(a[:, 1]) == {1} and set(a[:, 2]) == {20}
+    assert set(b[:, 1]) == {1} and set(b[:, 2]) == {80}  # no box of a.mp4's target, and IDs start again
+    images = tmp_path / "images"
+    images.mkdir()
+    for k in range(5):
+        cv2.imwrite(str(images / f"{k}.png"), background)
+    assert main(["track", "--source", str(images), "--model", "yolo26n.yaml", "--imgsz", "64", "--out", str(out),
+                 "--no-video", "--no-progress", "--tracker", "akkf.yaml"]) == 0
+    rows = read_mot(out / "images.txt")
+    assert rows[:, 0].tolist() == [1, 2, 3, 4, 5] and set(rows[:, 1]) == {1}  # frame 5: the track coasted
+
+
 @pytest.mark.parametrize(
     ("args", "needle"),
     [

@@ -159,6 +159,28 @@ def _imgsz(values: list[int] | None) -> Any:
     return values[0] if len(values) == 1 else tuple(values)
 
 
+def _reset_per_sequence() -> Any:
+    """Callback resetting the trackers where a new sequence starts: each video is one, the images are one.
+
+    ``model.track(persist=False)`` would reset on every image (Ultralytics treats each as its own sequence), and
+    ``persist=True`` alone carries the tracks of one video into the next; the sequences are those of
+    :func:`_sequence_name`.
+    """
+    from ultralytics.data.utils import VID_FORMATS
+
+    current: list[str] = []
+
+    def reset(predictor: Any) -> None:
+        for result in predictor.results:
+            sequence = result.path if Path(result.path).suffix[1:].lower() in VID_FORMATS else ""
+            if current and current[0] != sequence:
+                for tracker in getattr(predictor, "trackers", []):
+                    tracker.reset()
+            current[:] = [sequence]
+
+    return reset
+
+
 def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) -> Iterator[Any]:
     """Tracked ``Results`` of the source: ``model.track()`` for YOLO, :class:`TrackedDetector` otherwise."""
     from ..detectors import TrackedDetector, model_kind
@@ -181,6 +203,7 @@ def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) ->
         kw = {"imgsz": imgsz} if imgsz is not None else {}
         if args.device is not None:
             kw["device"] = args.device
+        model.add_callback("on_predict_postprocess_end", _reset_per_sequence())  # runs before the tracker's
         return model.track(source=source, stream=True, persist=True, tracker=tracker_path, conf=args.conf,
                            vid_stride=getattr(args, "vid_stride", 1), verbose=False, **kw)
     kw = {"device": args.device} if args.device is not None and kind == "rfdetr" else {}
