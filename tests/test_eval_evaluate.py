@@ -229,3 +229,15 @@ def test_plots_write_png(tmp_path):
             for f in ("AKKF", "stock") for t in range(3)}
     for path in (plot_coasting(fake, tmp_path / "c.png"), plot_bubble(fake, tmp_path / "b.png")):
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+
+
+def test_building_a_tracker_leaves_the_environment_alone(monkeypatch):
+    """make_tracker once set YOLO_OFFLINE=1 for the whole process (and its children): RF-DETR then refused downloads."""
+    from akkf_plugin.detectors.rfdetr import _offline
+    from akkf_plugin.eval.trackers import make_tracker
+
+    for name in ("YOLO_OFFLINE", "AKKF_OFFLINE", "HF_HUB_OFFLINE"):
+        monkeypatch.delenv(name, raising=False)
+    tracker = make_tracker("akkf.yaml", {"gmc_method": "none"})
+    assert tracker.update(tracker.prepare(np.zeros((0, 6)))).shape == (0, 8)
+    assert not _offline() and "YOLO_OFFLINE" not in os.environ

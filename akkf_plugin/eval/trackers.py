@@ -16,7 +16,6 @@ Both kinds return rows ``x1, y1, x2, y2, track_id, conf, cls, det_idx`` (pixels)
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping
 from typing import Any
 
@@ -78,7 +77,6 @@ def make_tracker(name: str, overrides: Mapping[str, Any] | None = None,
                  frame_size: tuple[int, int] = (512, 640)) -> TrackerAdapter:
     """Build the tracker called ``name`` (see module docstring) for frames of ``(height, width)`` pixels."""
     overrides = dict(overrides or {})
-    os.environ.setdefault("YOLO_OFFLINE", "1")  # never let Ultralytics reach the network while evaluating
     if name.startswith(BOXMOT_PREFIX):
         return TrackerAdapter(name, _boxmot_tracker(name[len(BOXMOT_PREFIX):], overrides), "boxmot", frame_size)
     from ..runner import build_tracker
