@@ -121,6 +121,7 @@ def track_sequence(detector: Any, tracker: Any, frames: Iterable[np.ndarray], la
     Returns:
         (N, 9) float rows ``frame, id, x, y, w, h, 1, 1, 1`` (1-based frames, top-left boxes).
     """
+    from .detectors.base import detect
     from .runner import mot_rows, to_boxes
 
     conf = float(tracker.args.track_low_thresh) if conf is None else conf
@@ -129,7 +130,7 @@ def track_sequence(detector: Any, tracker: Any, frames: Iterable[np.ndarray], la
         if f == 1:
             init_from_labels(tracker, labels, frame)
             continue
-        dets = np.asarray(detector(frame, conf=conf), np.float32).reshape(-1, 6)
+        dets = detect(detector, frame, conf)
         mot = mot_rows(tracker.update(to_boxes(dets, frame.shape[:2]), frame), f)
         out.append(np.column_stack([mot[:, :6], np.ones((len(mot), 3))]))
     return np.concatenate(out)

@@ -150,3 +150,28 @@ def test_in_memory_sources(clip):
     one = list(iter_source(clip.frames[0]))  # a single (H, W, 3) frame
     assert len(one) == 1 and one[0][1].shape == (512, 640, 3)
     assert len(list(iter_source(list(clip.frames[:2])))) == 2
+
+
+def test_a_detector_output_of_another_shape_is_an_error_naming_it():
+    """Rows without the class column (N, 5) were reshaped into wrong (M, 6) boxes when 5N was a multiple of 6."""
+
+    class FiveColumns:
+        names = {0: "target"}
+
+        def __init__(self):
+            self.rows = np.array([[100, 100, 120, 120, 0.9, 0]], np.float32)
+
+        def __call__(self, frame, conf=None):
+            return self.rows
+
+    detector = FiveColumns()
+    pipeline = TrackedDetector(detector, "akkf.yaml")
+    frame = np.zeros((256, 320, 3), np.uint8)
+    assert pipeline.update(frame).boxes.xyxy.tolist() == [[100, 100, 120, 120]]  # frame 1 births are output
+    detector.rows = np.tile(detector.rows[:, :5], (6, 1))
+    with pytest.raises(ValueError, match=r"detector FiveColumns returned detections of shape \(6, 5\)"):
+        pipeline.update(frame)
+    detector.rows = np.zeros((0, 5), np.float32)  # no detections: whatever the width
+    coasted = pipeline.update(frame)  # the tracker is as before the bad frame: the track coasts where it was
+    assert coasted.coasted.tolist() == [True]
+    np.testing.assert_allclose(coasted.boxes.xyxy.numpy(), [[100, 100, 120, 120]], atol=1e-3)

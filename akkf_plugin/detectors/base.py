@@ -11,7 +11,7 @@ from typing import Any, Protocol, TypeVar, runtime_checkable
 
 import numpy as np
 
-__all__ = ("Detector", "as_bgr", "display_bgr", "empty_detections", "params_from_kwargs")
+__all__ = ("Detector", "as_bgr", "detect", "display_bgr", "empty_detections", "params_from_kwargs")
 
 
 @runtime_checkable
@@ -47,6 +47,21 @@ def params_from_kwargs(params_cls: type[P], what: str, kwargs: dict[str, Any]) -
 def empty_detections() -> np.ndarray:
     """A (0, 6) float32 detection array."""
     return np.zeros((0, 6), np.float32)
+
+
+def detect(detector: Detector, frame: np.ndarray, conf: float | None = None) -> np.ndarray:
+    """``detector(frame, conf=conf)`` as an (N, 6) float32 array; any other shape is an error naming the detector.
+
+    Raises:
+        ValueError: The output is not (N, 6), e.g. rows without the class column (nothing is guessed from its size).
+    """
+    out = np.asarray(detector(frame, conf=conf), np.float32)
+    if out.size == 0:
+        return empty_detections()
+    if out.ndim != 2 or out.shape[1] != 6:
+        raise ValueError(f"detector {type(detector).__name__} returned detections of shape {out.shape}; a detector "
+                         "returns (N, 6) rows x1, y1, x2, y2, conf, cls")
+    return out
 
 
 def as_bgr(frame: np.ndarray) -> np.ndarray:

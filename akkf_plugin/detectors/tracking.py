@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from ..runner import build_tracker
-from .base import Detector, display_bgr
+from .base import Detector, detect, display_bgr
 
 __all__ = ("TrackedDetector", "iter_source")
 
@@ -157,7 +157,7 @@ class TrackedDetector:
         raw = np.asarray(frame)
         frame = display_bgr(raw)
         t0 = time.perf_counter()
-        dets = np.asarray(self.detector(raw, conf=self.conf), np.float32).reshape(-1, 6)
+        dets = detect(self.detector, raw, self.conf)
         t1 = time.perf_counter()
         result = Results(frame, path=path, names=self.names, boxes=torch.from_numpy(dets))
         tracks = self.tracker.update(result.boxes.cpu().numpy(), frame)

@@ -108,13 +108,14 @@ def _detect_job(seq_dir: str, out_dir: str, model: str | None, detector_kwargs: 
                 classes: tuple[int, ...] | None) -> tuple[str, int, int]:
     """Worker: detect every frame of one sequence and write its MOTChallenge folder; returns (name, frames, dets)."""
     from ..detectors import load_detector
+    from ..detectors.base import detect
 
     seq, out = Path(seq_dir), Path(out_dir) / Path(seq_dir).name
     detector = load_detector(model, **detector_kwargs)
     rows, n, shape = [], 0, (0, 0)
     for n, frame in enumerate(read_frames(seq), 1):
         shape = frame.shape[:2]
-        d = np.asarray(detector(frame, conf=conf), float).reshape(-1, 6)
+        d = detect(detector, frame, conf).astype(float)
         if len(d):
             rows.append(np.column_stack([np.full(len(d), n), -np.ones(len(d)), d[:, :2], d[:, 2:4] - d[:, :2],
                                          d[:, 4], -np.ones((len(d), 3))]))
