@@ -27,17 +27,32 @@ def load_tracker_config(tracker: str | Path, **overrides: Any):
     return IterableSimpleNamespace(**cfg)
 
 
-def build_tracker(tracker: str | Path, **overrides: Any):
-    """Build the tracker a config names (``akkf.yaml``, ``botsort.yaml``, a path...), with optional key overrides."""
+def check_tracker_config(tracker: str | Path, **overrides: Any) -> tuple[type, Any]:
+    """The tracker class and parsed config of ``tracker``, checked without building it (no weights are loaded).
+
+    Raises:
+        ValueError: An unknown ``tracker_type``; :class:`~akkf_plugin.config.ConfigError` (a ValueError): a bad key or
+            value of an akkf-plugin tracker.
+    """
     import ultralytics.trackers.track as track
 
     from .registry import register_ultralytics
 
     register_ultralytics(track)
     cfg = load_tracker_config(tracker, **overrides)
-    if cfg.tracker_type not in track.TRACKER_MAP:
-        raise ValueError(f"unknown tracker_type '{cfg.tracker_type}' in {tracker}; known: {sorted(track.TRACKER_MAP)}")
-    return track.TRACKER_MAP[cfg.tracker_type](args=cfg)
+    tracker_type = getattr(cfg, "tracker_type", None)
+    if tracker_type not in track.TRACKER_MAP:
+        raise ValueError(f"unknown tracker_type '{tracker_type}' in {tracker}; known: {sorted(track.TRACKER_MAP)}")
+    cls = track.TRACKER_MAP[tracker_type]
+    if hasattr(cls, "config_class"):
+        cls.config_class.from_mapping(vars(cfg), source=f"{Path(str(tracker)).name}")
+    return cls, cfg
+
+
+def build_tracker(tracker: str | Path, **overrides: Any):
+    """Build the tracker a config names (``akkf.yaml``, ``botsort.yaml``, a path...), with optional key overrides."""
+    cls, cfg = check_tracker_config(tracker, **overrides)
+    return cls(args=cfg)
 
 
 def to_boxes(dets: np.ndarray, orig_shape: tuple[int, int] = (512, 640)):

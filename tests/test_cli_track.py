@@ -229,15 +229,41 @@ def test_yolo_tracks_of_one_video_do_not_carry_into_the_next(tmp_path, monkeypat
         (["--source", "{bad}"], "cannot read the video"),
         (["--source", "{video}", "--model", "{tmp}/best.pth"], "checkpoint not found"),
         (["--source", "{tmp}/*.png"], "no files match"),
+        (["--source", "{video}", "--tracker", "{tmp}/type.yaml"], "unknown tracker_type 'nosuch' in"),
+        (["--source", "{video}", "--tracker", "{tmp}/value.yaml"], "invalid value 2 for key 'alpha'"),
+        (["--source", "{video}", "--tracker", "{tmp}/reid.yaml"], "with_reid with model: auto needs YOLO's own"),
     ],
 )
 def test_user_errors_are_one_line(args, needle, video, tmp_path, capsys):
     bad = tmp_path / "broken.mp4"
     bad.write_bytes(b"not a video")
+    (tmp_path / "type.yaml").write_text("tracker_type: nosuch\n")
+    (tmp_path / "value.yaml").write_text("tracker_type: akkf\nalpha: 2\n")
+    (tmp_path / "reid.yaml").write_text("tracker_type: akkf\nwith_reid: True\n")  # the hot-spot detector has no
     args = [a.format(video=video, bad=bad, tmp=tmp_path) for a in args]
     assert main(["track", *args, "--out", str(tmp_path / "o"), "--no-progress"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("akkf track: error: ") and needle in err[-1]
+
+
+@pytest.mark.parametrize("option", ["--vid-stride", "--workers"])
+def test_a_stride_or_worker_count_below_one_is_a_usage_error(option, video, tmp_path, capsys):
+    with pytest.raises(SystemExit) as stopped:
+        main(["track", "--source", str(video), option, "0", "--out", str(tmp_path)])
+    assert stopped.value.code == 2
+    assert f"argument {option}: expected a whole number >= 1, got 0" in capsys.readouterr().err
+
+
+def test_a_partial_tracker_yaml_takes_the_defaults_of_the_missing_keys(video, tmp_path):
+    """Only the keys that differ: the stock tracker classes read every key, so the missing ones are filled in."""
+    (tmp_path / "short.yaml").write_text("tracker_type: akkf\ncoast_frames: 0\n")
+    assert main(["track", "--source", str(video), "--tracker", str(tmp_path / "short.yaml"), "--no-video",
+                 "--no-progress", "--out", str(tmp_path / "short")]) == 0
+    assert main(["track", "--source", str(video), "--tracker", "akkf.yaml", "--no-video", "--no-progress",
+                 "--out", str(tmp_path / "full")]) == 0
+    short, full = read_mot(tmp_path / "short" / "swarm.txt"), read_mot(tmp_path / "full" / "swarm.txt")
+    assert 0 < len(short) < len(full)  # the same tracker without its coasted rows
+    assert {tuple(r) for r in short} <= {tuple(r) for r in full}
 
 
 @pytest.mark.slow

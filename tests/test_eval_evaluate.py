@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 import os
+import re
 
 import numpy as np
 import pytest
@@ -241,3 +242,28 @@ def test_building_a_tracker_leaves_the_environment_alone(monkeypatch):
     tracker = make_tracker("akkf.yaml", {"gmc_method": "none"})
     assert tracker.update(tracker.prepare(np.zeros((0, 6)))).shape == (0, 8)
     assert not _offline() and "YOLO_OFFLINE" not in os.environ
+
+
+@pytest.mark.parametrize(("argv", "needle"), [
+    (["eval", "--trackers", "akkf.yaml", "akkf.yaml"], "--trackers names akkf.yaml more than once"),
+    (["eval", "--trackers", "akkf.yaml", "nope.yaml"], "unknown tracker config 'nope.yaml'"),
+    (["eval", "--trackers", "bm:nosuch"], "--trackers bm:nosuch: Unknown tracker type: 'nosuch'"),
+    (["ablate", "--compare", "akkf.yaml", "nope.yaml"], "unknown tracker config 'nope.yaml'"),
+    (["tune", "--base", "nope.yaml"], "unknown tracker config 'nope.yaml'"),
+    (["tune", "--baseline", "nope.yaml"], "unknown tracker config 'nope.yaml'"),
+])
+def test_tracker_names_are_checked_before_any_job_runs(argv, needle, data_dir, tmp_path, monkeypatch):
+    """A typo fails at once, not after the detection pass over labelled videos (sequences_dir runs it)."""
+    from akkf_plugin.commands import CommandError, _data
+
+    if "bm:" in needle:
+        pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+
+    def no_jobs(*args, **kwargs):
+        raise AssertionError("the jobs started before the tracker names were checked")
+
+    for module in (_data, eval_cmd, ablate, tune):
+        monkeypatch.setattr(module, "sequences_dir", no_jobs, raising=False)
+    args = parser().parse_args([argv[0], str(data_dir), *argv[1:], "--out", str(tmp_path), "--no-progress"])
+    with pytest.raises(CommandError, match=re.escape(needle)):
+        args.func(args)

@@ -15,11 +15,22 @@ import argparse
 import importlib
 import pkgutil
 
-__all__ = ("CommandError", "add_all", "command_modules")
+__all__ = ("CommandError", "add_all", "command_modules", "positive_int")
 
 
 class CommandError(Exception):
     """A user-facing error: ``akkf`` prints ``akkf <command>: error: <message>`` and exits with status 2."""
+
+
+def positive_int(text: str) -> int:
+    """Type of argparse options: an integer >= 1 (frame strides, worker counts)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
+    return value
 
 
 def command_modules() -> list[str]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from . import CommandError
+from . import CommandError, positive_int
 
 __all__ = ("add_backend_args", "add_comparison_args", "add_detector_args_arg", "add_sequence_args", "backend_of",
            "compare", "detector_args", "load_detector_with_args", "require_sequences", "sequences_dir")
@@ -58,7 +58,7 @@ def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
     """``DATA_DIR``, ``--workers``, ``--no-progress`` and the detector options for labelled videos."""
     p.add_argument("data_dir", type=Path, help=data_help + "; or a folder of labelled videos (<seq>/gt/gt.txt and "
                    "<seq>/<seq>.mp4 or <seq>/img1/)")
-    p.add_argument("--workers", type=int, default=2, help="parallel processes (default: %(default)s)")
+    p.add_argument("--workers", type=positive_int, default=2, help="parallel processes (default: %(default)s)")
     p.add_argument("--no-progress", action="store_true", help="hide progress bars")
     p.add_argument("--detector", default=None,
                    help="detector run on the frames of labelled videos: hotspot (the default there), tophat, "
@@ -85,6 +85,32 @@ def require_sequences(data_dir: Path) -> None:
         except FileNotFoundError:
             raise CommandError(f"no sequences in {data_dir}: need <seq>/det/det.txt (akkf scenes) or labelled "
                                "videos (<seq>/gt/gt.txt with <seq>/<seq>.mp4 or <seq>/img1/)") from None
+
+
+def check_trackers(names: list[str], option: str = "--trackers") -> None:
+    """Every tracker name exists and every config is valid, once, before any detection or job runs.
+
+    Names are tracker configs (packaged, Ultralytics or paths; checked as ``akkf track`` checks ``--tracker``) or
+    ``bm:<name>`` BoxMOT trackers; a name given twice is an error (each is one row of the table).
+    """
+    from ..eval.trackers import BOXMOT_PREFIX
+    from .track import resolve_tracker_arg
+
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise CommandError(f"{option} names {', '.join(twice)} more than once")
+    for name in names:
+        if not name.startswith(BOXMOT_PREFIX):
+            resolve_tracker_arg(name)
+            continue
+        try:
+            from boxmot.trackers.registry import get_tracker_definition
+        except ImportError:
+            raise CommandError(f"{name} needs BoxMOT: pip install 'akkf-plugin[boxmot]'") from None
+        try:
+            get_tracker_definition(name[len(BOXMOT_PREFIX):])
+        except ValueError as e:
+            raise CommandError(f"{option} {name}: {e}") from None
 
 
 def add_backend_args(p: argparse.ArgumentParser) -> None:

@@ -6,7 +6,15 @@ import argparse
 from pathlib import Path
 
 from . import CommandError
-from ._data import add_backend_args, add_comparison_args, add_sequence_args, backend_of, compare, sequences_dir
+from ._data import (
+    add_backend_args,
+    add_comparison_args,
+    add_sequence_args,
+    backend_of,
+    check_trackers,
+    compare,
+    sequences_dir,
+)
 
 __all__ = ("add_parser", "run")
 
@@ -35,6 +43,8 @@ def run(args: argparse.Namespace) -> int:
     from ..eval.plots import plot_bubble, plot_coasting
     from ..eval.report import format_table, write_results
 
+    if args.compare:
+        check_trackers(args.compare, "--compare")
     labels = [s.label for group in ablation_settings(tuple(args.compare or COMPARISON)).values() for s in group]
     if args.baseline is not None and args.baseline not in labels:
         raise CommandError(f"--baseline {args.baseline!r} is not a row of the ablation; rows: {', '.join(labels)}")

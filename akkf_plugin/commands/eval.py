@@ -13,7 +13,15 @@ from pathlib import Path
 import numpy as np
 
 from . import CommandError
-from ._data import add_backend_args, add_comparison_args, add_sequence_args, backend_of, compare, sequences_dir
+from ._data import (
+    add_backend_args,
+    add_comparison_args,
+    add_sequence_args,
+    backend_of,
+    check_trackers,
+    compare,
+    sequences_dir,
+)
 
 __all__ = ("add_parser", "run", "score_results_dir")
 
@@ -95,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         if args.baseline is not None and args.baseline not in args.trackers:
             raise CommandError(f"--baseline {args.baseline!r} is not one of --trackers: {', '.join(args.trackers)}")
+        check_trackers(args.trackers)
         with backend_of(args) as backend:
             data = sequences_dir(args, backend)
             results = evaluate(data, [TrackerSetting.of(t) for t in args.trackers], workers=args.workers,

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from . import CommandError
+from . import CommandError, positive_int
 from ._data import add_detector_args_arg, detector_args, load_detector_with_args
 
 __all__ = ("add_parser", "batch_videos", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length",
@@ -39,14 +39,14 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     p.add_argument("--source", required=True, help="video file, image folder, glob ('frames/*.png') or webcam index")
     add_model_args(p)
     p.add_argument("--out", type=Path, default=Path("runs/akkf/track"), help="output folder (default: %(default)s)")
-    p.add_argument("--vid-stride", type=int, default=1, help="read every n-th video frame (default: 1)")
+    p.add_argument("--vid-stride", type=positive_int, default=1, help="read every n-th video frame (default: 1)")
     p.add_argument("--trail", type=int, default=30, help="trail length in frames (default: %(default)s)")
     p.add_argument("--no-video", action="store_true", help="write only the MOT text files")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--backend", choices=("serial", "process", "ray"), default=None,
                    help="batch mode for a folder or glob of videos: each video is one job, tracked independently, "
                         "in --workers local processes or as Ray tasks (default: one stream in this process)")
-    p.add_argument("--workers", type=int, default=2, help="parallel jobs of --backend (default: %(default)s)")
+    p.add_argument("--workers", type=positive_int, default=2, help="parallel jobs of --backend (default: %(default)s)")
     p.add_argument("--address", default=None, help="Ray cluster to join with --backend ray (auto, ray://host:port)")
     p.set_defaults(func=run)
     return p
@@ -69,18 +69,25 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
 
 def resolve_tracker_arg(tracker: str) -> str:
     """Path of a tracker config; a clear :class:`CommandError` when there is no such config."""
+    import yaml
     from ultralytics.utils.checks import check_yaml
 
     from ..configs import packaged_configs
     from ..integrations.ultralytics_callbacks import resolve_tracker
+    from ..runner import check_tracker_config
 
     try:
-        return str(check_yaml(resolve_tracker(tracker)))
+        path = str(check_yaml(resolve_tracker(tracker)))
     except FileNotFoundError:
         raise CommandError(
             f"unknown tracker config '{tracker}'; packaged: {', '.join(packaged_configs())}; Ultralytics: "
             "botsort.yaml, bytetrack.yaml; or the path of a YAML file"
         ) from None
+    try:
+        check_tracker_config(path)  # a bad key or value fails here, before any frame is read
+    except (ValueError, yaml.YAMLError) as e:
+        raise CommandError(f"tracker config {tracker}: {e}" if tracker not in str(e) else str(e)) from None
+    return path
 
 
 def check_source(source: str) -> str:
@@ -208,7 +215,10 @@ def tracked_results(args: argparse.Namespace, source: Any, tracker_path: str) ->
                            vid_stride=getattr(args, "vid_stride", 1), verbose=False, **kw)
     kw = {"device": args.device} if args.device is not None and kind == "rfdetr" else {}
     detector = load_detector_with_args(args, args.model, imgsz=imgsz, **kw)
-    pipeline = TrackedDetector(detector, tracker_path, conf=args.conf)
+    try:
+        pipeline = TrackedDetector(detector, tracker_path, conf=args.conf)
+    except ValueError as e:  # a config this detector cannot serve (with_reid on YOLO's own features)
+        raise CommandError(str(e)) from None
     return pipeline.track(source, vid_stride=getattr(args, "vid_stride", 1))
 
 

@@ -16,7 +16,14 @@ from pathlib import Path
 from typing import Any
 
 from . import CommandError
-from ._data import add_backend_args, add_comparison_args, add_sequence_args, backend_of, sequences_dir
+from ._data import (
+    add_backend_args,
+    add_comparison_args,
+    add_sequence_args,
+    backend_of,
+    check_trackers,
+    sequences_dir,
+)
 
 __all__ = ("add_parser", "run", "write_best_yaml")
 
@@ -141,6 +148,9 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError("--prune needs a single objective (Optuna cannot prune multi-objective trials)")
     if args.trials < 1:
         raise CommandError(f"--trials must be at least 1; got {args.trials}")
+    check_trackers([args.base], "--base")
+    if args.baseline is not None:
+        check_trackers([args.baseline], "--baseline")
     keys = list(dict.fromkeys([*(args.keys or SEARCH_KEYS), *args.add_keys]))
     code = 0
     try:

@@ -81,6 +81,9 @@ class PipelineHooks:
     def __init__(self, args: Any) -> None:
         # args: Ultralytics' IterableSimpleNamespace of the YAML keys (the stock trackers read them as attributes)
         self.config = self.config_class.from_mapping(vars(args), source=f"{type(self).__name__} config")
+        for key in self.config_class.keys():  # a partial YAML is complete: the stock classes read every key
+            if key not in vars(args):
+                setattr(args, key, getattr(self.config, key))
         super().__init__(args)
 
     @classmethod
