@@ -266,6 +266,26 @@ def test_a_partial_tracker_yaml_takes_the_defaults_of_the_missing_keys(video, tm
     assert {tuple(r) for r in short} <= {tuple(r) for r in full}
 
 
+def test_ctrl_c_writes_the_frames_tracked_so_far(video, tmp_path, monkeypatch, capsys):
+    """A webcam or stream ends with Ctrl-C: its MOT rows and video up to there are kept."""
+    from akkf_plugin.commands import track as track_cmd
+
+    tracked = track_cmd.tracked_results
+
+    def stopped_after_five(*args, **kwargs):
+        for k, result in enumerate(tracked(*args, **kwargs)):
+            if k == 5:
+                raise KeyboardInterrupt
+            yield result
+
+    monkeypatch.setattr(track_cmd, "tracked_results", stopped_after_five)
+    assert main(["track", "--source", str(video), "--out", str(tmp_path), "--no-progress"]) == 130
+    captured = capsys.readouterr()
+    assert "swarm: 5 frames" in captured.out and "akkf track: interrupted" in captured.err
+    rows = read_mot(tmp_path / "swarm.txt")
+    assert set(rows[:, 0]) <= {1, 2, 3, 4, 5} and len(rows) and video_frames(tmp_path / "swarm.mp4") == 5
+
+
 @pytest.mark.slow
 def test_console_script_error_exit_status(tmp_path):
     exe = Path(sys.executable).with_name("akkf")

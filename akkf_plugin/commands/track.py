@@ -323,6 +323,7 @@ def track_source(args: argparse.Namespace) -> list[str]:
     annotators: dict[str, TrackAnnotator] = {}
     results = tracked_results(args, source, tracker_path)
     bar = TQDM(results, total=total, desc="akkf track", unit="frame", disable=args.no_progress, file=sys.stderr)
+    interrupted = False
     try:
         for result in bar:
             seq = _sequence_name(result.path, args.source, kind)
@@ -333,6 +334,8 @@ def track_source(args: argparse.Namespace) -> list[str]:
                     sinks[seq] = VideoSink(args.out / f"{seq}.mp4", fps)
                     annotators[seq] = TrackAnnotator(trail=args.trail, names=result.names)
                 sinks[seq].write(annotators[seq].draw_result(result))
+    except KeyboardInterrupt:  # Ctrl-C (the way a webcam or stream ends): the frames so far are written
+        interrupted = True
     except ConnectionError as e:  # Ultralytics' stream loader: the camera or stream cannot be opened
         raise CommandError(f"cannot open the {kind} {args.source}: {e}") from None
     finally:
@@ -340,6 +343,8 @@ def track_source(args: argparse.Namespace) -> list[str]:
         for sink in sinks.values():
             sink.close()
     if not rows:
+        if interrupted:
+            raise KeyboardInterrupt
         raise CommandError(f"the source {args.source} gave no frames")
     lines = []
     for seq, per_frame in rows.items():
@@ -349,4 +354,7 @@ def track_source(args: argparse.Namespace) -> list[str]:
         video = f", {args.out / (seq + '.mp4')}" if seq in sinks else ""
         n_ids = len(np.unique(mot[:, 1]))
         lines.append(f"{seq}: {len(per_frame)} frames, {n_ids} track IDs, {len(mot)} boxes -> {path}{video}")
+    if interrupted:
+        print("\n".join(lines))
+        raise KeyboardInterrupt
     return lines
