@@ -121,7 +121,7 @@ class RayBackend(Backend):
     def _init(self) -> None:
         if self.ray.is_initialized():
             return
-        kw: dict[str, Any] = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+        kw: dict[str, Any] = {"include_dashboard": False, "configure_logging": False}  # jobs' warnings reach the user
         if self.address is None:
             kw["num_cpus"] = self.workers
         self.ray.init(address=self.address, **kw)
