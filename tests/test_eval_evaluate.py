@@ -228,8 +228,18 @@ def test_plots_write_png(tmp_path):
 
     fake = {f"{f} tau={t}": {"HOTA": 0.5 + 0.01 * t, "fps": 300.0, "state_kib": 10.0 * t}
             for f in ("AKKF", "stock") for t in range(3)}
-    for path in (plot_coasting(fake, tmp_path / "c.png"), plot_bubble(fake, tmp_path / "b.png")):
-        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    before = matplotlib.get_backend()
+    matplotlib.use("svg")  # a caller's own backend (a notebook's) and open figures are left as they are
+    try:
+        figures = plt.get_fignums()
+        for path in (plot_coasting(fake, tmp_path / "c.png"), plot_bubble(fake, tmp_path / "b.png")):
+            assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+        assert matplotlib.get_backend() == "svg" and plt.get_fignums() == figures
+    finally:
+        matplotlib.use(before)
 
 
 def test_building_a_tracker_leaves_the_environment_alone(monkeypatch):

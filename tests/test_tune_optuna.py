@@ -86,6 +86,16 @@ def interrupt_at(monkeypatch, call: int) -> None:
     monkeypatch.setattr(tune_mod._Objective, "__call__", interrupted)
 
 
+def test_tune_gives_the_caller_its_optuna_verbosity_back(tiny_scenes):
+    previous = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.DEBUG)
+    try:
+        tune(tiny_scenes, "akkf.yaml", 1, seed=0, workers=1, progress=False, n_boot=0)
+        assert optuna.logging.get_verbosity() == optuna.logging.DEBUG
+    finally:
+        optuna.logging.set_verbosity(previous)
+
+
 def test_interrupted_study_resumes_to_the_same_trials(tiny_scenes, tmp_path, monkeypatch):
     uninterrupted = tune(tiny_scenes, "akkf.yaml", 5, seed=2, workers=1, progress=False, n_boot=0)
     storage = f"sqlite:///{tmp_path / 'study.db'}"

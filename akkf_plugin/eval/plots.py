@@ -1,4 +1,4 @@
-"""Matplotlib figures of evaluation results (Agg backend; files only, no windows)."""
+"""Matplotlib figures of evaluation results, written to files; pyplot and the backend the caller uses stay untouched."""
 
 from __future__ import annotations
 
@@ -8,13 +8,12 @@ from pathlib import Path
 __all__ = ("plot_bubble", "plot_coasting")
 
 
-def _pyplot():
-    import matplotlib
+def _axes(figsize: tuple[float, float]) -> tuple:
+    """A figure outside pyplot (no window, no backend switch in a notebook) and its axes."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    fig = Figure(figsize=figsize, dpi=120)
+    return fig, fig.subplots()
 
 
 def plot_coasting(coasting: dict[str, dict], path: str | Path) -> Path:
@@ -24,13 +23,12 @@ def plot_coasting(coasting: dict[str, dict], path: str | Path) -> Path:
         coasting: ``{label: result}`` with labels ``"<filter> tau=<k>"`` (see :mod:`akkf_plugin.eval.ablation`).
         path: Output PNG path.
     """
-    plt = _pyplot()
     lines: dict[str, list[tuple[int, float]]] = {}
     for label, r in coasting.items():
         m = re.fullmatch(r"(.*) tau=(\d+)", label)
         if m:
             lines.setdefault(m.group(1), []).append((int(m.group(2)), 100 * r["HOTA"]))
-    fig, ax = plt.subplots(figsize=(5, 3.5), dpi=120)
+    fig, ax = _axes((5, 3.5))
     for name, pts in lines.items():
         pts.sort()
         ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=name)
@@ -40,7 +38,6 @@ def plot_coasting(coasting: dict[str, dict], path: str | Path) -> Path:
     ax.legend()
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return Path(path)
 
 
@@ -51,8 +48,7 @@ def plot_bubble(results: dict[str, dict], path: str | Path) -> Path:
         results: ``{label: result}`` from :func:`akkf_plugin.eval.evaluate.evaluate`.
         path: Output PNG path.
     """
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=120)
+    fig, ax = _axes((6, 4))
     sizes = [r["state_kib"] or 0.0 for r in results.values()]
     top = max(sizes) or 1.0
     for (label, r), kib in zip(results.items(), sizes, strict=True):
@@ -64,5 +60,4 @@ def plot_bubble(results: dict[str, dict], path: str | Path) -> Path:
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path)
-    plt.close(fig)
     return Path(path)

@@ -247,51 +247,55 @@ def tune(data_dir: str | Path, base: str = "akkf.yaml", n_trials: int = 30, seed
 
     objectives = tuple(objectives)
     _check_options(objectives, prune, sampler)
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    space = SEARCH_SPACE if tuple(keys) == SEARCH_KEYS else search_space(tuple(dict.fromkeys(keys)))
-    seq_dirs = find_sequences(data_dir)
-    study = optuna.create_study(
-        storage=storage, study_name=study_name or "akkf-tune", load_if_exists=True,
-        directions=["maximize"] * len(objectives), sampler=_sampler(sampler, seed, 0, len(objectives)),
-        pruner=optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=0) if prune else None,
-    )
-    if len(study.directions) != len(objectives):
-        raise ValueError(f"study '{study.study_name}' in {storage} has {len(study.directions)} objective(s), "
-                         f"not {len(objectives)}; use another --study-name")
-    if not study.trials:
-        study.enqueue_trial(_base_values(base, space))
-    done_states = (TrialState.COMPLETE, TrialState.PRUNED)
-    own = backend is None
-    backend = backend or make_backend(None, workers)
-    objective = _Objective(base, seq_dirs, backend, prune)
-    from tqdm.auto import tqdm
-
-    finished = len(study.get_trials(deepcopy=False, states=done_states))
-    bar = tqdm(total=n_trials, initial=min(finished, n_trials), desc="tune", unit="trial", disable=not progress)
-    interrupted = False
+    previous = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the caller's verbosity comes back afterwards
     try:
-        while finished < n_trials:
-            study.sampler = _sampler(sampler, seed, finished, len(objectives))
-            trial = study.ask()
-            try:
-                params = _suggest(trial, space)
-                out = objective(trial, params)
-            except BaseException:
-                study.tell(trial, state=TrialState.FAIL)
-                raise
-            _tell(study, trial, out, objectives)
-            finished += 1
-            bar.update()
-    except KeyboardInterrupt:
-        interrupted = True
+        space = SEARCH_SPACE if tuple(keys) == SEARCH_KEYS else search_space(tuple(dict.fromkeys(keys)))
+        seq_dirs = find_sequences(data_dir)
+        study = optuna.create_study(
+            storage=storage, study_name=study_name or "akkf-tune", load_if_exists=True,
+            directions=["maximize"] * len(objectives), sampler=_sampler(sampler, seed, 0, len(objectives)),
+            pruner=optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=0) if prune else None,
+        )
+        if len(study.directions) != len(objectives):
+            raise ValueError(f"study '{study.study_name}' in {storage} has {len(study.directions)} objective(s), "
+                             f"not {len(objectives)}; use another --study-name")
+        if not study.trials:
+            study.enqueue_trial(_base_values(base, space))
+        done_states = (TrialState.COMPLETE, TrialState.PRUNED)
+        own = backend is None
+        backend = backend or make_backend(None, workers)
+        objective = _Objective(base, seq_dirs, backend, prune)
+        from tqdm.auto import tqdm
+
+        finished = len(study.get_trials(deepcopy=False, states=done_states))
+        bar = tqdm(total=n_trials, initial=min(finished, n_trials), desc="tune", unit="trial", disable=not progress)
+        interrupted = False
+        try:
+            while finished < n_trials:
+                study.sampler = _sampler(sampler, seed, finished, len(objectives))
+                trial = study.ask()
+                try:
+                    params = _suggest(trial, space)
+                    out = objective(trial, params)
+                except BaseException:
+                    study.tell(trial, state=TrialState.FAIL)
+                    raise
+                _tell(study, trial, out, objectives)
+                finished += 1
+                bar.update()
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            bar.close()
+            if own:
+                backend.close()
+        result = _result(study, base, data_dir, baseline, n_boot, boot_seed, workers, objectives, interrupted)
+        if interrupted:
+            raise TuneInterrupted(result)
+        return result
     finally:
-        bar.close()
-        if own:
-            backend.close()
-    result = _result(study, base, data_dir, baseline, n_boot, boot_seed, workers, objectives, interrupted)
-    if interrupted:
-        raise TuneInterrupted(result)
-    return result
+        optuna.logging.set_verbosity(previous)
 
 
 def _result(study: Any, base: str, data_dir: str | Path, baseline: str | None, n_boot: int, boot_seed: int,
