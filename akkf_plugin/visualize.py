@@ -107,11 +107,15 @@ class TrackAnnotator:
 
 
 class VideoSink:
-    """MP4 writer (``mp4v``) opened on the first frame, so the size need not be known in advance."""
+    """MP4 writer (``mp4v``) opened on the first frame, so the size need not be known in advance.
+
+    A frame of another size (an image folder of mixed sizes) is scaled to the first one's: OpenCV drops it otherwise.
+    """
 
     def __init__(self, path: str | Path, fps: float = 30.0) -> None:
         self.path, self.fps = Path(path), fps or 30.0
         self._writer = None
+        self._size = (0, 0)
         self.frames = 0
 
     def write(self, img: np.ndarray) -> None:
@@ -122,6 +126,9 @@ class VideoSink:
             self._writer = cv2.VideoWriter(str(self.path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (w, h))
             if not self._writer.isOpened():
                 raise OSError(f"OpenCV cannot write the video {self.path}")
+            self._size = (w, h)
+        if img.shape[1::-1] != self._size:
+            img = cv2.resize(img, self._size, interpolation=cv2.INTER_AREA)
         self._writer.write(img)
         self.frames += 1
 

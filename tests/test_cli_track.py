@@ -354,3 +354,16 @@ def test_detector_args_reach_the_detector(video, tmp_path):
     assert main(["track", "--source", str(video), "--out", str(tmp_path / "on"), "--no-progress", "--no-video"]) == 0
     assert (tmp_path / "off" / "swarm.txt").read_text().strip() == ""
     assert len(read_mot(tmp_path / "on" / "swarm.txt")) > 10
+
+
+def test_an_image_folder_of_mixed_sizes_gives_a_video_of_every_frame(tmp_path):
+    """OpenCV's writer drops frames of another size than the first: they are scaled to it instead."""
+    from akkf_plugin.visualize import VideoSink
+
+    with VideoSink(tmp_path / "mixed.mp4", 10) as sink:
+        for k in range(6):
+            sink.write(np.full((64, 80, 3) if k % 2 else (128, 160, 3), 40 * k, np.uint8))
+    assert sink.frames == 6 and video_frames(tmp_path / "mixed.mp4") == 6
+    cap = cv2.VideoCapture(str(tmp_path / "mixed.mp4"))
+    assert (cap.get(cv2.CAP_PROP_FRAME_WIDTH), cap.get(cv2.CAP_PROP_FRAME_HEIGHT)) == (160, 128)
+    cap.release()
