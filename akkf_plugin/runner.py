@@ -27,32 +27,36 @@ def load_tracker_config(tracker: str | Path, **overrides: Any):
     return IterableSimpleNamespace(**cfg)
 
 
-def check_tracker_config(tracker: str | Path, **overrides: Any) -> tuple[type, Any]:
-    """The tracker class and parsed config of ``tracker``, checked without building it (no weights are loaded).
-
-    Raises:
-        ValueError: An unknown ``tracker_type``; :class:`~akkf_plugin.config.ConfigError` (a ValueError): a bad key or
-            value of an akkf-plugin tracker.
-    """
+def _tracker_class(cfg: Any, tracker: str | Path) -> type:
+    """The Ultralytics tracker class of a parsed config's ``tracker_type``; ValueError naming the known ones."""
     import ultralytics.trackers.track as track
 
     from .registry import register_ultralytics
 
     register_ultralytics(track)
-    cfg = load_tracker_config(tracker, **overrides)
     tracker_type = getattr(cfg, "tracker_type", None)
     if tracker_type not in track.TRACKER_MAP:
         raise ValueError(f"unknown tracker_type '{tracker_type}' in {tracker}; known: {sorted(track.TRACKER_MAP)}")
-    cls = track.TRACKER_MAP[tracker_type]
+    return track.TRACKER_MAP[tracker_type]
+
+
+def check_tracker_config(tracker: str | Path, **overrides: Any) -> None:
+    """Check a tracker config without building the tracker (no weights are loaded); errors name the file.
+
+    Raises:
+        ValueError: An unknown ``tracker_type``; :class:`~akkf_plugin.config.ConfigError` (a ValueError): a bad key or
+            value of an akkf-plugin tracker.
+    """
+    cfg = load_tracker_config(tracker, **overrides)
+    cls = _tracker_class(cfg, tracker)
     if hasattr(cls, "config_class"):
-        cls.config_class.from_mapping(vars(cfg), source=f"{Path(str(tracker)).name}")
-    return cls, cfg
+        cls.config_class.from_mapping(vars(cfg), source=Path(str(tracker)).name)
 
 
 def build_tracker(tracker: str | Path, **overrides: Any):
     """Build the tracker a config names (``akkf.yaml``, ``botsort.yaml``, a path...), with optional key overrides."""
-    cls, cfg = check_tracker_config(tracker, **overrides)
-    return cls(args=cfg)
+    cfg = load_tracker_config(tracker, **overrides)
+    return _tracker_class(cfg, tracker)(args=cfg)
 
 
 def to_boxes(dets: np.ndarray, orig_shape: tuple[int, int] = (512, 640)):

@@ -65,6 +65,19 @@ def test_oriented_boxes_give_9_column_rows_with_coasting():
     assert outs[2].shape == (1, 9) and outs[3].shape == (1, 9) and outs[3][0, 8] == -1
 
 
+def test_oriented_boxes_are_matched_by_their_rotated_overlap():
+    """A 100x10 box turned 90 degrees moving 12 px a frame along its length: unrotated, it barely overlaps itself."""
+    from ultralytics.engine.results import OBB
+
+    for name in ("akkf.yaml", "botsort.yaml"):  # buffered IoU configured, and the stock stages
+        tracker = build_tracker(name, gmc_method="none")
+        ids = []
+        for k in range(8):
+            rows = np.asarray([[320, 60 + 12 * k, 100, 10, np.pi / 2, 0.9, 0]], np.float32)
+            ids.append(tracker.update(OBB(rows, (512, 640)))[:, 5].tolist())
+        assert ids == [[1.0]] * 8, name  # one identity, output in every frame
+
+
 def test_detection_boxes_enter_the_cost_in_float64():
     tracker = build_tracker("akkf.yaml", gmc_method="none", match_metric="iou", iou_buffer=0.3, iou_buffer_lost=0.3)
     tracker.update(to_boxes(np.array([[100.1, 80.3, 131.7, 104.9, 0.9, 0]])))

@@ -84,6 +84,7 @@ class PipelineHooks:
         for key in self.config_class.keys():  # a partial YAML is complete: the stock classes read every key
             if key not in vars(args):
                 setattr(args, key, getattr(self.config, key))
+        self._oriented = False  # whether this frame's detections are oriented boxes (OBB)
         super().__init__(args)
 
     @classmethod
@@ -122,6 +123,7 @@ class PipelineHooks:
 
         The stock split already drops non-positive sizes; dropped rows never reach a track or the filter state.
         """
+        self._oriented = hasattr(results, "xywhr")  # OBB detections: see _plain_iou
         high, low, mask_high, mask_low = super()._split_detections(results)
         data = np.asarray(results.data)  # Boxes / OBB rows: coordinates, (track id,) score, class
         finite = np.isfinite(data).all(axis=1)
@@ -141,8 +143,13 @@ class PipelineHooks:
     # ----------------------------------------------------------------------------------------------------------
     @property
     def _plain_iou(self) -> bool:
+        """Whether the stock stages run: plain IoU configured, or oriented boxes (OBB models).
+
+        Buffers and centre/Mahalanobis gates are axis-aligned; for rotated boxes the stock rotated-box IoU (probiou)
+        is used, which a buffer on ``w, h`` alone would contradict.
+        """
         c = self.config
-        return c.match_metric == "iou" and c.iou_buffer == 0 and c.iou_buffer_lost == 0
+        return self._oriented or (c.match_metric == "iou" and c.iou_buffer == 0 and c.iou_buffer_lost == 0)
 
     def _boxes(self, tracks: list, detections: list) -> tuple[np.ndarray, np.ndarray]:
         """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and new detections (M, 4)."""
@@ -324,7 +331,8 @@ class AKKF(PipelineHooks, BOTSORT):
         pool = joint_stracks([t for t in self.tracked_stracks if t.state == tracked_state], activated)
         pool = joint_stracks(pool, refind)
         lost_pool = sub_stracks(sub_stracks(self.lost_stracks, pool) + lost, self.removed_stracks)
-        if len(pool) * len(lost_pool) <= 4096:  # small pools: Ultralytics' own dense test is as fast
+        # Ultralytics' own dense test: as fast for small pools, and its rotated-box IoU for oriented boxes
+        if len(pool) * len(lost_pool) <= 4096 or self._oriented:
             pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, dup_thresh)
         else:
             a, b = (np.asarray([t.mean for t in ts])[:, :4] for ts in (pool, lost_pool))
