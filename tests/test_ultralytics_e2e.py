@@ -216,3 +216,27 @@ def test_with_reid_uses_detector_features(tmp_path, name, cls):
     assert model.predictor._feats is not None
     tracks = tracker.tracked_stracks + tracker.lost_stracks
     assert tracks and all(t.smooth_feat is not None for t in tracks)
+
+
+def test_a_path_names_a_packaged_config_as_a_string_does():
+    model = YOLO("yolo26n.yaml")
+    inject(model)
+    for f in frames(3):
+        result = model.track(f, tracker=Path("akkf.yaml"), persist=True, verbose=False, imgsz=320)[0]
+    assert isinstance(model.predictor.trackers[0], AKKF) and sorted(result.boxes.id.int().tolist()) == [1, 2]
+
+
+def test_appearance_features_follow_the_tracked_boxes():
+    """``result.feats`` (ReID with the detector's features) gets one row per tracked box; coasted rows are zero."""
+    from ultralytics.engine.results import Results
+
+    from akkf_plugin.integrations.ultralytics_callbacks import tracked_results
+
+    result = Results(np.zeros((H, W, 3), np.uint8), path="f.jpg", names={0: "uav"},
+                     boxes=torch.tensor([box(10, 10, 8, 8), box(50, 50, 8, 8), box(90, 90, 8, 8)]))
+    result.feats = torch.arange(12, dtype=torch.float32).reshape(3, 4)
+    tracks = np.array([[90, 90, 98, 98, 1, 0.9, 0, 2], [40, 40, 48, 48, 2, 0.9, 0, -1],
+                       [10, 10, 18, 18, 3, 0.9, 0, 0]], np.float32)
+    new = tracked_results(result, tracks, False, "cpu")
+    assert new.feats.tolist() == [[8, 9, 10, 11], [0, 0, 0, 0], [0, 1, 2, 3]] and new.coasted.tolist() == [
+        False, True, False]

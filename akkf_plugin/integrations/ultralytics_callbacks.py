@@ -9,12 +9,13 @@ change nothing.
   of that name exists (as given, or in the working directory), then runs the original.
 - :func:`on_predict_postprocess_end`: for this package's trackers, builds each frame's ``Results`` from the tracker
   rows itself, because the original indexes detections by the last column and a coasted row (``det_idx = -1``) has
-  no detection. Coasted boxes get an all-zero mask and zero keypoints, and ``result.coasted`` (bool array, one per
-  box) tells them apart.
+  no detection. Coasted boxes get an all-zero mask, zero keypoints and zero ``feats`` (appearance features, when
+  the detector gave them), and ``result.coasted`` (bool array, one per box) tells them apart.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -42,10 +43,10 @@ def _module():
 def on_predict_start(predictor, persist: bool = False) -> None:
     """Resolve packaged tracker config names, then initialize the trackers as Ultralytics does."""
     name = predictor.args.tracker
-    if predictor.args.mode == "track" and isinstance(name, str):
+    if predictor.args.mode == "track" and isinstance(name, (str, os.PathLike)):
         # Only for the original's lookup: Ultralytics rebuilds the predictor (and its trackers) whenever the
         # `tracker` argument changes between calls, so the user's value is restored afterwards.
-        predictor.args.tracker = resolve_tracker(name)
+        predictor.args.tracker = resolve_tracker(os.fspath(name))
     try:
         _module()._akkf_original_on_predict_start(predictor, persist=persist)
     finally:
@@ -91,8 +92,11 @@ def tracked_results(result, tracks: np.ndarray, is_obb: bool, device) -> object:
         kpts = data.new_zeros((len(idx), *data.shape[1:]))
         kpts[found] = data[det_idx]
         new.update(keypoints=kpts)
-    if getattr(result, "feats", None) is not None:
-        new.feats = result.feats
+    if getattr(result, "feats", None) is not None:  # appearance features, one row per box as the boxes now are
+        data = result.feats
+        feats = data.new_zeros((len(idx), *data.shape[1:]))
+        feats[found] = data[det_idx]
+        new.feats = feats
     new.coasted = coasted
     return new
 
