@@ -177,6 +177,24 @@ def test_coast_frames_0_and_tfps_off():
     assert len(out_off) == 4 and 3 in out_off[:, 7]
 
 
+@pytest.mark.parametrize("tfps", [True, False])
+def test_plot_results_draws_what_update_output(tfps):
+    """BoxMOT draws confirmed tracks only; the coasted ones (and births with TFPS off) are output, so drawn too."""
+    tracker = make(coast_frames=1, tfps=tfps)
+    frames = walk(6)
+    for dets in frames:
+        tracker.update(dets)
+    out = tracker.update(np.vstack([frames[5][:2], boxes([[500.0, 400.0]])]))  # target 3 missed, a new one born
+    drawn = sorted(t.id for t, _, _ in tracker.iter_tracks_for_display())
+    assert drawn == sorted(out[:, 4].astype(int).tolist()) and len(drawn) == (3 if tfps else 4)
+    coasted_id = int(out[out[:, 7] == -1, 4][0])
+    assert [(s, style) for t, s, style in tracker.iter_tracks_for_display() if t.id == coasted_id] == [
+        ("predicted", "dashed")]
+    img = np.zeros((512, 640, 3), np.uint8)
+    x1, y1, x2, y2 = out[out[:, 7] == -1, :4][0].astype(int)
+    assert tracker.plot_results(img, show_trajectories=False)[y1 - 2:y2 + 3, x1 - 2:x2 + 3].any()
+
+
 def test_every_track_uses_the_tracker_s_own_akkf_filter():
     tracker = make(alpha=0.2)
     other = make(alpha=0.3)

@@ -357,6 +357,24 @@ class AKKFBotSort(BotSort):
             return confirmed
         return np.vstack([confirmed, np.asarray(rows, dtype=np.float32)])
 
+    def iter_tracks_for_display(self, show_kf_preds: bool = False):
+        """The tracks ``plot_results`` draws: without ``show_kf_preds``, exactly those :meth:`update` output.
+
+        BoxMOT's own choice draws every active track, unconfirmed births included, and no coasted one; here the
+        shown tracks are drawn solid and the coasted ones dashed, as predictions. ``show_kf_preds``: BoxMOT's view.
+        """
+        if show_kf_preds:
+            yield from super().iter_tracks_for_display(show_kf_preds=True)
+            return
+        shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
+                                              coast_frames=self.coast_frames, lost_state=TrackState.Lost)
+        for track in shown:
+            yield track, "confirmed", "solid"
+        for track in coasted:
+            box = np.float32(track.xyxy)
+            if box[2] > box[0] and box[3] > box[1]:  # as in the output
+                yield track, "predicted", "dashed"
+
     def reset(self) -> None:
         """Restart the sequence: tracks, IDs (from 0, as BoxMOT) and a fresh filter with the same parameters."""
         super().reset()
