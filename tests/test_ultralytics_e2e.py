@@ -92,6 +92,11 @@ def test_segmentation_coasted_box_has_empty_mask():
     assert r.masks.data[torch.as_tensor(coasted)].sum() == 0
     assert r.masks.data[torch.as_tensor(~coasted)].sum() > 0
     r.plot()  # a Results with a coasted row still renders
+    for copy in (r.cpu(), r.to("cpu"), r.numpy()):  # copies keep the coasted flags (Ultralytics copies its own fields)
+        assert copy.coasted.tolist() == coasted.tolist() and len(copy.masks) == 2
+    part = r[torch.as_tensor(coasted)]
+    assert part.coasted.tolist() == [True] and part.masks.data.sum() == 0
+    assert r[1:].coasted.tolist() == coasted[1:].tolist() and r[0].coasted.tolist() == coasted[:1].tolist()
 
 
 def test_stock_trackers_unchanged():

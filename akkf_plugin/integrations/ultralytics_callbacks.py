@@ -20,10 +20,35 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from ultralytics.engine.results import Results
 
 from ..configs import packaged_config
 
-__all__ = ("on_predict_postprocess_end", "on_predict_start", "patch", "resolve_tracker")
+__all__ = ("TrackedResults", "on_predict_postprocess_end", "on_predict_start", "patch", "resolve_tracker")
+
+
+class TrackedResults(Results):
+    """``Results`` of a tracked frame whose ``coasted`` (bool array, one per box) survives copies.
+
+    ``.cpu()``, ``.to()``, ``.numpy()`` and indexing build a new object holding Ultralytics' own fields only.
+    """
+
+    def new(self) -> TrackedResults:
+        """An empty ``TrackedResults`` of the same frame (Ultralytics' ``new``)."""
+        result = TrackedResults(orig_img=self.orig_img, path=self.path, names=self.names, speed=self.speed)
+        result.save_dir = self.save_dir
+        result.coasted = np.zeros(0, bool)
+        return result
+
+    def _apply(self, fn: str, *args, **kwargs) -> TrackedResults:
+        result = super()._apply(fn, *args, **kwargs)
+        coasted = getattr(self, "coasted", np.zeros(0, bool))
+        if fn == "__getitem__":
+            idx = args[0].cpu().numpy() if isinstance(args[0], torch.Tensor) else args[0]
+            result.coasted = np.atleast_1d(coasted[idx])
+        else:
+            result.coasted = coasted.copy()
+        return result
 
 
 def resolve_tracker(tracker: str) -> str:
@@ -78,7 +103,8 @@ def tracked_results(result, tracks: np.ndarray, is_obb: bool, device) -> object:
     """
     idx = tracks[:, -1].astype(int) if len(tracks) else np.zeros(0, int)
     coasted = idx < 0
-    new = result.new()
+    new = TrackedResults(orig_img=result.orig_img, path=result.path, names=result.names, speed=result.speed)
+    new.save_dir = result.save_dir
     new.update(**{"obb" if is_obb else "boxes": torch.as_tensor(tracks[:, :-1], device=device)})
     found = torch.as_tensor(np.flatnonzero(~coasted), device=device)
     det_idx = torch.as_tensor(idx[~coasted], device=device)
