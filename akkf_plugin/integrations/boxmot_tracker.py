@@ -338,21 +338,12 @@ class AKKFBotSort(BotSort):
         """``confirmed`` rows plus, with TFPS off, tracks born this frame and, with coasting, coasted lost tracks."""
         if self.tfps and not self.coast_frames:
             return confirmed
-        shown, coasted = select_output_tracks(
-            self.active_tracks,
-            self.lost_stracks,
-            self.frame_count,
-            tfps=self.tfps,
-            coast_frames=self.coast_frames,
-            lost_state=TrackState.Lost,
-        )
+        shown, coasted = self._output_tracks()
         rows = [
             self.format_output_row(t.xyxy, t.id, t.conf, t.cls, t.det_ind) for t in shown if not t.is_activated
         ]
-        for t in coasted:  # Sec. 3.2.2: predicted box (the track was predicted this frame, not updated), det_ind -1
-            box = np.float32(t.xyxy)  # the output precision
-            if box[2] > box[0] and box[3] > box[1]:  # BoxMOT rejects degenerate output boxes
-                rows.append(self.format_output_row(box, t.id, t.conf, t.cls, -1))
+        for t, box in coasted:  # Sec. 3.2.2: predicted box (the track was predicted this frame, not updated)
+            rows.append(self.format_output_row(box, t.id, t.conf, t.cls, -1))
         if not rows:
             return confirmed
         return np.vstack([confirmed, np.asarray(rows, dtype=np.float32)])
@@ -366,14 +357,21 @@ class AKKFBotSort(BotSort):
         if show_kf_preds:
             yield from super().iter_tracks_for_display(show_kf_preds=True)
             return
-        shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
-                                              coast_frames=self.coast_frames, lost_state=TrackState.Lost)
+        shown, coasted = self._output_tracks()
         for track in shown:
             yield track, "confirmed", "solid"
-        for track in coasted:
-            box = np.float32(track.xyxy)
-            if box[2] > box[0] and box[3] > box[1]:  # as in the output
-                yield track, "predicted", "dashed"
+        for track, _ in coasted:
+            yield track, "predicted", "dashed"
+
+    def _output_tracks(self) -> tuple[list, list[tuple[Any, np.ndarray]]]:
+        """This frame's shown tracks (TFPS) and its coasted ones with their float32 ``xyxy`` box, degenerate ones out.
+
+        The coasted box is the output precision; BoxMOT rejects degenerate output boxes.
+        """
+        shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
+                                              coast_frames=self.coast_frames, lost_state=TrackState.Lost)
+        boxes = [(t, np.float32(t.xyxy)) for t in coasted]
+        return shown, [(t, b) for t, b in boxes if b[2] > b[0] and b[3] > b[1]]
 
     def reset(self) -> None:
         """Restart the sequence: tracks, IDs (from 0, as BoxMOT) and a fresh filter with the same parameters."""

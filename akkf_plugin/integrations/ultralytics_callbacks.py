@@ -33,12 +33,17 @@ class TrackedResults(Results):
     ``.cpu()``, ``.to()``, ``.numpy()`` and indexing build a new object holding Ultralytics' own fields only.
     """
 
+    @classmethod
+    def of_frame(cls, result: Results) -> TrackedResults:
+        """An empty ``TrackedResults`` of the frame of ``result``: its image, path, names, speed and save folder."""
+        new = cls(orig_img=result.orig_img, path=result.path, names=result.names, speed=result.speed)
+        new.save_dir = result.save_dir
+        new.coasted = np.zeros(0, bool)
+        return new
+
     def new(self) -> TrackedResults:
         """An empty ``TrackedResults`` of the same frame (Ultralytics' ``new``)."""
-        result = TrackedResults(orig_img=self.orig_img, path=self.path, names=self.names, speed=self.speed)
-        result.save_dir = self.save_dir
-        result.coasted = np.zeros(0, bool)
-        return result
+        return self.of_frame(self)
 
     def _apply(self, fn: str, *args, **kwargs) -> TrackedResults:
         result = super()._apply(fn, *args, **kwargs)
@@ -103,26 +108,23 @@ def tracked_results(result, tracks: np.ndarray, is_obb: bool, device) -> object:
     """
     idx = tracks[:, -1].astype(int) if len(tracks) else np.zeros(0, int)
     coasted = idx < 0
-    new = TrackedResults(orig_img=result.orig_img, path=result.path, names=result.names, speed=result.speed)
-    new.save_dir = result.save_dir
+    new = TrackedResults.of_frame(result)
     new.update(**{"obb" if is_obb else "boxes": torch.as_tensor(tracks[:, :-1], device=device)})
     found = torch.as_tensor(np.flatnonzero(~coasted), device=device)
     det_idx = torch.as_tensor(idx[~coasted], device=device)
+
+    def per_box(data: torch.Tensor) -> torch.Tensor:
+        """Rows of per-detection ``data`` reordered to the tracked boxes; zero for coasted ones."""
+        rows = data.new_zeros((len(idx), *data.shape[1:]))
+        rows[found] = data[det_idx]
+        return rows
+
     if result.masks is not None:
-        data = result.masks.data
-        masks = data.new_zeros((len(idx), *data.shape[1:]))
-        masks[found] = data[det_idx]
-        new.update(masks=masks)
+        new.update(masks=per_box(result.masks.data))
     if result.keypoints is not None:
-        data = result.keypoints.data
-        kpts = data.new_zeros((len(idx), *data.shape[1:]))
-        kpts[found] = data[det_idx]
-        new.update(keypoints=kpts)
+        new.update(keypoints=per_box(result.keypoints.data))
     if getattr(result, "feats", None) is not None:  # appearance features, one row per box as the boxes now are
-        data = result.feats
-        feats = data.new_zeros((len(idx), *data.shape[1:]))
-        feats[found] = data[det_idx]
-        new.feats = feats
+        new.feats = per_box(result.feats)
     new.coasted = coasted
     return new
 
