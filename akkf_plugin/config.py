@@ -144,6 +144,9 @@ class FilterParams(_Validated):
     gamma: float = _key(1.043, float, 0.0, None, doc="PAVB braking strength (px)")
     kappa: float = _key(5.5657, float, 0.0, None, doc="DMNE sensitivity to aspect-ratio deviation")
     eps: float = _key(0.9887, float, 0.0, None, open_low=True, doc="PAVB floor on w and h (px)")
+    size_noise: float = _key(
+        0.05, float, 0.0, 1.0, open_low=True, doc="Measurement noise std of w, h as a share of the size (BoT-SORT 0.05)"
+    )
 
 
 @dataclass(frozen=True)

@@ -4,7 +4,8 @@ State ``x = [xc, yc, w, h, vx, vy, vw, vh]`` (box centre, size and their velocit
 measurement ``z = [xc, yc, w, h]``, frame interval ``dt = 1``. The filter is stateless: tracks own their
 ``(mean, covariance)`` and pass them in, as in Ultralytics' ``KalmanFilterXYWH`` (a drop-in replacement) and
 BoxMOT's BoT-SORT. Noise model of BoT-SORT: standard deviations proportional to the box size with weights
-1/20 (position) and 1/160 (velocity).
+1/20 (position) and 1/160 (velocity); the measurement noise of the box size is the key ``size_noise`` (BoT-SORT's
+1/20 at 0.05).
 
 Relative to the constant-velocity filter, two terms depend on the state (paper Sec. 3.1):
 
@@ -157,16 +158,24 @@ class AKKFKalmanFilter:
     def _innovation(
         self, mean: np.ndarray, covariance: np.ndarray, confidence: float | None, rho: float
     ) -> np.ndarray:
-        """``S = H P H^T + rho R`` (4, 4); ``R = diag((w/20)^2, (h/20)^2, (w/20)^2, (h/20)^2)`` of the state's size.
+        """``S = H P H^T + rho R`` (4, 4), ``R`` of the state's size (:meth:`_measurement_noise`).
 
         ``confidence`` scales ``R`` by ``max(1 - confidence, 0.05)`` (NSA-Kalman, as Ultralytics does).
         """
-        w, h = mean[2] * self._std_weight_position, mean[3] * self._std_weight_position
         if confidence is not None:
             rho = rho * max(1.0 - float(confidence), 0.05)
         s = covariance[:NDIM, :NDIM].copy()
-        s.ravel()[:: NDIM + 1] += np.array([w * w, h * h, w * w, h * h]) * rho  # add R on the diagonal
+        s.ravel()[:: NDIM + 1] += self._measurement_noise(mean[None])[0] * rho  # add R on the diagonal
         return s
+
+    def _measurement_noise(self, mean: np.ndarray) -> np.ndarray:
+        """Diagonal of the measurement noise ``R`` for states (K, 8); returns (K, 4).
+
+        ``(w/20)^2, (h/20)^2`` for the centre and ``(size_noise w)^2, (size_noise h)^2`` for the size; ``size_noise``
+        0.05 is BoT-SORT's 1/20 for all four.
+        """
+        wh = mean[:, 2:4]
+        return np.square(np.concatenate([self._std_weight_position * wh, self.params.size_noise * wh], axis=1))
 
     def project(
         self, mean: np.ndarray, covariance: np.ndarray, confidence: float | None = None, rho: float = 1.0
@@ -192,7 +201,7 @@ class AKKFKalmanFilter:
         """Correct K predicted states at once: mean (K, 8), covariance (K, 8, 8), boxes (K, 4) -> posteriors.
 
         ``K = P H^T S^-1``, ``x = x + K (z - H x)``, ``P = P - K S K^T`` with ``S = H P H^T + rho R`` (DMNE) and
-        ``R = diag((w/20)^2, (h/20)^2, (w/20)^2, (h/20)^2)`` of the predicted size; ``confidence`` (K,) scales ``R``
+        ``R`` of the predicted size (:meth:`_measurement_noise`); ``confidence`` (K,) scales ``R``
         by ``max(1 - confidence, 0.05)`` (NSA-Kalman). Because ``P H^T = P[:, :4]``, one stacked solve
         ``X = S^-1 P[:4, :]`` gives both ``K^T = X`` and ``K S K^T = P[:, :4] X``.
         """
@@ -202,11 +211,9 @@ class AKKFKalmanFilter:
         rho = self.noise_scale(mean, measurement)
         if confidence is not None:
             rho = rho * np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
-        w2 = np.square(mean[:, 2] * self._std_weight_position)
-        h2 = np.square(mean[:, 3] * self._std_weight_position)
         s = covariance[:, :NDIM, :NDIM].copy()
         idx = np.arange(NDIM)
-        s[:, idx, idx] += np.stack([w2, h2, w2, h2], axis=1) * rho[:, None]  # add R on the diagonal
+        s[:, idx, idx] += self._measurement_noise(mean) * rho[:, None]  # add R on the diagonal
         gain_t = np.linalg.solve(s, covariance[:, :NDIM])  # (K, 4, 8) = K^T
         innovation = (measurement - mean[:, :NDIM])[:, None]  # (K, 1, 4)
         return mean + (innovation @ gain_t)[:, 0], covariance - covariance[:, :, :NDIM] @ gain_t

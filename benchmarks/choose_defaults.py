@@ -2,11 +2,12 @@
 
 1. Builds Anti-UAV410 **train** swarm scenes (easy, hard and dense profiles; the dense ones at their own 300-frame
    length) and runs ``akkf tune``'s seeded search (Optuna TPE) over the filter (alpha, beta, gamma, kappa, eps,
-   aamd_mode), association (match_metric, iou_buffer, iou_buffer_lost, gate_thresh, lost_cascade,
+   aamd_mode, size_noise), association (match_metric, iou_buffer, iou_buffer_lost, gate_thresh, lost_cascade,
    lost_buffer_reach) and coast_frames, starting from the paper's pipeline (``akkf_paper.yaml``).
 2. On **val** scenes (every profile, other seed) evaluates the shipped configuration against candidates that change
    one choice: the best train trial, each AKKF component flipped, the other AAMD mode, coasting one frame shorter or
-   longer, plain IoU association, the Mahalanobis gate, the dense-swarm association (``lost_cascade``, a spacing
+   longer, the measurement noise of the box size (``size_noise`` 0.05, 0.1, 0.2, 0.4), plain IoU association, the
+   Mahalanobis gate, the dense-swarm association (``lost_cascade``, a spacing
    bound ``lost_buffer_reach``); plus the paper's pipeline and stock trackers.
 3. Each candidate's HOTA difference to the current configuration gets a paired bootstrap 95 % interval over the val
    scenes (resampled within each profile; the statistic is the mean over the profiles,
@@ -69,6 +70,9 @@ def candidates(current: dict, train_best: dict | None, name: str, stock: bool) -
         rows.append(("maha gate (gate_thresh 50)", {**current, "match_metric": "maha", "gate_thresh": 50.0}))
     cascade = not current["lost_cascade"]
     rows.append((f"lost_cascade {cascade}", {**current, "lost_cascade": cascade}))
+    for noise in (0.05, 0.1, 0.2, 0.4):  # the measurement noise of the box size (0.05: BoT-SORT's)
+        if current["size_noise"] != noise:
+            rows.append((f"size_noise {noise}", {**current, "size_noise": noise}))
     for reach in (1.0, 2.0):
         if current["lost_buffer_reach"] != reach:
             rows.append((f"lost_buffer_reach {reach}", {**current, "lost_buffer_reach": reach}))

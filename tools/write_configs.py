@@ -19,7 +19,8 @@ BOXMOT_YAML = OUT / "boxmot" / "akkf.yaml"
 KEYS_BEGIN, KEYS_END = "<!-- keys -->", "<!-- /keys -->"
 NO_COAST = {"coast_frames": 0}
 # the paper's pipeline: all three AKKF components, plain IoU association, coasting 1 (paper Sec. 3, Fig. 3)
-PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "match_metric": "iou", "iou_buffer": 0.0,
+PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "size_noise": 0.05, "match_metric": "iou",
+         "iou_buffer": 0.0,
          "iou_buffer_lost": 0.0, "gate_thresh": 1.0, "lost_buffer_reach": 0.0,
          "lost_cascade": False}
 CONFIGS = {

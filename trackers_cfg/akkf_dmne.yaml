@@ -31,3 +31,4 @@ beta: 28.7279 # AAMD saturation area (px^2)
 gamma: 1.043 # PAVB braking strength (px)
 kappa: 5.5657 # DMNE sensitivity to aspect-ratio deviation
 eps: 0.9887 # PAVB floor on w and h (px)
+size_noise: 0.05 # Measurement noise std of w, h as a share of the size (BoT-SORT 0.05)

@@ -123,7 +123,8 @@ class AKKFBotSort(BotSort):
     """BoxMOT's BoT-SORT with the Adaptive Kinematic Kalman Filter, TFPS and predictive coasting (paper Sec. 3).
 
     Args:
-        aamd, aamd_mode, pavb, dmne, alpha, beta, gamma, kappa, eps: AKKF filter parameters (Sec. 3.1), validated
+        aamd, aamd_mode, pavb, dmne, alpha, beta, gamma, kappa, eps, size_noise: AKKF filter parameters (Sec. 3.1) and
+            the measurement noise of the box size, validated
             by :class:`akkf_plugin.config.FilterParams`; defaults are that class's defaults.
         tfps (bool): Transient false-positive suppression (Sec. 3.2.1): output confirmed tracks only. False also
             outputs tracks born this frame.
@@ -157,6 +158,7 @@ class AKKFBotSort(BotSort):
         gamma: float = _FILTER_DEFAULTS.gamma,
         kappa: float = _FILTER_DEFAULTS.kappa,
         eps: float = _FILTER_DEFAULTS.eps,
+        size_noise: float = _FILTER_DEFAULTS.size_noise,
         tfps: bool = _HOOK_DEFAULTS.tfps,
         coast_frames: int = _HOOK_DEFAULTS.coast_frames,
         match_metric: str = _HOOK_DEFAULTS.match_metric,
@@ -172,7 +174,7 @@ class AKKFBotSort(BotSort):
         try:  # validate before BotSort allocates anything; errors name the key and its allowed range
             self.filter_params = FilterParams(
                 aamd=aamd, aamd_mode=aamd_mode, pavb=pavb, dmne=dmne, alpha=alpha, beta=beta, gamma=gamma,
-                kappa=kappa, eps=eps,
+                kappa=kappa, eps=eps, size_noise=size_noise,
             )
             # track_buffer: checked against BoxMOT's frame-rate-scaled lifetime below, not here
             hooks = ByteTrackHooksConfig(

@@ -166,6 +166,11 @@ dmne:  # dynamic measurement noise: R <- rho R, rho = 1 + kappa * (|a_m - a_p| /
       default: 5.5657
       range: [0.0, 8.0]
 
+size_noise:  # measurement noise of w and h: std as a share of the box size (BoT-SORT: 0.05 = 1/20)
+  type: loguniform
+  default: 0.05
+  range: [0.03, 0.5]
+
 # Pipeline hooks (paper Sec. 3.2)
 tfps:  # transient false-positive suppression: output confirmed tracks only
   type: choice
