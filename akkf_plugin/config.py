@@ -131,8 +131,8 @@ class FilterParams(_Validated):
     """Parameters of the Adaptive Kinematic Kalman Filter (paper Sec. 3.1).
 
     Defaults: tuned on Anti-UAV410 train swarm scenes, checked on val with bootstrap intervals
-    (``benchmarks/choose_defaults.py``, ``docs/defaults.md``); DMNE's effect on val HOTA is within noise, so it stays
-    off by default.
+    (``benchmarks/choose_defaults.py``, ``docs/defaults.md``). ``size_noise`` is not an AKKF term of the paper: it
+    sets the size part of the measurement noise ``R`` that DMNE scales (BoT-SORT's value at 0.05).
     """
 
     aamd: bool = _key(True, bool, doc="Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)")

@@ -69,6 +69,8 @@ SETTINGS = [
     {"lost_cascade": True},  # dense-swarm association (issue 10): tracked tracks first
     {"lost_buffer_reach": 1.0, "iou_buffer_lost": 1.5},  # lost buffer bounded by the spacing to the nearest track
     {"lost_cascade": True, "lost_buffer_reach": 0.75, "match_metric": "centre", "gate_thresh": 2.0},
+    {"size_noise": 0.2},  # smoother box sizes (dense swarms)
+    {"size_noise": 0.3, "match_metric": "maha", "gate_thresh": 9.49},  # ... also in the Mahalanobis gate
 ]
 
 

@@ -130,3 +130,24 @@ def test_new_association_keys_are_validated(key, value, allowed):
 def test_new_keys_are_validated_on_the_boxmot_side(options):
     with pytest.raises(ConfigError, match=next(iter(options))):
         boxmot_tracker(**options)
+
+
+@pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
+def test_size_noise_steadies_the_output_box_of_a_jittering_detection(make_tracker, side):
+    """A 10 x 8 px target moving 1 px a frame whose detected size jitters by 15 %: with the size's measurement noise
+    at 0.2 the output sizes stay nearer the true size than with BoT-SORT's 0.05, and the centres hardly move (their
+    noise is still BoT-SORT's; it scales with the estimated size, which differs a little)."""
+    rng = np.random.default_rng(3)
+    jitter = 1 + 0.15 * rng.standard_normal((60, 2))
+    frames = frames_from([[box(100.0 + f, 120.0, W * jw, H * jh)] for f, (jw, jh) in enumerate(jitter)])
+    run = (lambda **o: run_ultralytics(make_tracker, frames, **o)) if side == "ultralytics" else (
+        lambda **o: run_boxmot(frames, **o))
+
+    def sizes_and_centres(outputs):
+        rows = np.array([out[0, :4] for out in outputs[10:]])  # past the start-up
+        return rows[:, 2:] - rows[:, :2], (rows[:, :2] + rows[:, 2:]) / 2
+
+    (wh_bot, c_bot), (wh_new, c_new) = (sizes_and_centres(run(size_noise=v)) for v in (0.05, 0.2))
+    err_bot, err_new = np.abs(wh_bot - [W, H]).mean(), np.abs(wh_new - [W, H]).mean()
+    assert err_new < 0.7 * err_bot  # 0.54 here
+    np.testing.assert_allclose(c_new, c_bot, atol=0.05)

@@ -10,7 +10,7 @@ from ultralytics.trackers.utils.kalman_filter import KalmanFilterXYWH
 
 from akkf_plugin import AKKFKalmanFilter, ConfigError
 
-OFF = dict(aamd=False, pavb=False, dmne=False)
+OFF = dict(aamd=False, pavb=False, dmne=False, size_noise=0.05)  # the constant-velocity BoT-SORT filter
 
 
 def random_states(rng, n):
@@ -106,6 +106,27 @@ def test_dmne_hand_computed():
     # consistent aspect ratio: rho = 1, identical to the plain filter
     z_ok = np.array([11, 9, 12.0, 12.0])
     np.testing.assert_allclose(kf.update(mean, cov, z_ok)[0], AKKFKalmanFilter(**OFF).update(mean, cov, z_ok)[0])
+
+
+@pytest.mark.parametrize(("size_noise", "gain"), [(0.05, 1.640625 / 1.890625), (0.2, 1.640625 / 5.640625)])
+def test_size_noise_hand_computed(size_noise, gain):
+    """w = 10 at rest, measured 12 after one prediction: the (w, vw) block of the filter by hand.
+
+    initiate: P_w = (2 * w / 20)^2 = 1, P_vw = (10 * w / 160)^2 = 0.390625; predict: P_w + P_vw + Q_w with
+    Q_w = (w / 20)^2 = 0.25 -> 1.640625; R_w = (size_noise * w)^2 = 0.25 (BoT-SORT) or 4; gain P / (P + R_w).
+    """
+    kf = AKKFKalmanFilter(**{**OFF, "size_noise": size_noise})
+    mean, cov = kf.predict(*kf.initiate(np.array([50.0, 40.0, 10.0, 10.0])))
+    post, _ = kf.update(mean, cov, np.array([51.0, 40.0, 12.0, 10.0]))
+    assert post[2] == pytest.approx(10.0 + 2.0 * gain)
+    assert post[3] == pytest.approx(10.0)
+    # the centre's noise stays BoT-SORT's: its posterior is the plain filter's whatever the size noise
+    plain, _ = KalmanFilterXYWH().update(mean, cov, np.array([51.0, 40.0, 12.0, 10.0]))
+    np.testing.assert_allclose(post[[0, 1, 4, 5]], plain[[0, 1, 4, 5]])
+    # the Mahalanobis gate uses the same R: S's size terms
+    _, s = kf.project(mean, cov)
+    assert s[2, 2] == pytest.approx(1.640625 + (size_noise * 10.0) ** 2)
+    assert s[0, 0] == pytest.approx(1.640625 + 0.25)
 
 
 def test_transition_used_for_mean_and_covariance():
