@@ -136,16 +136,18 @@ class FilterParams(_Validated):
     """
 
     aamd: bool = _key(True, bool, doc="Area-adaptive motion damping: F[4,4]=F[5,5]=1-alpha*A/(A+beta)")
-    aamd_mode: str = _key("always", str, choices=("always", "unobserved"), doc="AAMD on every prediction, or lost only")
+    aamd_mode: str = _key(
+        "unobserved", str, choices=("always", "unobserved"), doc="AAMD on every prediction, or lost only"
+    )
     pavb: bool = _key(True, bool, doc="Perspective-aware velocity braking: F[6,6]=1-gamma/max(w,eps), F[7,7] with h")
-    dmne: bool = _key(True, bool, doc="Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h")
-    alpha: float = _key(0.0162, float, 0.0, 1.0, doc="AAMD maximum damping strength")
-    beta: float = _key(28.7279, float, 0.0, None, open_low=True, doc="AAMD saturation area (px^2)")
-    gamma: float = _key(1.043, float, 0.0, None, doc="PAVB braking strength (px)")
-    kappa: float = _key(5.5657, float, 0.0, None, doc="DMNE sensitivity to aspect-ratio deviation")
-    eps: float = _key(0.9887, float, 0.0, None, open_low=True, doc="PAVB floor on w and h (px)")
+    dmne: bool = _key(False, bool, doc="Dynamic measurement noise: R <- rho*R, rho=1+kappa*(|a_m-a_p|/a_p)^2, a=w/h")
+    alpha: float = _key(0.1272, float, 0.0, 1.0, doc="AAMD maximum damping strength")
+    beta: float = _key(15.5813, float, 0.0, None, open_low=True, doc="AAMD saturation area (px^2)")
+    gamma: float = _key(1.3691, float, 0.0, None, doc="PAVB braking strength (px)")
+    kappa: float = _key(7.7482, float, 0.0, None, doc="DMNE sensitivity to aspect-ratio deviation")
+    eps: float = _key(0.3495, float, 0.0, None, open_low=True, doc="PAVB floor on w and h (px)")
     size_noise: float = _key(
-        0.05, float, 0.0, 1.0, open_low=True, doc="Measurement noise std of w, h as a share of the size (BoT-SORT 0.05)"
+        0.48, float, 0.0, 1.0, open_low=True, doc="Measurement noise std of w, h as a share of the size (BoT-SORT 0.05)"
     )
 
 
@@ -207,10 +209,13 @@ class AKKFConfig(FilterParams, BoTSORTHooksConfig):
     # the tuned pipeline and association defaults of the AKKF tracker (docs/defaults.md); the stock-tracker hook
     # variants keep the stock behaviour (plain IoU, coasting 1)
     coast_frames: int = _key(2, int, 0, None, doc="tau_coast: frames a missed track is still output, predicted")
-    iou_buffer: float = _key(0.3187, float, 0.0, 2.0, doc="Buffered-IoU buffer b (box grown by b*w, b*h per side)")
-    iou_buffer_lost: float = _key(1.0094, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")
+    iou_buffer: float = _key(0.5469, float, 0.0, 2.0, doc="Buffered-IoU buffer b (box grown by b*w, b*h per side)")
+    iou_buffer_lost: float = _key(1.8438, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")
     gate_thresh: float = _key(
-        1.7163, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)"
+        8.3785, float, 0.0, None, open_low=True, doc="Gate scale: box sizes (centre), chi^2 (maha)"
+    )
+    lost_buffer_reach: float = _key(
+        1.9698, float, 0.0, None, doc="Lost buffer reaches at most this share of the way to the nearest track (0: off)"
     )
 
     def filter_params(self) -> FilterParams:

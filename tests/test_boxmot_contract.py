@@ -273,7 +273,7 @@ def test_filter_with_terms_off_equals_boxmot_xywh_filter():
     from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 
     rng = np.random.default_rng(0)
-    stock, akkf = KalmanFilterXYWH(ndim=4), BoxMOTAKKFFilter(aamd=False, pavb=False, dmne=False)
+    stock, akkf = KalmanFilterXYWH(ndim=4), BoxMOTAKKFFilter(aamd=False, pavb=False, dmne=False, size_noise=0.05)
     z = np.column_stack([rng.uniform(0, 600, (6, 2)), rng.uniform(4, 60, (6, 2))])
     states = [akkf.initiate(row) for row in z]
     for (m, c), row in zip(states, z, strict=True):

@@ -137,8 +137,8 @@ def test_akkf_with_terms_off_is_boxmot_botsort(options):
     """AKKF terms, coasting and the tiny-target association off: the same tracks as BoxMOT's botsort."""
     akkf_defaults, botsort_defaults = load_tracker_defaults("akkf"), load_tracker_defaults("botsort")
     shared = {**{k: v for k, v in akkf_defaults.items() if k in botsort_defaults}, "use_cmc": False, **options}
-    akkf = boxmot_tracker(aamd=False, pavb=False, dmne=False, coast_frames=0, iou_buffer=0.0, iou_buffer_lost=0.0,
-                          **shared)
+    akkf = boxmot_tracker(aamd=False, pavb=False, dmne=False, size_noise=0.05, coast_frames=0,
+                          iou_buffer=0.0, iou_buffer_lost=0.0, **shared)
     botsort = boxmot_tracker("botsort", **shared)
     frames = scene(3, frames=40)
     images = textured_frames(len(frames)) if options.get("use_cmc") else [None] * len(frames)

@@ -48,23 +48,35 @@ def run_boxmot(frames, **options):
     return [tracker.update(f.astype(np.float64)) for f in frames]
 
 
+# the shipped defaults before 2026-12-18 (docs/defaults.md of 2026-12-15): a full lost buffer, no spacing bound
+PREVIOUS = {"alpha": 0.0162, "beta": 28.7279, "gamma": 1.043, "kappa": 5.5657, "eps": 0.9887, "size_noise": 0.05,
+            "aamd_mode": "always", "dmne": True, "iou_buffer": 0.3187, "iou_buffer_lost": 1.0094, "gate_thresh": 1.7163,
+            "lost_buffer_reach": 0.0}
+
+
 @pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
-def test_cascade_keeps_identities_through_a_pass_that_todays_config_swaps(make_tracker, side):
+def test_dense_association_keeps_identities_through_a_pass_that_the_previous_config_swaps(make_tracker, side):
     frames, truth = head_on_pass()
     run = (lambda **o: run_ultralytics(make_tracker, frames, **o)) if side == "ultralytics" else (
         lambda **o: run_boxmot(frames, **o))
-    today, new = run(), run(lost_cascade=True)
-    before = ids_at(today, truth, 10)
-    assert None not in before and before == ids_at(new, truth, 10)
-    # today: lost B, with its large recovery buffer, takes A's detection during the pass; A continues under B's ID
-    assert ids_at(today, truth, 30)[0] == before[1]
+    previous, cascade, shipped = run(**PREVIOUS), run(**PREVIOUS, lost_cascade=True), run()
+    before = ids_at(previous, truth, 10)
+    assert None not in before and before == ids_at(cascade, truth, 10) and before == ids_at(shipped, truth, 10)
+    # previously: lost B, with its large recovery buffer, takes A's detection during the pass; A continues under B's ID
+    assert ids_at(previous, truth, 30)[0] == before[1]
     # tracked-first: A keeps its detection, B is recovered on its own when it reappears
-    assert ids_at(new, truth, 30) == before
-    assert ids_at(new, truth, 40) == before
+    assert ids_at(cascade, truth, 30) == before
+    assert ids_at(cascade, truth, 40) == before
+    # the shipped config bounds B's lost buffer by its spacing to A (lost_buffer_reach): no swap, A keeps its ID; B,
+    # whose bounded buffer misses its own reappearance too, restarts under a new ID (the cascade recovers it)
+    for frame in (30, 40):
+        a_id, b_id = ids_at(shipped, truth, frame)
+        assert a_id == before[0] and b_id not in before
 
 
+@pytest.mark.parametrize("options", [{}, {"lost_cascade": True, "lost_buffer_reach": 1.0}], ids=["shipped", "cascade"])
 @pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
-def test_lone_lost_target_is_recovered_after_five_missed_frames(make_tracker, side):
+def test_lone_lost_target_is_recovered_after_five_missed_frames(make_tracker, side, options):
     """Far from every other track, the new association keeps the full lost buffer and re-finds the target."""
     rows = []
     for f in range(30):
@@ -72,7 +84,6 @@ def test_lone_lost_target_is_recovered_after_five_missed_frames(make_tracker, si
         far = box(500.0, 400.0 - f, W, H, 0.9)
         rows.append([far] if 10 <= f < 15 else [lone, far])  # the lone target is missed for 5 frames
     frames = frames_from(rows)
-    options = {"lost_cascade": True, "lost_buffer_reach": 1.0}
     out = run_ultralytics(make_tracker, frames, **options) if side == "ultralytics" else run_boxmot(frames, **options)
 
     def lone_id(k):

@@ -61,7 +61,7 @@ def test_long_sequence_matches_reference():
 
 
 def test_aamd_hand_computed():
-    kf = AKKFKalmanFilter(aamd=True, pavb=False, dmne=False, alpha=0.2, beta=100.0)
+    kf = AKKFKalmanFilter(aamd=True, aamd_mode="always", pavb=False, dmne=False, alpha=0.2, beta=100.0)
     mean = np.array([[50.0, 50.0, 10.0, 10.0, 4.0, -2.0, 1.0, 1.0], [0, 0, 0.5, 0.5, 1, 1, 0, 0]])
     r = kf.retention(mean)
     # A = 100 -> D = 0.2 * 100 / 200 = 0.1 -> retention 0.9; tiny box: A = max(1, 0.25) = 1 -> D = 0.2/101
@@ -91,7 +91,7 @@ def test_pavb_retention_clipped_to_unit_interval():
 
 
 def test_dmne_hand_computed():
-    kf = AKKFKalmanFilter(aamd=False, pavb=False, dmne=True, kappa=4.0)
+    kf = AKKFKalmanFilter(aamd=False, pavb=False, dmne=True, kappa=4.0, size_noise=0.05)
     mean = np.array([10, 10, 10.0, 10.0, 0, 0, 0, 0])
     z = np.array([10, 10, 15.0, 10.0])  # a_meas = 1.5, a_pred = 1 -> rho = 1 + 4 * 0.25 = 2
     assert kf.noise_scale(mean, z) == pytest.approx(2.0)

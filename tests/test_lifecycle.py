@@ -103,7 +103,7 @@ def test_akkf_filter_does_the_batched_prediction(make_tracker, monkeypatch):
             raise AssertionError("stock shared_kalman used for prediction")
 
     monkeypatch.setattr(BOTrack, "shared_kalman", Forbidden())
-    tracker = make_tracker("akkf.yaml", alpha=0.5, beta=1.0, pavb=False, dmne=False)
+    tracker = make_tracker("akkf.yaml", alpha=0.5, beta=1.0, aamd_mode="always", pavb=False, dmne=False)
     calls = []
     original = tracker.kalman_filter.multi_predict
     tracker.kalman_filter.multi_predict = lambda m, c, **kw: calls.append(len(m)) or original(m, c, **kw)
@@ -119,7 +119,7 @@ def test_akkf_filter_does_the_batched_prediction(make_tracker, monkeypatch):
 
 
 def test_two_trackers_do_not_share_a_filter(make_tracker):
-    a, b = make_tracker("akkf.yaml", alpha=0.0), make_tracker("akkf.yaml", alpha=0.9, beta=1.0)
+    a, b = (make_tracker("akkf.yaml", alpha=alpha, beta=1.0, aamd_mode="always") for alpha in (0.0, 0.9))
     assert a.kalman_filter is not b.kalman_filter
     assert (a.kalman_filter.alpha, b.kalman_filter.alpha) == (0.0, 0.9)
     list(run_tracker(a, scripted("11111")))

@@ -154,8 +154,8 @@ def test_plain_iou_runs_the_stock_stages_of_botsort():
     from ultralytics.trackers.bot_sort import BOTSORT
 
     frames = seeded_scene()
-    ours = build_tracker("akkf.yaml", gmc_method="none", aamd=False, pavb=False, dmne=False, coast_frames=0,
-                         match_metric="iou", iou_buffer=0.0, iou_buffer_lost=0.0)
+    ours = build_tracker("akkf.yaml", gmc_method="none", aamd=False, pavb=False, dmne=False, size_noise=0.05,
+                         coast_frames=0, match_metric="iou", iou_buffer=0.0, iou_buffer_lost=0.0)
     assert ours._plain_iou
     stock = build_tracker("botsort.yaml", gmc_method="none")
     assert type(stock) is BOTSORT

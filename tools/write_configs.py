@@ -18,11 +18,13 @@ README = OUT.parent / "README.md"
 BOXMOT_YAML = OUT / "boxmot" / "akkf.yaml"
 KEYS_BEGIN, KEYS_END = "<!-- keys -->", "<!-- /keys -->"
 NO_COAST = {"coast_frames": 0}
-# the paper's pipeline: all three AKKF components, plain IoU association, coasting 1 (paper Sec. 3, Fig. 3)
-PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "size_noise": 0.05, "match_metric": "iou",
-         "iou_buffer": 0.0,
-         "iou_buffer_lost": 0.0, "gate_thresh": 1.0, "lost_buffer_reach": 0.0,
-         "lost_cascade": False}
+# the paper's pipeline: all three AKKF components, plain IoU association, coasting 1 (paper Sec. 3, Fig. 3), BoT-SORT's
+# measurement noise; the filter constants (which the paper does not give) are the ones chosen for this pipeline's
+# AAMD on every prediction (docs/defaults.md before 2026-12-18); the shipped akkf.yaml's alpha etc. suit AAMD on lost
+# tracks only
+PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "alpha": 0.0162, "beta": 28.7279,
+         "gamma": 1.043, "kappa": 5.5657, "eps": 0.9887, "size_noise": 0.05, "match_metric": "iou", "iou_buffer": 0.0,
+         "iou_buffer_lost": 0.0, "gate_thresh": 1.0, "lost_buffer_reach": 0.0, "lost_cascade": False}
 CONFIGS = {
     "akkf.yaml": (AKKFConfig, {}, "AKKF pipeline, best measured configuration for thermal UAV swarms."),
     "akkf_paper.yaml": (AKKFConfig, {**PAPER, "coast_frames": 1},

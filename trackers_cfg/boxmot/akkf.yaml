@@ -42,17 +42,17 @@ match_metric:  # iou, or min(1 - BIoU, gate cost) with a centre-distance or Maha
 
 iou_buffer:  # buffered IoU: boxes grown by b*w, b*h per side (0: plain IoU)
   type: uniform
-  default: 0.3187
+  default: 0.5469
   range: [0.0, 0.6]
 
 iou_buffer_lost:  # buffer for lost tracks (recovery)
   type: uniform
-  default: 1.0094
+  default: 1.8438
   range: [0.0, 2.0]
 
 gate_thresh:  # gate scale: box sizes (centre) or chi^2 (maha)
   type: loguniform
-  default: 1.7163
+  default: 8.3785
   range: [0.5, 16.0]
 
 gating_min_pairs:  # score only nearby pairs (grid) when tracks x detections >= this (issue 11); not searched
@@ -67,7 +67,7 @@ lost_cascade:  # match lost tracks only to the detections tracked ones left (iss
 
 lost_buffer_reach:  # bound on the lost buffer: share of the way to the nearest track (0: off; issue 10)
   type: uniform
-  default: 0.0
+  default: 1.9698
   range: [0.0, 3.0]
 
 use_cmc:
@@ -131,15 +131,15 @@ aamd:  # area-adaptive motion damping: F[4,4] = F[5,5] = 1 - alpha * A / (A + be
   activates:
     aamd_mode:  # always: the paper's AAMD; unobserved: damp only tracks missed in the previous frame
       type: choice
-      default: always
+      default: unobserved
       options: [always, unobserved]
     alpha:  # log scale: alpha >= 0.1 clearly hurts on swarm scenes (docs/defaults.md)
       type: loguniform
-      default: 0.0162
+      default: 0.1272
       range: [0.005, 0.3]
     beta:
       type: loguniform
-      default: 28.7279
+      default: 15.5813
       range: [10.0, 1000.0]
 
 pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F[7,7] with h
@@ -149,26 +149,26 @@ pavb:  # perspective-aware velocity braking: F[6,6] = 1 - gamma / max(w, eps), F
   activates:
     gamma:
       type: uniform
-      default: 1.043
+      default: 1.3691
       range: [0.0, 2.0]
     eps:
       type: loguniform
-      default: 0.9887
+      default: 0.3495
       range: [0.25, 4.0]
 
 dmne:  # dynamic measurement noise: R <- rho R, rho = 1 + kappa * (|a_m - a_p| / a_p)^2, a = w / h
   type: choice
-  default: True
+  default: False
   options: [False, True]
   activates:
     kappa:
       type: uniform
-      default: 5.5657
+      default: 7.7482
       range: [0.0, 8.0]
 
 size_noise:  # measurement noise of w and h: std as a share of the box size (BoT-SORT: 0.05 = 1/20)
   type: loguniform
-  default: 0.05
+  default: 0.48
   range: [0.03, 0.5]
 
 # Pipeline hooks (paper Sec. 3.2)
