@@ -50,6 +50,7 @@ __all__ = (
 
 MATCH_METRICS = ("iou", "centre", "maha")
 STD_WEIGHT_POSITION = 1.0 / 20  # BoT-SORT's measurement noise: std = w / 20, h / 20
+NEAREST_TREE_MIN_PAIRS = 20000  # lost x pool pairs from which the nearest track is found by a k-d tree, not densely
 
 
 def _biou(t: np.ndarray, d: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -316,13 +317,27 @@ def lost_buffers(
     if reach <= 0 or len(lost) < 2 or not lost.any():
         return buffer
     lost_idx = np.flatnonzero(lost)
-    centres = tracks_xywh[:, :2]
-    dist = np.linalg.norm(centres[lost_idx, None] - centres[None], axis=2)  # (L, N)
-    dist[np.arange(len(lost_idx)), lost_idx] = np.inf  # not its own neighbour
     size = np.sqrt(np.maximum(tracks_xywh[lost_idx, 2] * tracks_xywh[lost_idx, 3], 1e-12))
-    bound = (reach * dist.min(axis=1) / size - 1.0) / 2.0
+    bound = (reach * nearest_other(tracks_xywh[:, :2], lost_idx) / size - 1.0) / 2.0
     buffer[lost_idx] = np.minimum(iou_buffer_lost, np.maximum(iou_buffer, bound))
     return buffer
+
+
+def nearest_other(centres: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """Distance from each of the points ``centres[idx]`` to the nearest other point of ``centres`` (N, 2); (len(idx),).
+
+    Dense distances for small pools; from ``NEAREST_TREE_MIN_PAIRS`` pairs on (swarm scale) a k-d tree's two nearest
+    points, of which the one that is not the point itself (another point at the same place is at distance 0 either
+    way).
+    """
+    if len(idx) * len(centres) < NEAREST_TREE_MIN_PAIRS:
+        dist = np.linalg.norm(centres[idx, None] - centres[None], axis=2)  # (L, N)
+        dist[np.arange(len(idx)), idx] = np.inf  # not its own neighbour
+        return dist.min(axis=1)
+    from scipy.spatial import cKDTree
+
+    dist, nearest = cKDTree(centres).query(centres[idx], k=2)
+    return np.where(nearest[:, 0] == idx, dist[:, 1], dist[:, 0])
 
 
 def _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state, lost_buffer_reach):

@@ -162,3 +162,23 @@ def test_size_noise_steadies_the_output_box_of_a_jittering_detection(make_tracke
     err_bot, err_new = np.abs(wh_bot - [W, H]).mean(), np.abs(wh_new - [W, H]).mean()
     assert err_new < 0.7 * err_bot  # 0.54 here
     np.testing.assert_allclose(c_new, c_bot, atol=0.05)
+
+
+def test_nearest_other_track_by_tree_equals_the_dense_distances(monkeypatch):
+    """Swarm scale: the k-d tree gives every lost track the same nearest-neighbour distance as the dense matrix, also
+    where two tracks sit at the same centre (distance 0) and for a track that is its pool's only other point."""
+    from akkf_plugin import association
+
+    rng = np.random.default_rng(5)
+    centres = rng.uniform(0, 2000, (3000, 2))
+    centres[10] = centres[11]  # a duplicate pair
+    idx = np.sort(rng.choice(3000, 800, replace=False))
+    idx = np.union1d(idx, [10, 11])
+    tree = association.nearest_other(centres, idx)
+    monkeypatch.setattr(association, "NEAREST_TREE_MIN_PAIRS", 10**12)
+    dense = association.nearest_other(centres, idx)
+    np.testing.assert_allclose(tree, dense, rtol=1e-12, atol=0)
+    assert tree[np.searchsorted(idx, 10)] == 0.0
+    two = np.array([[0.0, 0.0], [3.0, 4.0]])
+    monkeypatch.setattr(association, "NEAREST_TREE_MIN_PAIRS", 0)
+    np.testing.assert_array_equal(association.nearest_other(two, np.array([0, 1])), [5.0, 5.0])
