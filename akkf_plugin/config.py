@@ -164,6 +164,9 @@ class ByteTrackHooksConfig(_Validated):
     fuse_score: bool = _key(True, bool, doc="Fuse detection score into the IoU cost")
     tfps: bool = _key(True, bool, doc="Transient false-positive suppression: output confirmed tracks only")
     coast_frames: int = _key(1, int, 0, None, doc="tau_coast: frames a missed track is still output, predicted")
+    coast_min_hit_rate: float = _key(
+        0.0, float, 0.0, 1.0, doc="Coast only tracks associated in at least this share of frames since birth (0: all)"
+    )
     match_metric: str = _key("iou", str, choices=MATCH_METRICS, doc="Association cost: iou, centre or maha gate")
     iou_buffer: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer b (box grown by b*w, b*h per side)")
     iou_buffer_lost: float = _key(0.0, float, 0.0, 2.0, doc="Buffered-IoU buffer for lost tracks (recovery)")

@@ -3,12 +3,14 @@
 1. Builds Anti-UAV410 **train** swarm scenes (easy, hard and dense profiles; the dense ones at their own 300-frame
    length) and runs ``akkf tune``'s seeded search (Optuna TPE) over the filter (alpha, beta, gamma, kappa, eps,
    aamd_mode, size_noise), association (match_metric, iou_buffer, iou_buffer_lost, gate_thresh, lost_cascade,
-   lost_buffer_reach) and coast_frames, starting from the paper's pipeline (``akkf_paper.yaml``).
+   lost_buffer_reach) and coasting (coast_frames, coast_min_hit_rate), starting from the paper's pipeline
+   (``akkf_paper.yaml``).
 2. On **val** scenes (every profile, other seed) evaluates the shipped configuration against candidates that change
    one choice: the best train trial, each AKKF component flipped, the other AAMD mode, coasting one frame shorter or
    longer, the measurement noise of the box size (``size_noise`` 0.05, 0.1, 0.2, 0.4), plain IoU association, the
    Mahalanobis gate, the dense-swarm association (``lost_cascade``, a spacing
-   bound ``lost_buffer_reach``); plus the paper's pipeline and stock trackers.
+   bound ``lost_buffer_reach``), coasting gated by the track's hit rate (``coast_min_hit_rate`` 0, 0.4, 0.5, 0.6;
+   from ungated coasting with two more coasted frames); plus the paper's pipeline and stock trackers.
 3. Each candidate's HOTA difference to the current configuration gets a paired bootstrap 95 % interval over the val
    scenes (resampled within each profile; the statistic is the mean over the profiles,
    :func:`akkf_plugin.eval.compare.paired_bootstrap`). **A choice changes only on an interval that excludes 0**: the
@@ -76,7 +78,20 @@ def candidates(current: dict, train_best: dict | None, name: str, stock: bool) -
     for reach in (1.0, 2.0):
         if current["lost_buffer_reach"] != reach:
             rows.append((f"lost_buffer_reach {reach}", {**current, "lost_buffer_reach": reach}))
+    rows += gated_coasting(current)
     rows = [(label, cfg) for label, cfg in rows if label == name or cfg != current]
+    return rows
+
+
+def gated_coasting(current: dict) -> list[tuple[str, dict]]:
+    """Candidates of coasting gated by the track's hit rate (issue 10): ``coast_min_hit_rate`` 0, 0.4, 0.5, 0.6;
+    from ungated coasting with two more coasted frames."""
+    rows, gated = [], current["coast_min_hit_rate"] > 0
+    for rate in (0.0, 0.4, 0.5, 0.6):
+        if current["coast_min_hit_rate"] != rate:
+            tau = current["coast_frames"] + (2 if rate > 0 and not gated else 0)
+            label = f"coast_min_hit_rate {rate}" + ("" if tau == current["coast_frames"] else f", coast_frames {tau}")
+            rows.append((label, {**current, "coast_min_hit_rate": rate, "coast_frames": tau}))
     return rows
 
 

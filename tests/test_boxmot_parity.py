@@ -71,6 +71,7 @@ SETTINGS = [
     {"lost_cascade": True, "lost_buffer_reach": 0.75, "match_metric": "centre", "gate_thresh": 2.0},
     {"size_noise": 0.2},  # smoother box sizes (dense swarms)
     {"size_noise": 0.3, "match_metric": "maha", "gate_thresh": 9.49},  # ... also in the Mahalanobis gate
+    {"coast_frames": 4, "coast_min_hit_rate": 0.6},  # coasting only tracks found in most of their frames
 ]
 
 

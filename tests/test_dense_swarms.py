@@ -131,13 +131,16 @@ def test_lost_buffer_is_bounded_by_the_spacing_to_the_nearest_track():
     ("lost_cascade", "yes", "bool"),
     ("gating_min_pairs", -1, r"\[0, inf\)"),
     ("gating_min_pairs", 2.5, "int"),
+    ("coast_min_hit_rate", -0.1, r"\[0, 1\]"),
+    ("coast_min_hit_rate", 1.5, r"\[0, 1\]"),
 ])
 def test_new_association_keys_are_validated(key, value, allowed):
     with pytest.raises(ConfigError, match=rf"key '{key}'.*allowed: .*{allowed}"):
         AKKFConfig(**{key: value})
 
 
-@pytest.mark.parametrize("options", [{"lost_buffer_reach": -1.0}, {"lost_cascade": 3}, {"gating_min_pairs": -5}])
+@pytest.mark.parametrize("options", [{"lost_buffer_reach": -1.0}, {"lost_cascade": 3}, {"gating_min_pairs": -5},
+                                     {"coast_min_hit_rate": 2.0}])
 def test_new_keys_are_validated_on_the_boxmot_side(options):
     with pytest.raises(ConfigError, match=next(iter(options))):
         boxmot_tracker(**options)
@@ -182,3 +185,79 @@ def test_nearest_other_track_by_tree_equals_the_dense_distances(monkeypatch):
     two = np.array([[0.0, 0.0], [3.0, 4.0]])
     monkeypatch.setattr(association, "NEAREST_TREE_MIN_PAIRS", 0)
     np.testing.assert_array_equal(association.nearest_other(two, np.array([0, 1])), [5.0, 5.0])
+
+
+def flicker_and_steady(n_frames: int = 40) -> list[np.ndarray]:
+    """A steady target S, detected every frame but frames 21-24 (1-based), and a static clutter spot C far from it,
+    detected in frames 1-2 and then in every fourth frame (hit rate about 0.3)."""
+    rows = []
+    for f in range(1, n_frames + 1):
+        r = [] if 21 <= f <= 24 else [box(100.0 + 2 * f, 100.0, W, H, 0.9)]
+        if f <= 2 or f % 4 == 0:
+            r.append(box(500.0, 400.0, W, H, 0.9))
+        rows.append(r)
+    return frames_from(rows)
+
+
+def coasted_at(outputs: list[np.ndarray], x: float, frames) -> list[bool]:
+    """Whether a coasted row (detection index -1) lies within 10 px of ``x`` (horizontally) at each 1-based frame."""
+    hits = []
+    for f in frames:
+        o = outputs[f - 1]
+        near = o[np.abs((o[:, 0] + o[:, 2]) / 2 - x(f)) < 10]
+        hits.append(bool(len(near)) and bool((near[:, 7] == -1).all()))
+    return hits
+
+
+@pytest.mark.parametrize("side", ["ultralytics", "boxmot"])
+def test_coasting_by_hit_rate_carries_the_steady_target_and_not_the_flickering_clutter(make_tracker, side):
+    """Issue 10: ``coast_min_hit_rate`` 0.5 coasts the steady target through its first missed frames as before, and no
+    longer the clutter spot through its gaps (it is still output on the frames it is detected)."""
+    frames = flicker_and_steady()
+    run = (lambda **o: run_ultralytics(make_tracker, frames, **o)) if side == "ultralytics" else (
+        lambda **o: run_boxmot(frames, **o))
+    every, gated = run(coast_frames=3, coast_min_hit_rate=0.0), run(coast_frames=3, coast_min_hit_rate=0.5)
+    steady = lambda f: 100.0 + 2 * f  # noqa: E731
+    clutter = lambda f: 500.0  # noqa: E731
+    assert coasted_at(every, steady, (21, 22, 23)) == [True] * 3 == coasted_at(gated, steady, (21, 22, 23))
+    assert coasted_at(every, steady, (24,)) == [False] == coasted_at(gated, steady, (24,))  # beyond coast_frames
+    gaps = [f for f in range(10, 40) if f % 4]
+    assert all(coasted_at(every, clutter, gaps))
+    assert not any(coasted_at(gated, clutter, gaps))
+    detected = [f for f in range(10, 40) if f % 4 == 0]
+    for out in (every, gated):  # the clutter's detected frames: output, not coasted, under one ID
+        rows = [out[f - 1][np.abs((out[f - 1][:, 0] + out[f - 1][:, 2]) / 2 - 500) < 10] for f in detected]
+        assert all(len(r) == 1 and r[0, 7] >= 0 for r in rows)
+        assert len({int(r[0, 4]) for r in rows}) == 1
+
+
+def test_hit_rate_counts_each_associated_frame_once():
+    """The hit count grows by one per frame in which a track was associated, whatever the number of calls."""
+    from types import SimpleNamespace
+
+    from akkf_plugin.pipeline import hit_rate, select_output_tracks
+
+    lost_state = "lost"
+    t = SimpleNamespace(is_activated=True, start_frame=1, end_frame=1, state="tracked")
+    for frame in range(1, 11):  # associated in frames 1-4 and 9, lost otherwise
+        t.end_frame = frame if frame <= 4 or frame == 9 else t.end_frame
+        t.state = "tracked" if t.end_frame == frame else lost_state
+        tracked, lost = ([t], []) if t.state == "tracked" else ([], [t])
+        for _ in range(2):  # e.g. output and display in the same frame
+            shown, coasted = select_output_tracks(tracked, lost, frame, tfps=True, coast_frames=3,
+                                                  lost_state=lost_state, coast_min_hit_rate=0.5)
+        if frame in (5, 6):  # 4 hits in 5 and 6 frames: coasted
+            assert coasted == [t] and hit_rate(t, frame) == 4 / frame
+        if frame == 7:  # 4 of 7 frames (0.57), 3 missed frames: coasts at 0.5, not at 0.6
+            assert coasted == [t]
+            assert select_output_tracks(tracked, lost, frame, tfps=True, coast_frames=3, lost_state=lost_state,
+                                        coast_min_hit_rate=0.6) == ([], [])
+        if frame == 8:  # 4 missed frames exceed coast_frames
+            assert coasted == []
+        if frame == 10:  # 5 hits in 10 frames, one missed frame: coasts at exactly the rate
+            assert coasted == [t] and hit_rate(t, frame) == 0.5
+    assert t.akkf_hits == 5
+    # with the key at 0 nothing is counted: today's behaviour and cost
+    u = SimpleNamespace(is_activated=True, start_frame=1, end_frame=1, state="tracked")
+    select_output_tracks([u], [], 1, tfps=True, coast_frames=2, lost_state=lost_state)
+    assert not hasattr(u, "akkf_hits") and hit_rate(u, 1) == 0.0

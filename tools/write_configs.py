@@ -69,8 +69,8 @@ def key_table() -> str:
 def sync_boxmot_defaults() -> None:
     """Set the ``default:`` of every AKKF key in the BoxMOT-schema YAML to the ``AKKFConfig`` default."""
     defaults = {f.name: f.default for f in dataclasses.fields(AKKFConfig)}
-    keys = set(FilterParams.keys()) | {"tfps", "coast_frames", "match_metric", "iou_buffer", "iou_buffer_lost",
-                                       "gate_thresh", "lost_buffer_reach", "lost_cascade",
+    keys = set(FilterParams.keys()) | {"tfps", "coast_frames", "coast_min_hit_rate", "match_metric", "iou_buffer",
+                                       "iou_buffer_lost", "gate_thresh", "lost_buffer_reach", "lost_cascade",
                                        "gating_min_pairs"}
     lines, key = BOXMOT_YAML.read_text().splitlines(), None
     for i, line in enumerate(lines):

@@ -32,9 +32,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     """Register the ``tune`` subcommand."""
     p = subparsers.add_parser(
         "tune", help="search AKKF parameters maximizing HOTA on (train) scenes: Optuna TPE, resumable",
-        description="Optuna search (seeded TPE, or random) over alpha, beta, gamma, kappa, eps, aamd_mode, "
-                    "coast_frames and the association keys (match_metric, iou_buffer, iou_buffer_lost, gate_thresh, "
-                    "lost_cascade, lost_buffer_reach), "
+        description="Optuna search (seeded TPE, or random) over alpha, beta, gamma, kappa, eps, size_noise, "
+                    "aamd_mode, coast_frames, coast_min_hit_rate and the association keys (match_metric, iou_buffer, "
+                    "iou_buffer_lost, gate_thresh, lost_cascade, lost_buffer_reach), "
                     "ranges from the packaged BoxMOT akkf.yaml; trial 0 is the base config unchanged; every trial "
                     "runs on the same detections of DATA_DIR. Use train scenes.")
     add_sequence_args(p, "folder with one sub-folder per sequence (train scenes)")

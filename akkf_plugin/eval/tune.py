@@ -32,8 +32,9 @@ from .evaluate import TrackerSetting, _job, evaluate, find_sequences, load_seque
 __all__ = ("SEARCH_KEYS", "SEARCH_SPACE", "SAMPLERS", "TuneInterrupted", "TuneResult", "search_space", "tune")
 
 # the searched keys: the AKKF filter, association and coasting (the booleans aamd / pavb / dmne stay as in the base)
-SEARCH_KEYS = ("alpha", "beta", "gamma", "kappa", "eps", "size_noise", "coast_frames", "aamd_mode", "match_metric",
-               "iou_buffer", "iou_buffer_lost", "gate_thresh", "lost_cascade", "lost_buffer_reach")
+SEARCH_KEYS = ("alpha", "beta", "gamma", "kappa", "eps", "size_noise", "coast_frames", "coast_min_hit_rate",
+               "aamd_mode", "match_metric", "iou_buffer", "iou_buffer_lost", "gate_thresh", "lost_cascade",
+               "lost_buffer_reach")
 SAMPLERS = ("tpe", "random", "gp")
 OBJECTIVES = ("HOTA", "fps")
 _KINDS = ("uniform", "loguniform", "randint", "choice")

@@ -131,6 +131,8 @@ class AKKFBotSort(BotSort):
         coast_frames (int): ``tau_coast`` (Sec. 3.2.2): lost tracks whose last association is at most this many
             frames ago are output with their predicted box and ``det_ind = -1``; must not exceed the lost-track
             lifetime ``int(frame_rate / 30 * track_buffer)``.
+        coast_min_hit_rate (float): above 0, only lost tracks associated in at least this share of the frames since
+            their birth coast (:func:`akkf_plugin.pipeline.select_output_tracks`).
         match_metric, iou_buffer, iou_buffer_lost, gate_thresh, lost_buffer_reach, lost_cascade, gating_min_pairs:
             the tiny-target, dense-swarm and swarm-scale association costs of
             :mod:`akkf_plugin.association` (as in Ultralytics AKKF), used by all three association stages; they
@@ -161,6 +163,7 @@ class AKKFBotSort(BotSort):
         size_noise: float = _FILTER_DEFAULTS.size_noise,
         tfps: bool = _HOOK_DEFAULTS.tfps,
         coast_frames: int = _HOOK_DEFAULTS.coast_frames,
+        coast_min_hit_rate: float = _HOOK_DEFAULTS.coast_min_hit_rate,
         match_metric: str = _HOOK_DEFAULTS.match_metric,
         iou_buffer: float = _HOOK_DEFAULTS.iou_buffer,
         iou_buffer_lost: float = _HOOK_DEFAULTS.iou_buffer_lost,
@@ -178,7 +181,8 @@ class AKKFBotSort(BotSort):
             )
             # track_buffer: checked against BoxMOT's frame-rate-scaled lifetime below, not here
             hooks = ByteTrackHooksConfig(
-                tfps=tfps, coast_frames=coast_frames, track_buffer=sys.maxsize, match_metric=match_metric,
+                tfps=tfps, coast_frames=coast_frames, coast_min_hit_rate=coast_min_hit_rate,
+                track_buffer=sys.maxsize, match_metric=match_metric,
                 iou_buffer=iou_buffer, iou_buffer_lost=iou_buffer_lost, gate_thresh=gate_thresh,
                 lost_buffer_reach=lost_buffer_reach, lost_cascade=lost_cascade,
                 gating_min_pairs=gating_min_pairs,
@@ -191,7 +195,7 @@ class AKKFBotSort(BotSort):
                 f"{where}: coast_frames ({coast_frames}) must be <= the lost-track lifetime max_time_lost "
                 f"({self.max_time_lost} = int(frame_rate / 30 * track_buffer)): a removed track cannot coast"
             )
-        self.tfps, self.coast_frames = hooks.tfps, hooks.coast_frames
+        self.tfps, self.coast_frames, self.coast_min_hit_rate = hooks.tfps, hooks.coast_frames, hooks.coast_min_hit_rate
         self.match_metric, self.gate_thresh = hooks.match_metric, hooks.gate_thresh
         self.iou_buffer, self.iou_buffer_lost = hooks.iou_buffer, hooks.iou_buffer_lost
         self.lost_buffer_reach, self.lost_cascade = hooks.lost_buffer_reach, hooks.lost_cascade
@@ -371,7 +375,8 @@ class AKKFBotSort(BotSort):
         The coasted box is the output precision; BoxMOT rejects degenerate output boxes.
         """
         shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
-                                              coast_frames=self.coast_frames, lost_state=TrackState.Lost)
+                                              coast_frames=self.coast_frames, lost_state=TrackState.Lost,
+                                              coast_min_hit_rate=self.coast_min_hit_rate)
         boxes = [(t, np.float32(t.xyxy)) for t in coasted]
         return shown, [(t, b) for t, b in boxes if b[2] > b[0] and b[3] > b[1]]
 

@@ -243,6 +243,7 @@ class PipelineHooks:
         shown, coasted = select_output_tracks(
             self.tracked_stracks, self.lost_stracks, self.frame_id,
             tfps=self.config.tfps, coast_frames=self.config.coast_frames, lost_state=TrackState.Lost,
+            coast_min_hit_rate=self.config.coast_min_hit_rate,
         )
         # a shrinking target's prediction can reach a non-positive size: not a box, not output (as on the BoxMOT side)
         coasted = [t for t in coasted if (t.tlwh[2:] > 0).all()]

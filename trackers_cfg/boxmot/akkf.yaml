@@ -181,3 +181,8 @@ coast_frames:  # tau_coast: frames a missed track is still output with its predi
   type: randint
   default: 2
   range: [0, 6]
+
+coast_min_hit_rate:  # coast only tracks associated in at least this share of their frames since birth (0: all; issue 10)
+  type: uniform
+  default: 0.0
+  range: [0.0, 0.8]
