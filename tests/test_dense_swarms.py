@@ -51,7 +51,7 @@ def run_boxmot(frames, **options):
 # the shipped defaults before 2026-12-18 (docs/defaults.md of 2026-12-15): a full lost buffer, no spacing bound
 PREVIOUS = {"alpha": 0.0162, "beta": 28.7279, "gamma": 1.043, "kappa": 5.5657, "eps": 0.9887, "size_noise": 0.05,
             "aamd_mode": "always", "dmne": True, "iou_buffer": 0.3187, "iou_buffer_lost": 1.0094, "gate_thresh": 1.7163,
-            "lost_buffer_reach": 0.0}
+            "lost_buffer_reach": 0.0, "coast_frames": 2, "coast_min_hit_rate": 0.0}
 
 
 @pytest.mark.parametrize("side", ["ultralytics", "boxmot"])

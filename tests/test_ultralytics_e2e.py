@@ -18,7 +18,7 @@ from ultralytics import YOLO
 from akkf_plugin import AKKF, AKKFKalmanFilter
 
 H, W = 256, 320
-PATTERN = "111110111000111"  # '0' = the detector misses target 1 in that frame
+PATTERN = "11111011100000111"  # '0' = the detector misses target 1 in that frame
 
 
 def frames(n=None):
@@ -69,16 +69,17 @@ def test_model_track_uses_akkf_and_returns_ids():
     assert sorted(ids) == [1, 2]
     assert r.coasted.tolist() == [i == 1 for i in ids]
     assert not results[4].coasted.any()
-    # indices 9-11: three misses -> coasted for coast_frames of them (the shipped default is 2), then not output
+    # indices 9-13: five misses -> coasted for coast_frames of them (the shipped default is 4; the track's hit rate,
+    # 8 of 13 frames at index 12, is above coast_min_hit_rate), then not output
     coast = tracker.config.coast_frames
-    assert 1 <= coast < 3
-    for j in range(9, 12):
+    assert 1 <= coast < 5 and tracker.config.coast_min_hit_rate <= 8 / 13
+    for j in range(9, 14):
         r = results[j]
         if j - 9 < coast:
             assert sorted(r.boxes.id.int().tolist()) == [1, 2] and r.coasted.tolist().count(True) == 1
         else:
             assert r.boxes.id.int().tolist() == [2] and not r.coasted.any()
-    assert 1 in results[12].boxes.id.int().tolist() and not results[12].coasted.any()  # re-found, same ID
+    assert 1 in results[14].boxes.id.int().tolist() and not results[14].coasted.any()  # re-found, same ID
 
 
 def test_segmentation_coasted_box_has_empty_mask():

@@ -24,7 +24,8 @@ NO_COAST = {"coast_frames": 0}
 # tracks only
 PAPER = {"aamd": True, "pavb": True, "dmne": True, "aamd_mode": "always", "alpha": 0.0162, "beta": 28.7279,
          "gamma": 1.043, "kappa": 5.5657, "eps": 0.9887, "size_noise": 0.05, "match_metric": "iou", "iou_buffer": 0.0,
-         "iou_buffer_lost": 0.0, "gate_thresh": 1.0, "lost_buffer_reach": 0.0, "lost_cascade": False}
+         "iou_buffer_lost": 0.0, "gate_thresh": 1.0, "lost_buffer_reach": 0.0, "lost_cascade": False,
+         "coast_min_hit_rate": 0.0}
 CONFIGS = {
     "akkf.yaml": (AKKFConfig, {}, "AKKF pipeline, best measured configuration for thermal UAV swarms."),
     "akkf_paper.yaml": (AKKFConfig, {**PAPER, "coast_frames": 1},

@@ -179,10 +179,10 @@ tfps:  # transient false-positive suppression: output confirmed tracks only
 
 coast_frames:  # tau_coast: frames a missed track is still output with its predicted box (det_ind = -1)
   type: randint
-  default: 2
+  default: 4
   range: [0, 6]
 
 coast_min_hit_rate:  # coast only tracks associated in at least this share of their frames since birth (0: all; issue 10)
   type: uniform
-  default: 0.0
+  default: 0.5
   range: [0.0, 0.8]
