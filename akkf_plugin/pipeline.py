@@ -1,8 +1,9 @@
 """The AKKF pipeline's output decision (paper Sec. 3.2), shared by the Ultralytics and BoxMOT integrations.
 
 Functions over track objects that expose ``is_activated``, ``start_frame``, ``end_frame`` (frame of the last
-association) and ``state``; no library is imported here. The only state they keep is a track's hit count for
-``coast_min_hit_rate`` (attributes ``akkf_hits`` and ``akkf_hit_frame`` on the track object).
+association), ``state`` and ``tracklet_len`` (updates since the last activation or re-activation, as both libraries
+count them); no library is imported here. The only state they keep is a lost track's hit count for
+``coast_min_hit_rate`` (attributes ``akkf_hits_before``, ``akkf_run`` and ``akkf_run_end`` on the track object).
 """
 
 from __future__ import annotations
@@ -37,8 +38,8 @@ def select_output_tracks(
         coast_min_hit_rate: Above 0, a lost track coasts only if it was associated in at least this share of the
             frames since its birth (:func:`hit_rate`): flickering clutter and false tracks, detected now and then,
             are not carried through their gaps, while a target its detector finds in most frames is (issue 10).
-            Call once per frame, after the frame's associations: it counts this frame's hits (a second call in the
-            same frame counts nothing again).
+            Call it every frame, after the frame's associations (the hit count of :func:`hit_rate` relies on it);
+            calling it again in the same frame changes nothing.
 
     Returns:
         ``(shown, coasted)``: lists of track objects; coasted rows carry detection index -1.
@@ -48,22 +49,21 @@ def select_output_tracks(
         return shown, []
     coasted = [t for t in lost if t.state == lost_state and frame_id - t.end_frame <= coast_frames]
     if coast_min_hit_rate > 0:
-        _count_hits(tracked, frame_id)
         coasted = [t for t in coasted if hit_rate(t, frame_id) >= coast_min_hit_rate]
     return shown, coasted
 
 
-def _count_hits(tracked: Sequence[Any], frame_id: int) -> None:
-    """Add one hit to every track associated in frame ``frame_id``, once per frame."""
-    for t in tracked:
-        if t.end_frame == frame_id and getattr(t, "akkf_hit_frame", None) != frame_id:
-            t.akkf_hit_frame = frame_id
-            t.akkf_hits = getattr(t, "akkf_hits", 0) + 1
-
-
 def hit_rate(track: Any, frame_id: int) -> float:
-    """Share of the frames from ``track``'s birth to ``frame_id`` (both included) in which it was associated.
+    """Share of the frames from a lost ``track``'s birth to ``frame_id`` (both included) in which it was associated.
 
-    The hits are those counted by :func:`select_output_tracks` with ``coast_min_hit_rate > 0`` (0 before any).
+    A run of associations ends in the frame before the track is lost and holds ``tracklet_len + 1`` frames (the
+    activation or re-activation, then one update per frame). A run is recorded the first time its end is seen here
+    (any call in the frame after the loss: :func:`select_output_tracks` calls it for every track lost at most
+    ``coast_frames`` frames ago, so each run is seen) and the run before it is added to the earlier hits; further
+    calls count nothing again. Costs nothing for tracks that are followed.
     """
-    return getattr(track, "akkf_hits", 0) / max(1, frame_id - track.start_frame + 1)
+    end = track.end_frame
+    if getattr(track, "akkf_run_end", None) != end:
+        track.akkf_hits_before = getattr(track, "akkf_hits_before", 0) + getattr(track, "akkf_run", 0)
+        track.akkf_run_end, track.akkf_run = end, track.tracklet_len + 1
+    return (track.akkf_hits_before + track.akkf_run) / max(1, frame_id - track.start_frame + 1)

@@ -232,16 +232,20 @@ def test_coasting_by_hit_rate_carries_the_steady_target_and_not_the_flickering_c
 
 
 def test_hit_rate_counts_each_associated_frame_once():
-    """The hit count grows by one per frame in which a track was associated, whatever the number of calls."""
+    """A lost track's hit count: the frames of each run of associations (``tracklet_len + 1``, as both libraries count
+    updates since the last (re-)activation), each run counted once, whatever the number of calls in a frame."""
     from types import SimpleNamespace
 
     from akkf_plugin.pipeline import hit_rate, select_output_tracks
 
     lost_state = "lost"
-    t = SimpleNamespace(is_activated=True, start_frame=1, end_frame=1, state="tracked")
-    for frame in range(1, 11):  # associated in frames 1-4 and 9, lost otherwise
-        t.end_frame = frame if frame <= 4 or frame == 9 else t.end_frame
-        t.state = "tracked" if t.end_frame == frame else lost_state
+    t = SimpleNamespace(is_activated=True, start_frame=1, end_frame=1, state="tracked", tracklet_len=0)
+    for frame in range(1, 11):  # born in frame 1, associated in frames 1-4 and 9, lost otherwise
+        if frame <= 4 or frame == 9:
+            t.tracklet_len = 0 if frame == 1 or t.state == lost_state else t.tracklet_len + 1  # (re-)activation: 0
+            t.end_frame, t.state = frame, "tracked"
+        else:
+            t.state = lost_state
         tracked, lost = ([t], []) if t.state == "tracked" else ([], [t])
         for _ in range(2):  # e.g. output and display in the same frame
             shown, coasted = select_output_tracks(tracked, lost, frame, tfps=True, coast_frames=3,
@@ -254,10 +258,12 @@ def test_hit_rate_counts_each_associated_frame_once():
                                         coast_min_hit_rate=0.6) == ([], [])
         if frame == 8:  # 4 missed frames exceed coast_frames
             assert coasted == []
+        if frame == 9:
+            assert shown == [t] and coasted == []
         if frame == 10:  # 5 hits in 10 frames, one missed frame: coasts at exactly the rate
             assert coasted == [t] and hit_rate(t, frame) == 0.5
-    assert t.akkf_hits == 5
+    assert (t.akkf_hits_before, t.akkf_run) == (4, 1)
     # with the key at 0 nothing is counted: today's behaviour and cost
-    u = SimpleNamespace(is_activated=True, start_frame=1, end_frame=1, state="tracked")
-    select_output_tracks([u], [], 1, tfps=True, coast_frames=2, lost_state=lost_state)
-    assert not hasattr(u, "akkf_hits") and hit_rate(u, 1) == 0.0
+    u = SimpleNamespace(is_activated=True, start_frame=1, end_frame=1, state=lost_state, tracklet_len=3)
+    assert select_output_tracks([], [u], 2, tfps=True, coast_frames=2, lost_state=lost_state) == ([], [u])
+    assert not hasattr(u, "akkf_run")
