@@ -83,7 +83,7 @@ def test_hovering_target_stays_detected_for_the_hold_time():
         assert near(c["xyxy"], cx, 90, 4), t
         scores.append(float(det.confidence(c["snr"][k], c["z"][k], c["dwell"][k])))
         snrs.append(c["snr"][k])
-        if t < hover_from:
+        if 5 <= t < hover_from:  # (the first frames carry the stream's first-frame credit, dwell_start)
             assert c["dwell"][k] < 8, t  # moving 2 px a frame: its 8 px core leaves its pixels within 4 frames
     scores = np.array(scores)
     hold = det.hold_frames(float(np.median(snrs[hover_from:])), 0.25)
@@ -109,6 +109,47 @@ def test_static_warm_spot_fades_while_a_slow_target_does_not():
     assert cloud[:20].min() > 0.25  # before the hold time it scores like a target
     assert cloud[200:].max() < 0.1  # then below track_low_thresh: no track is kept on it
     assert slow[10:].min() > 0.25
+
+
+def test_first_frame_dwell_credit_fades_static_clutter_sooner_and_spares_later_targets():
+    """``dwell_start``: a warm spot in view from the first frame starts with that dwell, so it fades that many frames
+    sooner; a target that appears later and hovers scores exactly as without the credit; one moving from the first
+    frame loses the credit within a few frames."""
+    def run(start):
+        rng = np.random.default_rng(3)
+        det = ThermalDetector(ThermalParams(dwell_start=start))
+        spot, late, mover = [], [], []
+        for t in range(200):
+            f = add_target(scene(rng), 250, 60, 22, 9, heat=50.0)  # static, in view from frame 1
+            if t >= 10:
+                f = add_target(f, 120, 60, 8, 6)  # appears at frame 11 and hovers
+            mx = 40 + 1.2 * t  # moves 1.2 px a frame from frame 1
+            c = det(add_target(f, mx, 120, 8, 6).clip(0, 255).astype(np.uint8), conf=0.0)
+            for out, (x, y) in ((spot, (250, 60)), (late, (120, 60)), (mover, (mx, 120))):
+                d = np.hypot(*(centres(c) - [x, y]).T) if len(c) else np.array([np.inf])
+                out.append(c[np.argmin(d), 4] if d.min() < 6 else 0.0)
+        return np.array(spot), np.array(late), np.array(mover)
+
+    (spot0, late0, mover0), (spot1, late1, mover1) = run(0.0), run(60.0)
+    np.testing.assert_array_equal(late1, late0)  # not in the first frame: no credit
+    # the spot falls below track_high_thresh (0.25) about 60 frames sooner
+    fade0, fade1 = (int(np.argmax(x < 0.25)) for x in (spot0, spot1))
+    assert spot0[:20].min() > 0.25 and 0 < fade1 <= fade0 - 50 and spot1[fade1:].max() < 0.25
+    assert mover1[6:].min() > 0.25 and mover1[6:].tolist() == pytest.approx(mover0[6:].tolist(), abs=1e-6)
+    with pytest.raises(ValueError, match="dwell_start"):
+        ThermalParams(dwell_start=-1.0)
+
+
+def test_dwell_map_credits_the_first_frame_of_a_stream():
+    dwell = DwellMap(start=10.0)
+    mask = np.zeros((20, 30), bool)
+    mask[5:8, 10:14] = True
+    out = dwell.update(mask)
+    assert out[6, 11] == 11 and out[0, 0] == 0  # the credit, plus this frame; nothing outside the cores
+    assert dwell.update(mask)[6, 11] == 12
+    assert dwell.update(np.roll(mask, 5, axis=1))[6, 17] == 1  # pixels first covered later: no credit
+    dwell.reset()
+    assert dwell.update(mask)[6, 11] == 11  # a new stream starts with the credit again
 
 
 def test_dwell_excess_and_hold_frames_hand_computed():

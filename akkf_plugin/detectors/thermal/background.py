@@ -96,9 +96,14 @@ class DwellMap:
     frame's blobs) is set and resets the rest to 0. A blob's dwell is the mean over its core: a target that moves
     ``v`` px a frame relative to the scene dwells about ``core width / v`` frames, a static warm spot (a compact cloud,
     a lamp) as long as it is in view, and a target that stops (hovers) one more frame for each frame it stays.
+
+    ``start``: frames credited to the cores of a stream's first frame (after :meth:`reset` or a new frame size), as
+    if they had been in place that long already: what is in view from the start and never moves (a tree top, a warm
+    roof) fades that much sooner, while a target that moves leaves its first pixels within a few frames.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, start: float = 0.0) -> None:
+        self.start = float(start)
         self._map: np.ndarray | None = None
         self._any = False  # whether the map holds any nonzero count (an empty one needs no warp)
 
@@ -109,7 +114,7 @@ class DwellMap:
     def update(self, mask: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """Register to this frame's (dx, dy) ``shift``, count the (H, W) bool ``mask``; returns the (H, W) map."""
         if self._map is None or self._map.shape != mask.shape:
-            self._map = np.zeros(mask.shape, np.float32)
+            self._map = np.full(mask.shape, self.start, np.float32)
         elif shift != (0.0, 0.0) and self._any:
             h, w = mask.shape
             self._map = translate(self._map, *shift)

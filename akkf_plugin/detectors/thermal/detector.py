@@ -20,7 +20,10 @@ Per frame (OpenCV and NumPy, no weights):
    frames loses confidence. The motion z-score is weak on real footage, where far drones move under 1 px a
    frame and the background takes them in; the dwell is not: a drone moving even 0.2 px a frame relative to the scene
    leaves its core pixels within a few tens of frames, while a compact warm cloud stays for the whole video. A drone
-   that hovers therefore fades too, after the hold time in ``docs/detectors.md``;
+   that hovers therefore fades too, after the hold time in ``docs/detectors.md``. The blobs of a stream's first frame
+   start with ``dwell_start`` frames of dwell: static clutter in view from the start (a tree top, a roof) fades that
+   much sooner, a drone moving in the first frames loses the credit within a few frames, one hovering from the
+   start fades sooner too;
 6. the blob box: the extent of the component's pixels above ``box_level`` of its peak ``snr`` (the hysteresis
    component over clean sky also takes in the faint halo around a drone, which labels leave out), calibrated to the
    labelled extent (:mod:`.calibration`).
@@ -71,6 +74,7 @@ class ThermalParams:
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
     c_d: float = -4.1434  # ... weight of max(0, log((1 + dwell) / (1 + dwell_hold))), dwell: frames the core stayed
     dwell_hold: float = 30.0  # frames a blob may stay in place before its dwell lowers its confidence
+    dwell_start: float = 60.0  # frames of dwell credited to the blobs of a stream's first frame (0: off)
     a_w: float = 1.0373  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
     b_w: float = 8.9606
     a_h: float = 0.8815  # h' = a_h * h + b_h
@@ -93,8 +97,9 @@ class ThermalParams:
             raise ValueError(f"tile and fine_tile must be even (fine_tile 0: off), got {self.tile}, {self.fine_tile}")
         if not 0 <= self.box_level < 1:
             raise ValueError(f"box_level must be in [0, 1), got {self.box_level}")
-        if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0 or self.dwell_hold < 0:
-            raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic), m_cap > 0 and dwell_hold >= 0")
+        if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0 or self.dwell_hold < 0 or self.dwell_start < 0:
+            raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic), m_cap > 0, dwell_hold >= 0 and "
+                             "dwell_start >= 0")
         BoxCalibration(self.a_w, self.b_w, self.a_h, self.b_h, self.d_x, self.d_y)  # validates the calibration
 
 
@@ -122,7 +127,7 @@ class ThermalDetector:
         self.normalizer = FrameNormalizer()
         self.motion = PhaseCorrelationMotion(downscale=p.motion_downscale)
         self.background = RegisteredBackground(rate=p.bg_rate)
-        self.dwell = DwellMap()
+        self.dwell = DwellMap(start=p.dwell_start)
         self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h, p.d_x, p.d_y)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
         self.last_shift = (0.0, 0.0)
