@@ -199,12 +199,16 @@ def flicker_and_steady(n_frames: int = 40) -> list[np.ndarray]:
     return frames_from(rows)
 
 
-def coasted_at(outputs: list[np.ndarray], x: float, frames) -> list[bool]:
-    """Whether a coasted row (detection index -1) lies within 10 px of ``x`` (horizontally) at each 1-based frame."""
+def rows_near(out: np.ndarray, x: float) -> np.ndarray:
+    """The output rows whose centre lies within 10 px of ``x`` horizontally."""
+    return out[np.abs((out[:, 0] + out[:, 2]) / 2 - x) < 10]
+
+
+def coasted_at(outputs: list[np.ndarray], x, frames) -> list[bool]:
+    """Whether the rows near ``x(frame)`` exist and are all coasted (detection index -1), at each 1-based frame."""
     hits = []
     for f in frames:
-        o = outputs[f - 1]
-        near = o[np.abs((o[:, 0] + o[:, 2]) / 2 - x(f)) < 10]
+        near = rows_near(outputs[f - 1], x(f))
         hits.append(bool(len(near)) and bool((near[:, 7] == -1).all()))
     return hits
 
@@ -226,7 +230,7 @@ def test_coasting_by_hit_rate_carries_the_steady_target_and_not_the_flickering_c
     assert not any(coasted_at(gated, clutter, gaps))
     detected = [f for f in range(10, 40) if f % 4 == 0]
     for out in (every, gated):  # the clutter's detected frames: output, not coasted, under one ID
-        rows = [out[f - 1][np.abs((out[f - 1][:, 0] + out[f - 1][:, 2]) / 2 - 500) < 10] for f in detected]
+        rows = [rows_near(out[f - 1], clutter(f)) for f in detected]
         assert all(len(r) == 1 and r[0, 7] >= 0 for r in rows)
         assert len({int(r[0, 4]) for r in rows}) == 1
 
