@@ -1,10 +1,12 @@
 """Regenerate ``docs/results_real.md``: detector + tracker pipelines on real labelled thermal videos (``val``).
 
-For each detector (the thermal ``hotspot`` detector, the default of ``akkf track``, and the earlier single-frame
-``tophat`` one) the detector runs once over every frame of every video, then each tracker runs on those detections
-with the frames (camera-motion compensation as in ``akkf track``), scored with TrackEval against the drone labels.
-Columns: HOTA, HOTA0, MOTA, IDF1 (percent), IDSW, FP and FN rows, FP rows per frame. The README's table between
-``<!-- real -->`` markers is replaced by this one. Nothing in the file is typed by hand.
+For each detector (the thermal ``hotspot`` detector, the default of ``akkf track``; the same detector as it was
+released before its 16 px noise scale, ``PREVIOUS_HOTSPOT``; and the earlier single-frame ``tophat`` one) the
+detector runs once over every frame of every video, then each tracker runs on those detections with the frames
+(camera-motion compensation as in ``akkf track``), scored with TrackEval against the drone labels. Columns: HOTA,
+HOTA0, MOTA, IDF1 (percent), IDSW, FP and FN rows, FP rows per frame, and the HOTA difference to the default
+pipeline with its 95% paired bootstrap interval over the videos (``~0``: the interval contains 0). The README's table
+between ``<!-- real -->`` markers is replaced by this one. Nothing in the file is typed by hand.
 
     python benchmarks/real_results_table.py [--data ../shared/data/svanstrom_ir/val] [--workers 2]
 """
@@ -21,16 +23,24 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 
 from _report import provenance, write_block  # noqa: E402
 
+from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.video import prepare_detections  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
+# the thermal detector as released up to 2026-12-18 (4cb9a47): 32 px fine noise scale and the weights fitted with it
+PREVIOUS_HOTSPOT = {"fine_tile": 32, "c0": -7.1627, "c_s": 2.8563, "c_m": 0.1769, "c_d": -4.1434, "a_w": 1.0373,
+                    "b_w": 8.9606, "a_h": 0.8815, "b_h": 7.4538, "d_x": 1.0066, "d_y": 0.8681}
+DETECTORS = {"hotspot": ("hotspot", {}), "previous hotspot": ("hotspot", PREVIOUS_HOTSPOT), "tophat": ("tophat", {})}
+# (detector, tracker, tracker key overrides, label); the first row is the baseline of the HOTA differences
 PIPELINES = (
-    ("hotspot", "akkf.yaml", "default `akkf track`: hotspot + akkf.yaml"),
-    ("hotspot", "botsort.yaml", "hotspot + Ultralytics BoT-SORT"),
-    ("hotspot", "bytetrack.yaml", "hotspot + Ultralytics ByteTrack"),
-    ("tophat", "akkf.yaml", "old detector (tophat) + akkf.yaml"),
-    ("tophat", "botsort.yaml", "old detector (tophat) + BoT-SORT"),
+    ("hotspot", "akkf.yaml", {}, "default `akkf track`: hotspot + akkf.yaml"),
+    ("hotspot", "akkf.yaml", {"coast_frames": 2}, "hotspot + akkf.yaml, `coast_frames: 2`"),
+    ("hotspot", "botsort.yaml", {}, "hotspot + Ultralytics BoT-SORT"),
+    ("hotspot", "bytetrack.yaml", {}, "hotspot + Ultralytics ByteTrack"),
+    ("previous hotspot", "akkf.yaml", {}, "previous hotspot (32 px noise scale) + akkf.yaml"),
+    ("tophat", "akkf.yaml", {}, "old detector (tophat) + akkf.yaml"),
+    ("tophat", "botsort.yaml", {}, "old detector (tophat) + BoT-SORT"),
 )
 
 
@@ -41,24 +51,28 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "results_real.md")
     args = ap.parse_args()
     t0 = time.perf_counter()
-    rows = []
+    results = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for detector in dict.fromkeys(d for d, _, _ in PIPELINES):
-            det_dir = prepare_detections(args.data, Path(tmp) / detector, detector, workers=args.workers)
-            trackers = [(t, label) for d, t, label in PIPELINES if d == detector]
-            res = evaluate(det_dir, [TrackerSetting.of(t, label=label) for t, label in trackers],
-                           workers=args.workers)
-            rows.extend(res.items())
-    n_frames = rows[0][1]["frames"]  # every pipeline tracks the same videos
+        for detector in DETECTORS:
+            model, kwargs = DETECTORS[detector]
+            det_dir = prepare_detections(args.data, Path(tmp) / detector.replace(" ", "_"), model,
+                                         detector_kwargs=kwargs, workers=args.workers)
+            settings = [TrackerSetting.of(t, label=label, **over) for d, t, over, label in PIPELINES if d == detector]
+            results.update(evaluate(det_dir, settings, workers=args.workers))
+    rows = [(label, results[label]) for *_, label in PIPELINES]
+    base = rows[0][1]
+    n_frames = base["frames"]  # every pipeline tracks the same videos
     n_videos = len(_seqs(args.data))
     lines = [f"Real thermal drone videos: {args.data.name} split of svanstrom_ir, {n_videos} videos, "
              f"{n_frames} frames, 320x256; drone labels only ({provenance(time.perf_counter() - t0)}). "
              "`python benchmarks/real_results_table.py`.",
-             "", "| pipeline | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN | FP/frame |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
-    for label, r in rows:
+             "", "| pipeline | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN | FP/frame | ΔHOTA vs default [95% CI] |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for i, (label, r) in enumerate(rows):
+        diff = str(paired_bootstrap(r, base)) if i else "baseline"
         lines.append(f"| {label} | {100 * r['HOTA']:.1f} | {100 * r['HOTA0']:.1f} | {100 * r['MOTA']:.1f} | "
-                     f"{100 * r['IDF1']:.1f} | {r['IDSW']} | {r['FP']} | {r['FN']} | {r['FP'] / r['frames']:.3f} |")
+                     f"{100 * r['IDF1']:.1f} | {r['IDSW']} | {r['FP']} | {r['FN']} | {r['FP'] / r['frames']:.3f} | "
+                     f"{diff} |")
     table = "\n".join(lines)
     args.out.write_text("# Pipelines on real thermal video\n\n" + table + "\n")
     write_block("real", table)

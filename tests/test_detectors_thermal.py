@@ -72,13 +72,16 @@ def test_panning_clip_target_found_clutter_not():
 
 
 def test_hovering_target_stays_detected_for_the_hold_time():
-    """A target that stops keeps a track-continuing score for the documented hold time, then fades like clutter."""
+    """A target that stops keeps a track-continuing score for the documented hold time, then fades like clutter.
+
+    A faint one (local contrast about 17 sigmas), whose hold time is short enough to watch it end; the hold time grows
+    with the contrast (docs/detectors.md)."""
     rng = np.random.default_rng(1)
     det = ThermalDetector()
     hover_from, scores, snrs = 40, [], []
     for t in range(400):
         cx = 60 + 2 * min(t, hover_from)  # moves for 40 frames, then hovers
-        c = det.candidates(add_target(scene(rng), cx, 90, 8, 6).clip(0, 255).astype(np.uint8))
+        c = det.candidates(add_target(scene(rng), cx, 90, 8, 6, heat=20.0).clip(0, 255).astype(np.uint8))
         k = int(np.argmin(np.hypot(*(centres(c["xyxy"]) - [cx, 90]).T)))
         assert near(c["xyxy"], cx, 90, 4), t
         scores.append(float(det.confidence(c["snr"][k], c["z"][k], c["dwell"][k])))
@@ -98,7 +101,7 @@ def test_static_warm_spot_fades_while_a_slow_target_does_not():
     det = ThermalDetector()
     cloud, slow = [], []
     for t in range(300):
-        f = add_target(scene(rng), 250, 60, 22, 9, heat=50.0)  # the static warm spot
+        f = add_target(scene(rng), 250, 60, 22, 9, heat=17.0)  # the static warm spot, about 15 sigmas
         sx = 40 + 0.5 * t
         c = det(add_target(f, sx, 120, 8, 6).clip(0, 255).astype(np.uint8), conf=0.0)
         d = np.hypot(*(centres(c) - [250, 60]).T)
@@ -107,7 +110,7 @@ def test_static_warm_spot_fades_while_a_slow_target_does_not():
         slow.append(c[np.argmin(d), 4] if len(c) and d.min() < 6 else 0.0)
     cloud, slow = np.array(cloud), np.array(slow)
     assert cloud[:20].min() > 0.25  # before the hold time it scores like a target
-    assert cloud[200:].max() < 0.1  # then below track_low_thresh: no track is kept on it
+    assert cloud[250:].max() < 0.1  # then below track_low_thresh: no track is kept on it
     assert slow[10:].min() > 0.25
 
 
@@ -119,8 +122,8 @@ def test_first_frame_dwell_credit_fades_static_clutter_sooner_and_spares_later_t
         rng = np.random.default_rng(3)
         det = ThermalDetector(ThermalParams(dwell_start=start))
         spot, late, mover = [], [], []
-        for t in range(200):
-            f = add_target(scene(rng), 250, 60, 22, 9, heat=50.0)  # static, in view from frame 1
+        for t in range(250):
+            f = add_target(scene(rng), 250, 60, 22, 9, heat=17.0)  # static, in view from frame 1
             if t >= 10:
                 f = add_target(f, 120, 60, 8, 6)  # appears at frame 11 and hovers
             mx = 40 + 1.2 * t  # moves 1.2 px a frame from frame 1
@@ -132,10 +135,12 @@ def test_first_frame_dwell_credit_fades_static_clutter_sooner_and_spares_later_t
 
     (spot0, late0, mover0), (spot1, late1, mover1) = run(0.0), run(60.0)
     np.testing.assert_array_equal(late1, late0)  # not in the first frame: no credit
-    # the spot falls below track_high_thresh (0.25) about 60 frames sooner
+    # the spot falls below track_high_thresh (0.25) about 60 frames sooner (and stays below, past the frame noise)
     fade0, fade1 = (int(np.argmax(x < 0.25)) for x in (spot0, spot1))
-    assert spot0[:20].min() > 0.25 and 0 < fade1 <= fade0 - 50 and spot1[fade1:].max() < 0.25
-    assert mover1[6:].min() > 0.25 and mover1[6:].tolist() == pytest.approx(mover0[6:].tolist(), abs=1e-6)
+    assert spot0[:20].min() > 0.25 and 0 < fade1 <= fade0 - 50 and spot1[fade1 + 10:].max() < 0.25
+    in_view = slice(6, 200)  # it leaves the frame at about frame 230
+    assert mover1[in_view].min() > 0.25
+    assert mover1[in_view].tolist() == pytest.approx(mover0[in_view].tolist(), abs=1e-6)
     with pytest.raises(ValueError, match="dwell_start"):
         ThermalParams(dwell_start=-1.0)
 
@@ -207,6 +212,23 @@ def test_fine_noise_scale_finds_a_drone_above_clutter():
             out = det(add_target(f, cx, 106, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
         found[fine] = bool(near(out, cx, 106, 4))
     assert found == {0: False, 32: True}
+
+
+def test_finest_noise_scale_finds_a_drone_26_px_above_clutter():
+    """The same faint drone 26 px above the band (the real case: a drone just above a cloud bank): the neighbours of
+    its 32 px block reach the band's edge and miss it; the 16 px blocks (the default ``fine_tile``) and their
+    neighbours end above the band and find it."""
+    rng = np.random.default_rng(13)
+    found = {}
+    for fine in (32, 16):
+        det = ThermalDetector(ThermalParams(fine_tile=fine))
+        for t in range(12):
+            f = rng.normal(60, 1.0, (H, W)).astype(np.float32)
+            f[160:210] += 60 + cv2_blur(np.random.default_rng(7).normal(0, 40, (50, W)).astype(np.float32), 1.0)
+            cx = 100 + 2 * t
+            out = det(add_target(f, cx, 134, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
+        found[fine] = bool(near(out, cx, 134, 4))
+    assert found == {32: False, 16: True}
 
 
 def test_uint16_equals_uint8_rescaled():

@@ -8,9 +8,9 @@ Per frame (OpenCV and NumPy, no weights):
 3. spatial contrast by a white top-hat ``S = I - open(I, K)`` whose opening runs on a 2x min-pooled frame, so the
    kernel spans targets up to about 60 px at the cost of a small one;
 4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 64 px block and
-   its neighbours plus ``noise_floor``, or the same per 32 px block where that is smaller: a blob over flat sky
-   scores high, the same blob inside tree-line texture low, and a drone 40 px above a cloud bank is judged against
-   the sky, while a 60 px target, which fills a 32 px block, still is against its 64 px surroundings;
+   its neighbours plus ``noise_floor``, or the same per 16 px block where that is smaller: a blob over flat sky
+   scores high, the same blob inside tree-line texture low, and a drone 20-30 px above a cloud bank is judged against
+   the sky, while a 60 px target, which fills its 16 px blocks, still is against its 64 px surroundings;
    hysteresis components of ``snr`` (grow at ``k_grow``, a seed above ``k_seed``), with area and side limits;
 5. per component its peak ``snr``, its peak motion z-score ``z`` and its ``dwell``, the frames its core pixels have
    been inside a detection core in a row, registered to the camera motion (:mod:`.background`), and a confidence
@@ -24,9 +24,10 @@ Per frame (OpenCV and NumPy, no weights):
    start with ``dwell_start`` frames of dwell: static clutter in view from the start (a tree top, a roof) fades that
    much sooner, a drone moving in the first frames loses the credit within a few frames, one hovering from the
    start fades sooner too;
-6. the blob box: the extent of the component's pixels above ``box_level`` of its peak ``snr`` (the hysteresis
-   component over clean sky also takes in the faint halo around a drone, which labels leave out), calibrated to the
-   labelled extent (:mod:`.calibration`).
+6. the blob box: the extent of the component's pixels above ``box_level`` of its peak contrast ``S`` (the
+   hysteresis component over clean sky also takes in the faint halo around a drone, which labels leave out; ``S``
+   rather than ``snr``, whose noise differs between the blocks a wide target covers), calibrated to the labelled
+   extent (:mod:`.calibration`).
 
 Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
 0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
@@ -64,23 +65,23 @@ class ThermalParams:
     box_level: float = 0.4  # blob box: the component's pixels above this fraction of its peak contrast (0: all)
     max_side: int = 64  # largest box side (px) before calibration
     tile: int = 64  # block side (px, even) of the local noise estimate
-    fine_tile: int = 32  # also at this block side (px, even), the smaller sigma kept (0: off)
+    fine_tile: int = 16  # also at this block side (px, even), the smaller sigma kept (0: off)
     noise_floor: float = 1.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
     bg_rate: float = 0.02  # background learning rate a (background.py: how fast a hovering target's z fades)
     motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
-    c0: float = -7.1627  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
-    c_s: float = 2.8563  # ... weight of log(snr)
-    c_m: float = 0.1769  # ... weight of clip(z, -m_cap, m_cap)
+    c0: float = -11.7591  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
+    c_s: float = 5.1243  # ... weight of log(snr)
+    c_m: float = 0.0368  # ... weight of clip(z, -m_cap, m_cap)
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
-    c_d: float = -4.1434  # ... weight of max(0, log((1 + dwell) / (1 + dwell_hold))), dwell: frames the core stayed
+    c_d: float = -2.3574  # ... weight of max(0, log((1 + dwell) / (1 + dwell_hold))), dwell: frames the core stayed
     dwell_hold: float = 30.0  # frames a blob may stay in place before its dwell lowers its confidence
     dwell_start: float = 60.0  # frames of dwell credited to the blobs of a stream's first frame (0: off)
-    a_w: float = 1.0373  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
-    b_w: float = 8.9606
-    a_h: float = 0.8815  # h' = a_h * h + b_h
-    b_h: float = 7.4538
-    d_x: float = 1.0066  # centre offset of the calibrated box (px)
-    d_y: float = 0.8681
+    a_w: float = 1.0178  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
+    b_w: float = 9.0582
+    a_h: float = 0.85  # h' = a_h * h + b_h
+    b_h: float = 7.5902
+    d_x: float = 1.0019  # centre offset of the calibrated box (px)
+    d_y: float = 0.8748
     max_detections: int = 300  # keep at most this many, highest confidence first
     overlap: bool = True  # camera motion + background on a second thread beside the spatial contrast (same output)
 
@@ -268,8 +269,9 @@ class ThermalDetector:
                 own = labels[box] == i
                 peak_z[i] = z[box][own].max()
                 core = own
-                if p.box_level > 0:  # the box: the extent of the core
-                    core = own & (snr_map[box] >= p.box_level * peak[i])
+                if p.box_level > 0:  # the box: the extent of the core, on the contrast (the noise varies by block)
+                    contrast = spatial[box]
+                    core = own & (contrast >= p.box_level * contrast[own].max())
                     rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
                     xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
                 core_mask[box] |= core
