@@ -13,6 +13,7 @@ labels of the class asked for: a candidate is a target when its centre lies in a
 
 ``--params`` fixes other :class:`ThermalParams` fields (a JSON object) for the candidates, so a changed detector
 setting is fitted with its own blobs; the output then lists them too, ready to pass as detector keyword arguments.
+A confidence weight among them (e.g. ``{"c_d": -6.0}``) is held at that value and the others are fitted.
 
     python benchmarks/fit_thermal_detector.py ../shared/data/svanstrom_ir/train [--stride 1] [--json out.json]
         [--params '{"k_grow": 4.0}'] [--workers 2]
@@ -70,25 +71,44 @@ def _collect_sequence(seq: Path, classes: tuple[int, ...], params: dict) -> np.n
     return np.concatenate(rows)
 
 
-def fit_confidence(rows: np.ndarray, detector: ThermalDetector) -> tuple[float, float, float, float]:
-    """``(c0, c_s, c_m, c_d)`` of the logistic regression (maximum likelihood, L2 1e-3)."""
+WEIGHTS = ("c0", "c_s", "c_m", "c_d")
+
+
+def fit_confidence(rows: np.ndarray, detector: ThermalDetector,
+                   fixed: dict[str, float] | None = None) -> tuple[float, float, float, float]:
+    """``(c0, c_s, c_m, c_d)`` of the logistic regression (maximum likelihood, L2 1e-3 on the fitted weights).
+
+    ``fixed`` holds some of the weights at given values (e.g. ``{"c_d": -4.0}``, how fast a blob in place fades, which
+    a frame-level fit does not weigh against tracking) and fits the others.
+    """
+    fixed = dict(fixed or {})
+    unknown = set(fixed) - set(WEIGHTS)
+    if unknown:
+        raise ValueError(f"only {', '.join(WEIGHTS)} can be fixed; got {sorted(unknown)}")
     y = rows[:, 0]
     m_cap = detector.params.m_cap
     x = np.column_stack([np.ones(len(rows)), np.log(np.maximum(rows[:, 1], 1e-6)), np.clip(rows[:, 2], -m_cap, m_cap),
                          detector.dwell_excess(rows[:, 3])])
+    free = [i for i, k in enumerate(WEIGHTS) if k not in fixed]
+    offset = sum(fixed[k] * x[:, i] for i, k in enumerate(WEIGHTS) if k in fixed) if fixed else 0.0
 
     def nll(w: np.ndarray) -> float:
-        logit = x @ w
+        logit = x[:, free] @ w + offset
         return float(np.sum(np.logaddexp(0, logit) - y * logit) + 1e-3 * w @ w)
 
-    w = minimize(nll, np.zeros(x.shape[1]), method="BFGS").x
-    return float(w[0]), float(w[1]), float(w[2]), float(w[3])
+    fitted = iter(minimize(nll, np.zeros(len(free)), method="BFGS").x)
+    return tuple(float(fixed[k]) if k in fixed else float(next(fitted)) for k in WEIGHTS)
 
 
 def fit_rows(rows: np.ndarray, params: dict | None = None) -> dict:
-    """The fitted ``c0, c_s, c_m, c_d`` and box calibration (counts, the median size ratio) from :func:`collect`."""
+    """The fitted ``c0, c_s, c_m, c_d`` and box calibration (counts, the median size ratio) from :func:`collect`.
+
+    A confidence weight given in ``params`` is held at that value (:func:`fit_confidence`), the others are fitted.
+    """
+    params = dict(params or {})
     pos = rows[rows[:, 0] == 1]
-    c0, c_s, c_m, c_d = fit_confidence(rows, ThermalDetector(ThermalParams(**(params or {}))))
+    c0, c_s, c_m, c_d = fit_confidence(rows, ThermalDetector(ThermalParams(**params)),
+                                       {k: params[k] for k in WEIGHTS if k in params})
     blob, label = pos[:, 4:8], pos[:, 8:12]
     ratio = (label[:, 2:] - label[:, :2]) / np.maximum(blob[:, 2:] - blob[:, :2], 1)
     ok = ((ratio >= 0.5) & (ratio <= 4)).all(1)

@@ -29,7 +29,7 @@ def test_demo_prints_metrics_for_akkf_and_botsort():
 
 def test_demo_claims_akkf_against_stock_botsort():
     """The README's demo claims, same detector: on the synthetic swarm AKKF wins by more than 2 HOTA points; on the
-    shipped real clip it keeps MOTA and IDF1 at least at BoT-SORT's and its HOTA within 1 point (61.7 against 62.2:
+    shipped real clip it keeps MOTA and IDF1 at least at BoT-SORT's and its HOTA within 1 point (62.2 against 62.9:
     the labelled box shrinks by a quarter within two frames at frame 130, which the smoothed box size follows more
     slowly)."""
     from akkf_plugin.commands.demo import run_demo, run_real_demo

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -48,7 +49,9 @@ def check_mot(rows: np.ndarray, n_frames: int) -> None:
     assert rows[:, 0].min() >= 1 and rows[:, 0].max() <= n_frames  # 1-based frames
     assert np.all(rows[:, 1] >= 1) and np.all(rows[:, 4:6] > 0)  # IDs, positive w, h
     assert np.all(rows[:, 7:] == -1)
-    assert len(np.unique(rows[:, 0])) >= n_frames - 2  # tracks in (almost) every frame
+    # tracks in every frame but the first three: the targets are in view from frame 1, so they start with the
+    # detector's first-frame dwell credit (dwell_start) and score below new_track_thresh until they have moved off it
+    assert len(np.unique(rows[:, 0])) >= n_frames - 3
 
 
 def video_frames(path: Path) -> int:
@@ -255,15 +258,27 @@ def test_a_stride_or_worker_count_below_one_is_a_usage_error(option, video, tmp_
 
 
 def test_a_partial_tracker_yaml_takes_the_defaults_of_the_missing_keys(video, tmp_path):
-    """Only the keys that differ: the stock tracker classes read every key, so the missing ones are filled in."""
-    (tmp_path / "short.yaml").write_text("tracker_type: akkf\ncoast_frames: 0\n")
-    assert main(["track", "--source", str(video), "--tracker", str(tmp_path / "short.yaml"), "--no-video",
-                 "--no-progress", "--out", str(tmp_path / "short")]) == 0
+    """Only the keys that differ: the stock tracker classes read every key, so the missing ones are filled in with
+    akkf.yaml's values: the same output as the whole of akkf.yaml with that one key changed."""
+    from akkf_plugin.configs import packaged_config
+
+    (tmp_path / "short.yaml").write_text("tracker_type: akkf\ncoast_frames: 0\nnew_track_thresh: 0.6\n")
+    full_text = packaged_config("akkf.yaml").read_text()
+    changed = re.sub(r"(?m)^coast_frames: .*$", "coast_frames: 0", full_text)
+    changed = re.sub(r"(?m)^new_track_thresh: .*$", "new_track_thresh: 0.6", changed)
+    assert "\ncoast_frames: 0\n" in changed and "\nnew_track_thresh: 0.6" in changed
+    (tmp_path / "full.yaml").write_text(changed)
+    rows = {}
+    for name in ("short", "full"):
+        assert main(["track", "--source", str(video), "--tracker", str(tmp_path / f"{name}.yaml"), "--no-video",
+                     "--no-progress", "--out", str(tmp_path / name)]) == 0
+        rows[name] = read_mot(tmp_path / name / "swarm.txt")
     assert main(["track", "--source", str(video), "--tracker", "akkf.yaml", "--no-video", "--no-progress",
-                 "--out", str(tmp_path / "full")]) == 0
-    short, full = read_mot(tmp_path / "short" / "swarm.txt"), read_mot(tmp_path / "full" / "swarm.txt")
-    assert 0 < len(short) < len(full)  # the same tracker without its coasted rows
-    assert {tuple(r) for r in short} <= {tuple(r) for r in full}
+                 "--out", str(tmp_path / "default")]) == 0
+    default = read_mot(tmp_path / "default" / "swarm.txt")
+    assert len(rows["short"]) > 0
+    np.testing.assert_array_equal(rows["short"], rows["full"])
+    assert len(rows["short"]) < len(default)  # the two keys changed something: fewer tracks born
 
 
 def test_ctrl_c_writes_the_frames_tracked_so_far(video, tmp_path, monkeypatch, capsys):
