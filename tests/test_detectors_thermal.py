@@ -101,7 +101,7 @@ def test_static_warm_spot_fades_while_a_slow_target_does_not():
     det = ThermalDetector()
     cloud, slow = [], []
     for t in range(300):
-        f = add_target(scene(rng), 250, 60, 22, 9, heat=17.0)  # the static warm spot, about 15 sigmas
+        f = add_target(scene(rng), 250, 60, 22, 9, heat=20.0)  # the static warm spot, about 17 sigmas
         sx = 40 + 0.5 * t
         c = det(add_target(f, sx, 120, 8, 6).clip(0, 255).astype(np.uint8), conf=0.0)
         d = np.hypot(*(centres(c) - [250, 60]).T)

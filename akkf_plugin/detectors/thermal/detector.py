@@ -73,7 +73,8 @@ class ThermalParams:
     c_s: float = 5.1243  # ... weight of log(snr)
     c_m: float = 0.0368  # ... weight of clip(z, -m_cap, m_cap)
     m_cap: float = 12.0  # motion z-scores beyond this add no confidence
-    c_d: float = -2.3574  # ... weight of max(0, log((1 + dwell) / (1 + dwell_hold))), dwell: frames the core stayed
+    c_d: float = -4.0  # ... weight of max(0, log((1 + dwell) / (1 + dwell_hold))), dwell: frames the core stayed
+    #                    in place (chosen by tracking on train; the frame-level fit gives -2.36, docs/detectors.md)
     dwell_hold: float = 30.0  # frames a blob may stay in place before its dwell lowers its confidence
     dwell_start: float = 60.0  # frames of dwell credited to the blobs of a stream's first frame (0: off)
     a_w: float = 1.0178  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
