@@ -221,7 +221,7 @@ def test_finest_noise_scale_finds_a_drone_26_px_above_clutter():
     rng = np.random.default_rng(13)
     found = {}
     for fine in (32, 16):
-        det = ThermalDetector(ThermalParams(fine_tile=fine))
+        det = ThermalDetector(ThermalParams(fine_tile=32)) if fine == 32 else ThermalDetector()  # 16: the default
         for t in range(12):
             f = rng.normal(60, 1.0, (H, W)).astype(np.float32)
             f[160:210] += 60 + cv2_blur(np.random.default_rng(7).normal(0, 40, (50, W)).astype(np.float32), 1.0)
