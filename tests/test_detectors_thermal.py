@@ -198,36 +198,32 @@ def test_box_level_keeps_the_core_of_a_blob_with_a_halo():
         ThermalParams(box_level=1.0)
 
 
+def drone_above_band_found(det, band_top, drone_y, seed=13):
+    """Whether ``det`` finds (score >= 0.25) a faint 5x4 drone over flat sky at row ``drone_y``, flying right for 12
+    frames above a 50 px textured warm band from row ``band_top``."""
+    rng = np.random.default_rng(seed)
+    band = 60 + cv2_blur(np.random.default_rng(7).normal(0, 40, (50, W)).astype(np.float32), 1.0)
+    for t in range(12):
+        f = rng.normal(60, 1.0, (H, W)).astype(np.float32)
+        f[band_top:band_top + 50] += band
+        cx = 100 + 2 * t
+        out = det(add_target(f, cx, drone_y, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
+    return bool(near(out, cx, drone_y, 4))
+
+
 def test_fine_noise_scale_finds_a_drone_above_clutter():
-    """A faint 5x4 drone over flat sky 40 px above a textured warm band: the 64 px blocks (and their neighbours) judge
-    it against the band's texture and miss it; with the 32 px scale it is judged against the sky."""
-    rng = np.random.default_rng(13)
-    found = {}
-    for fine in (0, 32):
-        det = ThermalDetector(ThermalParams(fine_tile=fine))
-        for t in range(12):
-            f = rng.normal(60, 1.0, (H, W)).astype(np.float32)
-            f[150:200] += 60 + cv2_blur(np.random.default_rng(7).normal(0, 40, (50, W)).astype(np.float32), 1.0)
-            cx = 100 + 2 * t
-            out = det(add_target(f, cx, 106, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
-        found[fine] = bool(near(out, cx, 106, 4))
+    """The drone 44 px above the band: the 64 px blocks (and their neighbours) judge it against the band's texture and
+    miss it; with the 32 px scale it is judged against the sky."""
+    found = {fine: drone_above_band_found(ThermalDetector(ThermalParams(fine_tile=fine)), 150, 106) for fine in (0, 32)}
     assert found == {0: False, 32: True}
 
 
 def test_finest_noise_scale_finds_a_drone_26_px_above_clutter():
-    """The same faint drone 26 px above the band (the real case: a drone just above a cloud bank): the neighbours of
-    its 32 px block reach the band's edge and miss it; the 16 px blocks (the default ``fine_tile``) and their
-    neighbours end above the band and find it."""
-    rng = np.random.default_rng(13)
-    found = {}
-    for fine in (32, 16):
-        det = ThermalDetector(ThermalParams(fine_tile=32)) if fine == 32 else ThermalDetector()  # 16: the default
-        for t in range(12):
-            f = rng.normal(60, 1.0, (H, W)).astype(np.float32)
-            f[160:210] += 60 + cv2_blur(np.random.default_rng(7).normal(0, 40, (50, W)).astype(np.float32), 1.0)
-            cx = 100 + 2 * t
-            out = det(add_target(f, cx, 134, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
-        found[fine] = bool(near(out, cx, 134, 4))
+    """The drone 26 px above the band (the real case: a drone just above a cloud bank): the neighbours of its 32 px
+    block reach the band's edge and miss it; the 16 px blocks (the default ``fine_tile``) and their neighbours end
+    above the band and find it."""
+    found = {32: drone_above_band_found(ThermalDetector(ThermalParams(fine_tile=32)), 160, 134),
+             16: drone_above_band_found(ThermalDetector(), 160, 134)}
     assert found == {32: False, 16: True}
 
 
