@@ -28,7 +28,8 @@ from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.video import prepare_detections  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
-# the thermal detector as released up to 2026-12-18 (4cb9a47): 32 px fine noise scale and the weights fitted with it
+# the thermal detector's settings as released up to 2026-12-18 (4cb9a47): the 32 px fine noise scale and the weights
+# fitted with it (run with today's code, which takes the box core on the contrast)
 PREVIOUS_HOTSPOT = {"fine_tile": 32, "c0": -7.1627, "c_s": 2.8563, "c_m": 0.1769, "c_d": -4.1434, "a_w": 1.0373,
                     "b_w": 8.9606, "a_h": 0.8815, "b_h": 7.4538, "d_x": 1.0066, "d_y": 0.8681}
 DETECTORS = {"hotspot": ("hotspot", {}), "previous hotspot": ("hotspot", PREVIOUS_HOTSPOT), "tophat": ("tophat", {})}
