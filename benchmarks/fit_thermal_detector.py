@@ -90,7 +90,7 @@ def fit_confidence(rows: np.ndarray, detector: ThermalDetector,
     x = np.column_stack([np.ones(len(rows)), np.log(np.maximum(rows[:, 1], 1e-6)), np.clip(rows[:, 2], -m_cap, m_cap),
                          detector.dwell_excess(rows[:, 3])])
     free = [i for i, k in enumerate(WEIGHTS) if k not in fixed]
-    offset = sum(fixed[k] * x[:, i] for i, k in enumerate(WEIGHTS) if k in fixed) if fixed else 0.0
+    offset = sum(fixed[k] * x[:, i] for i, k in enumerate(WEIGHTS) if k in fixed)  # 0 when nothing is held
 
     def nll(w: np.ndarray) -> float:
         logit = x[:, free] @ w + offset

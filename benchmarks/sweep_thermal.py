@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 from _report import provenance
 from bench_hotspot import iou_matrix
-from fit_thermal_detector import collect_sequences, fit_rows
+from fit_thermal_detector import WEIGHTS, collect_sequences, fit_rows
 
 from akkf_plugin.detectors.thermal import ThermalDetector, ThermalParams
 from akkf_plugin.eval.video import find_labelled_videos, read_frames, read_gt
 
-FIELDS = ("c0", "c_s", "c_m", "c_d", "a_w", "b_w", "a_h", "b_h", "d_x", "d_y")
+FIELDS = (*WEIGHTS, "a_w", "b_w", "a_h", "b_h", "d_x", "d_y")  # what fit_rows fits
 
 
 def score_sequence(seq: Path, params: dict, conf: float, classes: tuple[int, ...]) -> np.ndarray:
