@@ -246,3 +246,56 @@ def test_appearance_features_follow_the_tracked_boxes():
     new = tracked_results(result, tracks, False, "cpu")
     assert new.feats.tolist() == [[8, 9, 10, 11], [0, 0, 0, 0], [0, 1, 2, 3]] and new.coasted.tolist() == [
         False, True, False]
+
+
+def _reid_auto_config(tmp_path, name):
+    """A copy of packaged config ``name`` with ``with_reid: True`` and ``model: auto`` (the detector's own features)."""
+    cfg = tmp_path / f"reid_{name}"
+    text = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / name).read_text()
+    assert "model: auto" in text
+    cfg.write_text(text.replace("with_reid: False", "with_reid: True"))
+    return cfg
+
+
+@pytest.mark.parametrize("name", ["akkf.yaml", "botsort_tfps_coast.yaml"])
+def test_reid_auto_frame_without_detections_tracks_on(tmp_path, name):
+    """Ultralytics sets ``result.feats = []`` on a frame without boxes; that frame is tracked like any other."""
+    cfg = _reid_auto_config(tmp_path, name)
+    model = YOLO("yolo11n.yaml")  # a Detect head whose input features are captured
+    for f in frames(3):
+        result = model.track(f, tracker=str(cfg), persist=True, verbose=False, imgsz=320, conf=1.0)[0]
+        assert len(result.boxes) == 0 and len(result.feats) == 0
+    tracker = model.predictor.trackers[0]
+    assert tracker.encoder is not None and tracker.frame_id == 3 and not tracker.tracked_stracks
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["akkf.yaml", "botsort_tfps_coast.yaml"])
+def test_yolo_track_reid_auto_frames_without_detections(tmp_path, image_dir, name):
+    cfg = _reid_auto_config(tmp_path, name)
+    proc = subprocess.run([*_yolo(), "track", "model=yolo11n.yaml", f"source={image_dir}", f"tracker={cfg}",
+                           "conf=1.0", "imgsz=160", f"project={tmp_path}", "name=run", "save=False"],
+                          capture_output=True, text=True, env=_env(), cwd=tmp_path, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.count("(no detections)") + proc.stderr.count("(no detections)") == 4
+
+
+def test_every_tracker_map_key_names_a_config_model_track_finds(tmp_path):
+    """User code (and Ultralytics' own stream test) runs ``tracker=f"{key}.yaml"`` for every key of ``TRACKER_MAP``."""
+    from ultralytics.trackers.track import TRACKER_MAP
+
+    from akkf_plugin.registry import ULTRALYTICS_TRACKERS
+
+    video = tmp_path / "clip.mp4"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"mp4v"), 10, (W, H))
+    for f in frames(4):
+        writer.write(f)
+    writer.release()
+    assert set(ULTRALYTICS_TRACKERS) <= set(TRACKER_MAP)
+    model = YOLO("yolo26n.yaml")
+    used = {}
+    for key in TRACKER_MAP:
+        results = model.track(str(video), imgsz=160, tracker=f"{key}.yaml", verbose=False, conf=0.0001)
+        assert len(results) == 4
+        used[key] = type(model.predictor.trackers[0])
+    assert {key: used[key] for key in ULTRALYTICS_TRACKERS} == {key: TRACKER_MAP[key] for key in ULTRALYTICS_TRACKERS}

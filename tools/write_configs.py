@@ -44,6 +44,12 @@ CONFIGS = {
     "botsort_original.yaml": (BoTSORTHooksConfig, {"tfps": False, **NO_COAST},
                               "Original BoT-SORT output: born tracks shown in their birth frame, no coasting."),
     "bytetrack_tfps_coast.yaml": (ByteTrackHooksConfig, {}, "Stock ByteTrack and filter + TFPS + coasting 1."),
+    # one file named after each tracker_type the plugin adds to Ultralytics' TRACKER_MAP, so that code looping over
+    # TRACKER_MAP with tracker=f"{key}.yaml" (as Ultralytics' own tests do) finds one: the stock behaviour
+    "botsort_hooks.yaml": (BoTSORTHooksConfig, {"tfps": False, **NO_COAST},
+                           "BoT-SORT through the hooks, stock behaviour (as botsort.yaml: no TFPS, no coasting)."),
+    "bytetrack_hooks.yaml": (ByteTrackHooksConfig, {"tfps": False, **NO_COAST},
+                             "ByteTrack through the hooks, stock behaviour (as bytetrack.yaml: no TFPS, no coasting)."),
 }
 
 

@@ -10,7 +10,8 @@ change nothing.
 - :func:`on_predict_postprocess_end`: for this package's trackers, builds each frame's ``Results`` from the tracker
   rows itself, because the original indexes detections by the last column and a coasted row (``det_idx = -1``) has
   no detection. Coasted boxes get an all-zero mask, zero keypoints and zero ``feats`` (appearance features, when
-  the detector gave them), and ``result.coasted`` (bool array, one per box) tells them apart.
+  the detector gave them; ``feats`` stays Ultralytics' empty list on a frame without detections), and
+  ``result.coasted`` (bool array, one per box) tells them apart.
 """
 
 from __future__ import annotations
@@ -123,8 +124,11 @@ def tracked_results(result, tracks: np.ndarray, is_obb: bool, device) -> object:
         new.update(masks=per_box(result.masks.data))
     if result.keypoints is not None:
         new.update(keypoints=per_box(result.keypoints.data))
-    if getattr(result, "feats", None) is not None:  # appearance features, one row per box as the boxes now are
-        new.feats = per_box(result.feats)
+    feats = getattr(result, "feats", None)  # appearance features of the detections (ReID with ``model: auto``)
+    if isinstance(feats, torch.Tensor):  # one row per box as the boxes now are
+        new.feats = per_box(feats)
+    elif feats is not None:  # Ultralytics' ``[]`` for a frame without boxes: no features, also for coasted boxes
+        new.feats = []
     new.coasted = coasted
     return new
 

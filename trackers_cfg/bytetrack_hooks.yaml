@@ -1,0 +1,20 @@
+# ByteTrack through the hooks, stock behaviour (as bytetrack.yaml: no TFPS, no coasting).
+# akkf-plugin tracker config; every key is validated when the tracker is built (README).
+
+tracker_type: bytetrack_hooks # Tracker backend registered in Ultralytics' TRACKER_MAP
+track_high_thresh: 0.25 # First-association detection score threshold
+track_low_thresh: 0.1 # Second (low-score) association threshold
+new_track_thresh: 0.25 # Minimum score to start a new track
+track_buffer: 30 # Frames a lost track is kept for re-identification
+match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
+fuse_score: True # Fuse detection score into the IoU cost
+tfps: False # Transient false-positive suppression: output confirmed tracks only
+coast_frames: 0 # tau_coast: frames a missed track is still output, predicted
+coast_min_hit_rate: 0.0 # Coast only tracks associated in at least this share of frames since birth (0: all)
+match_metric: iou # Association cost: iou, centre or maha gate
+iou_buffer: 0.0 # Buffered-IoU buffer b (box grown by b*w, b*h per side)
+iou_buffer_lost: 0.0 # Buffered-IoU buffer for lost tracks (recovery)
+gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)
+gating_min_pairs: 20000 # Score only nearby pairs (grid) when tracks x detections >= this (0: always)
+lost_cascade: False # Match lost tracks only to detections the tracked ones left (cascade)
+lost_buffer_reach: 0.0 # Lost buffer reaches at most this share of the way to the nearest track (0: off)
