@@ -19,6 +19,10 @@ from akkf_plugin.eval.backends import MissingExtraError, make_backend, require  
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.tune import SEARCH_KEYS, TuneInterrupted, search_space, tune  # noqa: E402
 
+OPTUNA_VERSION = tuple(int(v) for v in optuna.__version__.split(".")[:2])
+needs_gp = pytest.mark.skipif(OPTUNA_VERSION < tune_mod.GP_OPTUNA,
+                              reason=f"the gp sampler needs optuna>=4.4; installed {optuna.__version__}")
+
 
 def params_of(result):
     return [r["params"] for r in sorted(result.rows, key=lambda r: r["trial"])]
@@ -124,6 +128,7 @@ def test_tpe_sampler_starts_as_random_search_then_models(tiny_scenes):
     assert all(a != b for a, b in zip(params_of(tpe)[8:], params_of(rnd)[8:], strict=True))
 
 
+@needs_gp
 def test_gp_sampler_starts_as_random_search_then_models_and_resumes(tiny_scenes, tmp_path, monkeypatch):
     gp = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="gp")
     rnd = tune(tiny_scenes, "akkf.yaml", 10, seed=3, workers=1, progress=False, n_boot=0, sampler="random")
@@ -143,6 +148,7 @@ def test_gp_sampler_starts_as_random_search_then_models_and_resumes(tiny_scenes,
     assert params_of(resumed) == params_of(gp)
 
 
+@needs_gp
 def test_gp_sampler_searches_two_objectives(tiny_scenes):
     result = tune(tiny_scenes, "akkf.yaml", 9, seed=1, workers=1, progress=False, n_boot=0, sampler="gp",
                   objectives=("HOTA", "fps"))
@@ -232,6 +238,18 @@ def test_add_keys_searches_the_detection_thresholds_too(tiny_scenes, tmp_path, c
 def test_keys_replace_the_searched_keys(tiny_scenes):
     result = tune(tiny_scenes, "akkf.yaml", 2, workers=1, progress=False, n_boot=0, keys=("alpha", "match_thresh"))
     assert all(set(r["params"]) == {"alpha", "match_thresh"} for r in result.rows)
+
+
+@pytest.mark.parametrize(("installed", "ok"), [("3.5.0", False), ("4.3.9", False), ("4.4.0", True), ("5.1.0", True)])
+def test_gp_sampler_needs_a_recent_optuna_and_says_so(monkeypatch, installed, ok):
+    """boxmot[evolve] 25 pins optuna 3.5.0: tpe and random run there, gp names the version it needs."""
+    monkeypatch.setattr(optuna, "__version__", installed)
+    assert type(tune_mod._sampler("tpe", 0, 0, 1)).__name__ == "TPESampler"
+    if ok and hasattr(optuna.samplers, "GPSampler"):
+        assert type(tune_mod._sampler("gp", 0, 0, 1)).__name__ == "GPSampler"
+    elif not ok:
+        with pytest.raises(ValueError, match=rf"'gp' needs optuna>=4\.4 \(installed: {installed}"):
+            tune_mod._sampler("gp", 0, 0, 1)
 
 
 @pytest.mark.parametrize("key", ["asso_func_typo", "use_cmc", "tracker_type"])

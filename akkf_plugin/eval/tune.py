@@ -19,6 +19,7 @@ Run it on **train** scenes; report on val scenes.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -36,6 +37,7 @@ SEARCH_KEYS = ("alpha", "beta", "gamma", "kappa", "eps", "size_noise", "coast_fr
                "aamd_mode", "match_metric", "iou_buffer", "iou_buffer_lost", "gate_thresh", "lost_cascade",
                "lost_buffer_reach")
 SAMPLERS = ("tpe", "random", "gp")
+GP_OPTUNA = (4, 4)  # GPSampler with two objectives and a deterministic objective; tpe and random run on 3.5+
 OBJECTIVES = ("HOTA", "fps")
 _KINDS = ("uniform", "loguniform", "randint", "choice")
 
@@ -115,6 +117,9 @@ def _sampler(kind: str, seed: int, index: int, n_objectives: int) -> Any:
             return optuna.samplers.TPESampler(seed=trial_seed, n_startup_trials=8, multivariate=True,
                                               n_ei_candidates=128)
         if kind == "gp":
+            if tuple(int(v) for v in re.findall(r"\d+", optuna.__version__)[:2]) < GP_OPTUNA:
+                raise ValueError(f"sampler 'gp' needs optuna>={'.'.join(map(str, GP_OPTUNA))} (installed: "
+                                 f"{optuna.__version__}; boxmot[evolve] 25 pins 3.5.0): use 'tpe' or 'random'")
             # HOTA is deterministic (the same trial gives the same value): no noise term then; fps is measured
             return optuna.samplers.GPSampler(seed=trial_seed, n_startup_trials=8,
                                              deterministic_objective=n_objectives == 1)

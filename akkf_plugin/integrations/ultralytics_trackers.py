@@ -11,6 +11,7 @@ Output rows are Ultralytics' ``[x1, y1, x2, y2, track_id, score, cls, det_idx]``
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -86,6 +87,17 @@ class PipelineHooks:
                 setattr(args, key, getattr(self.config, key))
         self._oriented = False  # whether this frame's detections are oriented boxes (OBB)
         super().__init__(args)
+
+    def reset_id(self) -> None:
+        """Restart this tracker's track IDs at 1 (as Ultralytics 8.4.175+; before, one counter served all trackers)."""
+        self._ids = itertools.count(1)
+
+    def init_track(self, results, img: np.ndarray | None = None) -> list:
+        """The host's detections, each drawing its ID from this tracker (older hosts drew from one shared counter)."""
+        tracks = super().init_track(results, img)
+        for track in tracks:
+            track.next_id = self._ids.__next__
+        return tracks
 
     @classmethod
     def setup_predictor(cls, predictor: Any) -> None:  # pragma: no mutate block (predictor wiring, not the core)
