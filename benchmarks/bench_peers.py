@@ -1,0 +1,141 @@
+"""ms per ``update()`` of AKKF on both hosts beside the peers a user would compare it with, in one run, one table.
+
+Columns: Ultralytics ``akkf.yaml`` and stock ``botsort.yaml``; BoxMOT ``akkf`` and ``botsort`` (Python); BoxMOT's
+native C++ ``botsort`` and ``bytetrack`` (``TrackerSpec(name, backend="cpp")``; BoxMOT builds them on first use with
+cmake, OpenCV and Eigen: ``apt-get install cmake libopencv-dev libeigen3-dev``; without them those columns are
+skipped with a note). Every tracker gets the same seeded swarm detections (``bench_tracker.swarm_scene``: a fixed
+density of 90 targets per 640 x 512 on a frame that grows with the swarm, 6-16 px boxes, 10 % misses), GMC/CMC and
+ReID off. Each tracker runs each scene alone (the order rotating pass by pass); the median of the timed frames
+(after 10 untimed ones) is reported.
+
+``--profile N [N ...]``: for those sizes, where the time of one Ultralytics and one BoxMOT ``akkf`` update goes
+(cProfile, the top functions by own time), to see what per-track Python work remains on the hot path.
+
+Run: ``python benchmarks/bench_peers.py [--sizes 5 20 50 90 300 1000] [--frames 60] [--passes 3] [--profile 5 50]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import gc
+import io
+import logging
+import os
+import pstats
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("YOLO_OFFLINE", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np
+from _report import provenance
+from bench_tracker import swarm_scene
+
+from akkf_plugin.runner import build_tracker, to_boxes
+
+WARMUP = 10
+COLUMNS = ("UL akkf.yaml", "UL botsort", "BoxMOT akkf", "BoxMOT botsort", "BoxMOT C++ botsort", "BoxMOT C++ bytetrack")
+
+
+def _boxmot(name: str, backend: str = "python"):
+    from boxmot.trackers import TrackerSpec, create_tracker
+    from boxmot.trackers.config import load_tracker_defaults
+
+    options = {"use_cmc": False} if "use_cmc" in load_tracker_defaults(name) else {}
+    if "use_embeddings" in load_tracker_defaults(name):
+        options["use_embeddings"] = False
+    return create_tracker(TrackerSpec(name, backend=backend, options=tuple(sorted(options.items()))))
+
+
+def makers() -> tuple[dict, list[str]]:
+    """Column -> (factory, input converter); and notes on skipped columns."""
+    logging.disable(logging.INFO)  # BoxMOT logs its parameters at construction
+    cols = {
+        "UL akkf.yaml": (lambda: build_tracker("akkf.yaml", gmc_method="none"), "ultralytics"),
+        "UL botsort": (lambda: build_tracker("botsort.yaml", gmc_method="none"), "ultralytics"),
+        "BoxMOT akkf": (lambda: _boxmot("akkf"), "rows"),
+        "BoxMOT botsort": (lambda: _boxmot("botsort"), "rows"),
+    }
+    notes = []
+    for name in ("botsort", "bytetrack"):
+        try:
+            _boxmot(name, "cpp").update(np.zeros((0, 6), np.float32), np.zeros((64, 64, 3), np.uint8))
+            cols[f"BoxMOT C++ {name}"] = (lambda n=name: _boxmot(n, "cpp"), "rows")
+        except Exception as e:  # noqa: BLE001  (reported: the column is skipped with the reason)
+            notes.append(f"BoxMOT C++ {name} skipped: {type(e).__name__}: {str(e).splitlines()[0][:160]}")
+    return cols, notes
+
+
+def run_one(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[float]:
+    """Seconds per update of a fresh tracker over ``frames`` (the first WARMUP untimed)."""
+    tracker = factory()
+    img = np.zeros((*shape, 3), np.uint8)
+    inputs = [to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames
+    gc.collect()
+    out = []
+    for k, x in enumerate(inputs):
+        t0 = time.perf_counter()
+        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+        if k >= WARMUP:
+            out.append(time.perf_counter() - t0)
+    return out
+
+
+def profile(factory, kind: str, frames, shape, top: int = 12) -> str:
+    """cProfile of the timed frames of one tracker: the ``top`` functions by own time."""
+    tracker = factory()
+    img = np.zeros((*shape, 3), np.uint8)
+    inputs = [to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames
+    for x in inputs[:WARMUP]:
+        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+    prof = cProfile.Profile()
+    prof.enable()
+    for x in inputs[WARMUP:]:
+        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+    prof.disable()
+    buf = io.StringIO()
+    pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(top)
+    return "\n".join(ln for ln in buf.getvalue().splitlines() if ln.strip())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90, 300, 1000])
+    ap.add_argument("--frames", type=int, default=60, help="timed frames per pass (10 more run first, untimed)")
+    ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--profile", type=int, nargs="*", default=[], help="sizes to profile")
+    args = ap.parse_args()
+    start = time.time()
+    cols, notes = makers()
+    times = {n: {c: [] for c in cols} for n in args.sizes}
+    scenes = {n: swarm_scene(n, args.frames + WARMUP, seed=n) for n in args.sizes}
+    for p in range(args.passes):
+        for n, (frames, shape) in scenes.items():
+            names = list(cols)
+            names = names[p % len(names):] + names[: p % len(names)]
+            for c in names:
+                times[n][c] += run_one(*cols[c], frames, shape)
+    print(f"ms per update(), median of {args.passes} x {args.frames} frames; swarm detections (6-16 px, 10 % misses), "
+          "GMC and ReID off")
+    print("| targets | " + " | ".join(COLUMNS) + " | UL akkf / C++ botsort | BoxMOT akkf / UL akkf |")
+    print("|---:|" + "---:|" * (len(COLUMNS) + 2))
+    for n in args.sizes:
+        med = {c: 1e3 * float(np.median(t)) for c, t in times[n].items()}
+        cells = [f"{med[c]:.2f}" if c in med else "-" for c in COLUMNS]
+        cpp = med.get("BoxMOT C++ botsort")
+        ratio_cpp = f"{med['UL akkf.yaml'] / cpp:.2f}x" if cpp else "-"
+        print(f"| {n} | " + " | ".join(cells) + f" | {ratio_cpp} | {med['BoxMOT akkf'] / med['UL akkf.yaml']:.2f}x |")
+    for note in notes:
+        print(f"note: {note}")
+    print(provenance(time.time() - start))
+    for n in args.profile:
+        frames, shape = scenes.get(n) or swarm_scene(n, args.frames + WARMUP, seed=n)
+        for c in ("UL akkf.yaml", "BoxMOT akkf"):
+            print(f"\nprofile: {c} at {n} targets ({args.frames} frames)\n" + profile(*cols[c], frames, shape))
+
+
+if __name__ == "__main__":
+    main()
