@@ -50,7 +50,8 @@ def run_version(root: Path, v: str, fast: bool) -> tuple[bool, str, float]:
     python = venv(root, f"ultralytics-{v}")
     subprocess.run([str(python), "-m", "pip", "install", "-q", "-e", f"{REPO}[all,test]", f"ultralytics=={v}"],
                    check=True)
-    installed = subprocess.run([str(python), "-c", "import ultralytics; print(ultralytics.__version__)"],
+    ask = "from importlib.metadata import version; print(version('ultralytics'))"  # no import: no settings banner
+    installed = subprocess.run([str(python), "-c", ask],
                                capture_output=True, text=True, check=True).stdout.strip()
     assert installed == v, f"asked for ultralytics {v}, the venv has {installed}"
     cmd = [str(python), "-m", "pytest", "-q", "-p", "no:cacheprovider", *(["-m", "not slow"] if fast else [])]
