@@ -3,7 +3,7 @@
 Builds ``--n-scenes`` Anti-UAV410 val scenes, then runs ``akkf eval`` (the real command, in this process) on them
 with four trackers once per backend, ``--workers`` workers each (Ray: a local Ray with that many CPUs, started by the
 command and counted in its time), and prints each wall time, the ratio to the process pool and whether every metric
-is identical.
+is identical; the table goes into ``docs/evaluation.md`` between the ``<!-- backends -->`` markers.
 
     python benchmarks/bench_backends.py [--n-scenes 8] [--frames 400] [--workers 2]
 """
@@ -19,7 +19,7 @@ from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _report import provenance, write_block  # noqa: E402
+from _report import DOCS, provenance, write_block  # noqa: E402
 
 from akkf_plugin.cli import main as akkf  # noqa: E402
 from akkf_plugin.eval.scenes import generate_scenes  # noqa: E402
@@ -60,7 +60,7 @@ def main() -> None:
         lines.append(f"| {b} | {times[b]:.1f} | {times[b] / times[ref]:.2f}x | {metrics[b] == metrics[ref]} |")
     text = "\n".join(lines)
     print(text)
-    write_block("backends", text)
+    write_block("backends", text, DOCS / "evaluation.md")
 
 
 if __name__ == "__main__":

@@ -8,17 +8,23 @@ machine load affects both alike; each sequence is repeated and the median over a
 Swarm scale (issue 11): ``--scale-sizes`` (default 300, 1000, 3000) targets at a fixed density on a growing frame,
 6-16 px boxes, 10 % misses (``bench_tracker.swarm_scene``), one pass of ``--scale-frames`` after 10 untimed frames.
 
-Run: ``python benchmarks/bench_boxmot.py [--frames 60] [--repeats 15] [--scale-sizes 300 1000 3000]``.
+The printed output, with the command and its provenance line, goes into ``docs/speed.md`` between the
+``<!-- boxmot -->`` markers (not with ``--no-docs``).
+
+Run: ``python benchmarks/bench_boxmot.py [--frames 60] [--repeats 15] [--scale-sizes 300 1000 3000] [--no-docs]``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import logging
 import platform
+import sys
 import time
 
 import numpy as np
+from _report import DOCS, Tee, output_block, write_block
 from boxmot.trackers import TrackerSpec, create_tracker
 from boxmot.trackers.config import load_tracker_defaults
 
@@ -87,7 +93,18 @@ def main() -> None:
     parser.add_argument("--sizes", type=int, nargs="*", default=list(TARGETS))
     parser.add_argument("--scale-sizes", type=int, nargs="*", default=[300, 1000, 3000])
     parser.add_argument("--scale-frames", type=int, default=40)
+    parser.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md as it is")
     args = parser.parse_args()
+    t0, tee = time.perf_counter(), Tee(sys.stdout)
+    with contextlib.redirect_stdout(tee):
+        measure(args)
+    if not args.no_docs:
+        command = " ".join(["python benchmarks/bench_boxmot.py", *sys.argv[1:]])
+        write_block("boxmot", output_block(command, time.perf_counter() - t0, tee.text()), DOCS / "speed.md")
+
+
+def measure(args: argparse.Namespace) -> None:
+    """Time the small swarms, then the swarm-scale sizes, printing each row as it is measured."""
     logging.disable(logging.INFO)  # BoxMOT logs its parameters at construction
     import boxmot
 

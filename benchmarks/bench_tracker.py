@@ -3,7 +3,7 @@
 Seeded scenes with 5, 20, 50 and 90 targets per frame (constant-velocity targets, 12-40 px boxes, jitter, 5% misses,
 two false positives per frame). All trackers run with GMC off (no images: camera-motion estimation costs the same
 for all and would dominate). ``akkf_paper.yaml``: AAMD + PAVB + DMNE, TFPS, coasting 1, IoU association (the paper's
-pipeline); ``akkf.yaml``: the shipped defaults (buffered-IoU association, see README).
+pipeline); ``akkf.yaml``: the shipped defaults (buffered-IoU association, see docs/method.md).
 
 Swarm scale (issue 11, ``--scale-sizes``, default 300, 1000 and 3000 targets): the same target density as 90 targets
 in 640 x 512 on a frame that grows with the swarm (1920 x 1080 holds about 900), 6-16 px boxes, 10 % misses; the
@@ -15,21 +15,28 @@ rotating every pass; the sizes take turns pass by pass, so the machine's drift d
 there one tracker's working set (thousands of track objects) evicts the other's from
 the caches between interleaved frames, which no user's single-tracker pipeline does; ``--scale-interleaved``
 measures it interleaved too. Each ratio is of median per-frame times against stock BOTSORT.
+The printed output, with the command and its provenance line, goes into ``docs/speed.md`` between the
+``<!-- tracker -->`` markers (not with ``--no-docs``) and the README's small speed table is cut from it;
+``--sync-readme`` does only that, measuring nothing.
 Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]
-[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 3] [--scale-interleaved]``.
+[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 3] [--scale-interleaved] [--no-docs]``,
+``python benchmarks/bench_tracker.py --sync-readme``.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
 import os
 import platform
+import sys
 import time
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
 import numpy as np
+from _report import DOCS, Tee, output_block, sync_readme, write_block
 
 from akkf_plugin.runner import build_tracker, to_boxes
 
@@ -123,7 +130,24 @@ def main() -> None:
                         help="passes over the swarm-scale sizes (the sizes take turns; tracker order rotating)")
     parser.add_argument("--scale-interleaved", action="store_true",
                         help="swarm scale interleaved frame by frame too (default: each tracker runs the scene alone)")
+    parser.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md and the README")
+    parser.add_argument("--sync-readme", action="store_true",
+                        help="measure nothing: only rewrite the README's small table from docs/speed.md")
     args = parser.parse_args()
+    if args.sync_readme:
+        sync_readme("speed")
+        return
+    t0, tee = time.perf_counter(), Tee(sys.stdout)
+    with contextlib.redirect_stdout(tee):
+        measure(args)
+    if not args.no_docs:
+        command = " ".join(["python benchmarks/bench_tracker.py", *sys.argv[1:]])
+        write_block("tracker", output_block(command, time.perf_counter() - t0, tee.text()), DOCS / "speed.md")
+        sync_readme("speed")
+
+
+def measure(args: argparse.Namespace) -> None:
+    """Time the small swarms, then the swarm-scale sizes, printing each row as it is measured."""
     print(f"machine: {platform.machine()} {platform.processor() or ''} {os.cpu_count()} cores, "
           f"python {platform.python_version()}, numpy {np.__version__}; median ms per update(), ratio to botsort")
     names = ["botsort.yaml", *args.configs]

@@ -7,8 +7,7 @@ a full lost buffer, BoT-SORT's measurement noise, 2 coasted frames for every tra
 and writes, per profile over all seeds' scenes together, HOTA and IDF1 of each and the shipped config's HOTA
 difference to the filed one with its paired bootstrap 95 % interval over the scenes
 (:func:`akkf_plugin.eval.compare.paired_bootstrap`), plus that difference per seed. Targets (issue 10): dense +3 HOTA
-and IDF1 above stock BoT-SORT's; easy and hard no more than 0.3 below. Writes ``docs/dense.md`` and the README
-between the ``<!-- dense -->`` markers.
+and IDF1 above stock BoT-SORT's; easy and hard no more than 0.3 below. Writes ``docs/dense.md``.
 
     python benchmarks/dense_check.py [--seeds 5] [--dense-scenes 6] [--n-scenes 4] [--frames 400]
 """
@@ -25,7 +24,7 @@ import numpy as np
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _report import provenance, write_block  # noqa: E402
+from _report import provenance  # noqa: E402
 
 from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
@@ -80,7 +79,6 @@ def main() -> None:
     text = "\n".join(lines)
     print(text)
     args.out.write_text("# Issue 10's targets on val scenes of several seeds\n\n" + text + "\n")
-    write_block("dense", text)
 
 
 if __name__ == "__main__":

@@ -5,10 +5,12 @@ released before its 16 px noise scale, ``PREVIOUS_HOTSPOT``; and the earlier sin
 detector runs once over every frame of every video, then each tracker runs on those detections with the frames
 (camera-motion compensation as in ``akkf track``), scored with TrackEval against the drone labels. Columns: HOTA,
 HOTA0, MOTA, IDF1 (percent), IDSW, FP and FN rows, FP rows per frame, and the HOTA difference to the default
-pipeline with its 95% paired bootstrap interval over the videos (``~0``: the interval contains 0). The README's table
-between ``<!-- real -->`` markers is replaced by this one. Nothing in the file is typed by hand.
+pipeline with its 95% paired bootstrap interval over the videos (``~0``: the interval contains 0). Nothing in the file
+is typed by hand. The README's small table (between ``<!-- real -->`` markers) is then cut from it;
+``--sync-readme`` does only that, measuring nothing.
 
     python benchmarks/real_results_table.py [--data ../shared/data/svanstrom_ir/val] [--workers 2]
+    python benchmarks/real_results_table.py --sync-readme
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _report import provenance, write_block  # noqa: E402
+from _report import provenance, sync_readme  # noqa: E402
 
 from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
@@ -50,7 +52,12 @@ def main() -> None:
     ap.add_argument("--data", type=Path, default=REPO.parent / "shared" / "data" / "svanstrom_ir" / "val")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "results_real.md")
+    ap.add_argument("--sync-readme", action="store_true",
+                    help="measure nothing: only rewrite the README's small table from the existing docs page")
     args = ap.parse_args()
+    if args.sync_readme:
+        sync_readme("real")
+        return
     t0 = time.perf_counter()
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -76,8 +83,9 @@ def main() -> None:
                      f"{diff} |")
     table = "\n".join(lines)
     args.out.write_text("# Pipelines on real thermal video\n\n" + table + "\n")
-    write_block("real", table)
     print(table)
+    if args.out.resolve() == (REPO / "docs" / "results_real.md").resolve():
+        sync_readme("real")
 
 
 def _seqs(data: Path):

@@ -5,7 +5,7 @@ and stock ``botsort.yaml`` on the same detections, and records each profile's HO
 bootstrap 95 % interval over that seed's scenes (:func:`akkf_plugin.eval.compare.paired_bootstrap`). Then prints the
 spread across seeds: the sample standard deviation of each HOTA and of the difference, and how often one seed's
 interval contains the mean difference over all seeds (a check of the interval's coverage). Writes the result to
-``docs/spread.md`` and the README between the ``<!-- spread -->`` markers.
+``docs/spread.md``.
 
     python benchmarks/seed_spread.py [--seeds 5] [--n-scenes 8] [--frames 400]
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from _report import provenance, write_block  # noqa: E402
+from _report import provenance  # noqa: E402
 
 from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
@@ -80,7 +80,6 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=400)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=REPO / "docs" / "spread.md")
-    ap.add_argument("--readme", type=Path, default=REPO / "README.md")
     args = ap.parse_args()
     if args.seeds < 2:
         ap.error("--seeds must be at least 2 to measure a spread")
@@ -90,7 +89,6 @@ def main() -> None:
                 for s in range(args.seeds)}
     text = report(runs, args, time.time() - t0)
     args.out.write_text("# Run-to-run spread of HOTA across scene sets\n\n" + text + "\n")
-    write_block("spread", text, args.readme)
     print(text)
 
 

@@ -115,7 +115,7 @@ def test_tracker_construction_validates(make_tracker, name):
         make_tracker(name, alhpa=0.1)
 
 
-def test_readme_key_table_is_current():
+def test_docs_key_table_is_current():
     import importlib.util
 
     path = CONFIG_DIR.parent / "tools" / "write_configs.py"
@@ -124,8 +124,8 @@ def test_readme_key_table_is_current():
     spec = importlib.util.spec_from_file_location("write_configs", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert module.key_table() in readme, "README key table is stale: run python tools/write_configs.py"
+    page = (Path(__file__).resolve().parents[1] / "docs" / "config.md").read_text()
+    assert module.key_table() in page, "docs/config.md key table is stale: run python tools/write_configs.py"
 
 
 def test_error_messages_name_the_class_key_value_and_range():

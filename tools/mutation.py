@@ -183,7 +183,7 @@ def match_equivalents(survivors: list[str]) -> tuple[dict[str, str], set[int]]:
     return equivalent, used
 
 
-README = REPO / "README.md"
+README = REPO / "docs" / "testing.md"
 BEGIN, END = "<!-- mutation -->", "<!-- /mutation -->"
 
 

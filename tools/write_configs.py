@@ -1,9 +1,9 @@
 """Write the packaged tracker YAML files in ``trackers_cfg/`` from the config dataclasses (their single source).
 
 Each file is the dataclass defaults plus the overrides below; ``akkf.yaml``'s values are the tuned defaults of
-``akkf_plugin.config`` (see README, "How the defaults were chosen"). Run after changing a config dataclass:
+``akkf_plugin.config`` (see docs/config.md, "How the defaults were chosen"). Run after changing a config dataclass:
 ``python tools/write_configs.py``; ``tests/test_config.py`` checks the files match the dataclasses. It also rewrites
-the README's key table (between the ``<!-- keys -->`` markers), which a test checks as well.
+the key table of ``docs/config.md`` (between the ``<!-- keys -->`` markers), which a test checks as well.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from pathlib import Path
 from akkf_plugin.config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig, FilterParams, describe
 
 OUT = Path(__file__).resolve().parents[1] / "trackers_cfg"
-README = OUT.parent / "README.md"
+KEYS_PAGE = OUT.parent / "docs" / "config.md"
 BOXMOT_YAML = OUT / "boxmot" / "akkf.yaml"
 KEYS_BEGIN, KEYS_END = "<!-- keys -->", "<!-- /keys -->"
 NO_COAST = {"coast_frames": 0}
@@ -92,16 +92,16 @@ def sync_boxmot_defaults() -> None:
 
 
 def main() -> None:
-    """Validate and write every config file, and the README's key table."""
+    """Validate and write every config file, and the key table of docs/config.md."""
     for name, (cls, overrides, title) in CONFIGS.items():
         cls(**overrides)  # validates the overrides
         (OUT / name).write_text(render(cls, overrides, title))
         print(f"wrote {OUT / name}")
     sync_boxmot_defaults()
-    text = README.read_text()
+    text = KEYS_PAGE.read_text()
     start, end = text.index(KEYS_BEGIN) + len(KEYS_BEGIN), text.index(KEYS_END)
-    README.write_text(text[:start] + "\n" + key_table() + "\n" + text[end:])
-    print(f"wrote the key table of {README}")
+    KEYS_PAGE.write_text(text[:start] + "\n" + key_table() + "\n" + text[end:])
+    print(f"wrote the key table of {KEYS_PAGE}")
 
 
 if __name__ == "__main__":
