@@ -104,13 +104,13 @@ def test_parallel_detection_jobs_turn_the_thermal_overlap_thread_off(model, give
 
 
 def test_prepare_detections_passes_the_parallel_kwargs_to_every_job(tmp_path, monkeypatch):
-    import akkf_plugin.eval.evaluate as evaluate_mod
+    import akkf_plugin.eval.backends as backends_mod
     from akkf_plugin.eval.video import prepare_detections
 
     make_labelled_video(tmp_path / "data", "a", n=3)
     make_labelled_video(tmp_path / "data", "b", n=3)
     seen = []
-    monkeypatch.setattr(evaluate_mod, "run_jobs", lambda fn, jobs, *a, **k: seen.extend(jobs))
+    monkeypatch.setattr(backends_mod, "run_jobs", lambda fn, jobs, *a, **k: seen.extend(jobs))
     prepare_detections(tmp_path / "data", tmp_path / "out", detector_kwargs={"dwell_hold": 60},
                        workers=max(2, os.cpu_count()), progress=False)
     assert [job[3] for job in seen] == [{"dwell_hold": 60, "overlap": False}] * 2

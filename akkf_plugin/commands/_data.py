@@ -1,4 +1,7 @@
-"""Arguments and checks shared by the commands that read a folder of sequences (eval, ablate, tune).
+"""Arguments and checks shared by the commands: detector and tracker-config checks, options for folders of sequences.
+
+The detector options and :func:`resolve_tracker_arg` serve every command (track, bsb, demo, eval, ablate, tune);
+the sequence options those that read a folder of sequences (eval, ablate, tune).
 
 ``DATA_DIR`` is either a folder of MOTChallenge sequences with detections (``<seq>/det/det.txt``, e.g. from
 ``akkf scenes``) or a folder of labelled videos (``<seq>/gt/gt.txt`` with ``<seq>/<seq>.mp4`` or ``<seq>/img1/``,
@@ -15,7 +18,8 @@ from pathlib import Path
 from . import CommandError, positive_int
 
 __all__ = ("add_backend_args", "add_comparison_args", "add_detector_args_arg", "add_sequence_args", "backend_of",
-           "compare", "detector_args", "load_detector_with_args", "require_sequences", "sequences_dir")
+           "compare", "detector_args", "load_detector_with_args", "require_sequences", "resolve_tracker_arg",
+           "sequences_dir")
 
 
 def add_detector_args_arg(p: argparse.ArgumentParser) -> None:
@@ -52,6 +56,29 @@ def load_detector_with_args(args: argparse.Namespace, model: str | None, **kwarg
         if not extra:
             raise
         raise CommandError(f"--detector-args {args.detector_args}: {e}") from None
+
+
+def resolve_tracker_arg(tracker: str) -> str:
+    """Path of a tracker config; a clear :class:`CommandError` when there is no such config."""
+    import yaml
+    from ultralytics.utils.checks import check_yaml
+
+    from ..configs import packaged_configs
+    from ..integrations.ultralytics_callbacks import resolve_tracker
+    from ..runner import check_tracker_config
+
+    try:
+        path = str(check_yaml(resolve_tracker(tracker)))
+    except FileNotFoundError:
+        raise CommandError(
+            f"unknown tracker config '{tracker}'; packaged: {', '.join(packaged_configs())}; Ultralytics: "
+            "botsort.yaml, bytetrack.yaml; or the path of a YAML file"
+        ) from None
+    try:
+        check_tracker_config(path)  # a bad key or value fails here, before any frame is read
+    except (ValueError, yaml.YAMLError) as e:
+        raise CommandError(f"tracker config {tracker}: {e}" if tracker not in str(e) else str(e)) from None
+    return path
 
 
 def add_sequence_args(p: argparse.ArgumentParser, data_help: str) -> None:
@@ -94,7 +121,6 @@ def check_trackers(names: list[str], option: str = "--trackers") -> None:
     ``bm:<name>`` BoxMOT trackers; a name given twice is an error (each is one row of the table).
     """
     from ..eval.trackers import BOXMOT_PREFIX
-    from .track import resolve_tracker_arg
 
     twice = sorted({n for n in names if names.count(n) > 1})
     if twice:

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import CommandError, positive_int
-from ._data import add_detector_args_arg, detector_args, load_detector_with_args
+from ._data import add_detector_args_arg, detector_args, load_detector_with_args, resolve_tracker_arg
 
 __all__ = ("add_parser", "batch_videos", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length",
            "track_source")
@@ -65,29 +65,6 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--conf", type=float, default=None,
                    help="detection threshold (default: the tracker's track_low_thresh; 0.1 for YOLO)")
     p.add_argument("--device", default=None, help="device for the model (cpu, 0, cuda:0...)")
-
-
-def resolve_tracker_arg(tracker: str) -> str:
-    """Path of a tracker config; a clear :class:`CommandError` when there is no such config."""
-    import yaml
-    from ultralytics.utils.checks import check_yaml
-
-    from ..configs import packaged_configs
-    from ..integrations.ultralytics_callbacks import resolve_tracker
-    from ..runner import check_tracker_config
-
-    try:
-        path = str(check_yaml(resolve_tracker(tracker)))
-    except FileNotFoundError:
-        raise CommandError(
-            f"unknown tracker config '{tracker}'; packaged: {', '.join(packaged_configs())}; Ultralytics: "
-            "botsort.yaml, bytetrack.yaml; or the path of a YAML file"
-        ) from None
-    try:
-        check_tracker_config(path)  # a bad key or value fails here, before any frame is read
-    except (ValueError, yaml.YAMLError) as e:
-        raise CommandError(f"tracker config {tracker}: {e}" if tracker not in str(e) else str(e)) from None
-    return path
 
 
 def check_source(source: str) -> str:

@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
 from typing import Any
 
-__all__ = ("BACKENDS", "Backend", "MissingExtraError", "make_backend", "require")
+__all__ = ("BACKENDS", "Backend", "MissingExtraError", "make_backend", "require", "run_jobs")
 
 BACKENDS = ("serial", "process", "ray")
 
@@ -169,3 +169,16 @@ def make_backend(name: str | None = None, workers: int = 2, address: str | None 
     if name == "process":
         return ProcessBackend(workers)
     return RayBackend(workers, address)
+
+
+def run_jobs(fn: Callable[..., Any], jobs: list[tuple], workers: int, progress: bool, desc: str,
+             backend: Backend | None = None) -> list[Any]:
+    """``fn(*job)`` for every job, results in job order.
+
+    On ``backend``, or (None) serially for ``workers <= 1`` and in a pool of spawned processes otherwise (started
+    and shut down for this call).
+    """
+    if backend is not None:
+        return backend.map(fn, jobs, progress, desc)
+    with make_backend(None, workers) as own:
+        return own.map(fn, jobs, progress, desc)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import configparser
 import pickle
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from ..runner import mot_rows
-from .backends import Backend, make_backend
+from .backends import Backend, run_jobs
 from .metrics import score
 from .trackers import make_tracker
 
@@ -142,19 +142,6 @@ def run_sequence(setting: TrackerSetting, seq: Sequence) -> dict[str, Any]:
 def _job(setting: TrackerSetting, seq_dir: str) -> dict[str, Any]:
     """Worker entry point: load one sequence and run one tracker on it."""
     return run_sequence(setting, load_sequence(seq_dir))
-
-
-def run_jobs(fn: Callable[..., Any], jobs: list[tuple], workers: int, progress: bool, desc: str,
-             backend: Backend | None = None) -> list[Any]:
-    """``fn(*job)`` for every job, results in job order.
-
-    On ``backend``, or (None) serially for ``workers <= 1`` and in a pool of spawned processes otherwise (started
-    and shut down for this call).
-    """
-    if backend is not None:
-        return backend.map(fn, jobs, progress, desc)
-    with make_backend(None, workers) as own:
-        return own.map(fn, jobs, progress, desc)
 
 
 def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: int = 2,

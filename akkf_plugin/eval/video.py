@@ -174,8 +174,7 @@ def prepare_detections(data_dir: str | Path, out_dir: str | Path, model: str | N
     Returns:
         ``out_dir`` as a ``Path``.
     """
-    from .backends import make_backend
-    from .evaluate import run_jobs
+    from .backends import make_backend, run_jobs
 
     seqs = find_labelled_videos(data_dir)
     out_dir = Path(out_dir)
