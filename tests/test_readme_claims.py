@@ -79,7 +79,8 @@ def test_nan_rows_are_dropped_with_a_warning_naming_them():
         LOGGER.removeHandler(handler)
     warnings = [m for m in messages if "NaN/inf" in m]
     expected = "AKKF: dropped 3 detection(s) with NaN/inf coordinates or score at rows [1, 3, 4]"
-    assert len(warnings) == 3 and all(w.endswith(expected) for w in warnings)
+    assert len(warnings) == 1 and warnings[0].split(" [akkf:")[0].endswith(expected)  # one line, the rest counted:
+    assert tracker.warning_tally.as_dict() == {"counts": {"nonfinite": 3}, "rows": {"nonfinite": 9}}
     assert sum(len(o) for o in reference) >= 4  # both targets tracked (the low-score one through stage two)
     for a, b in zip(outs, reference, strict=True):
         a = a.copy()

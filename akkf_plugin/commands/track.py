@@ -243,10 +243,18 @@ def _parallel_detector_args(args: argparse.Namespace, backend: Any) -> str | Non
     return json.dumps(kwargs) if kwargs != given else args.detector_args
 
 
-def _track_job(options: dict, video: str) -> list[str]:
-    """Worker entry point of batch mode: track one video with the command's options; returns its summary lines."""
+def _track_job(options: dict, video: str, show_warnings: str = "none") -> tuple[list[str], dict]:
+    """Worker entry point of batch mode: track one video with the command's options.
+
+    Returns its summary lines and its per-frame warning counts (:mod:`akkf_plugin.console`), of which it shows
+    ``show_warnings`` (``"first"``: the first of each kind; ``"none"``).
+    """
+    from ..console import WarningTally
+
     args = argparse.Namespace(**{**options, "source": video, "no_progress": True})
-    return track_source(args)
+    with WarningTally(show_warnings, note="[akkf: repeats are counted and summarized at the end]") as tally:
+        lines = track_source(args)
+    return lines, tally.as_dict()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -259,6 +267,7 @@ def run(args: argparse.Namespace) -> int:
         kind = check_source(args.source)
         videos = batch_videos(args.source, kind) if kind in ("images", "glob") else []
         if videos:
+            from ..console import add_counts
             from ..eval.backends import MissingExtraError, make_backend
 
             resolve_tracker_arg(args.tracker)  # a bad config fails once, here, not in every worker
@@ -266,12 +275,14 @@ def run(args: argparse.Namespace) -> int:
             try:
                 with make_backend(backend_name, args.workers, args.address) as backend:
                     options["detector_args"] = _parallel_detector_args(args, backend)
-                    lines = backend.map(_track_job, [(options, str(v)) for v in videos], not args.no_progress,
-                                        "akkf track")
+                    jobs = [(options, str(v), "first" if i == 0 else "none") for i, v in enumerate(videos)]
+                    outs = backend.map(_track_job, jobs, not args.no_progress, "akkf track")
             except (MissingExtraError, ValueError) as e:
                 raise CommandError(str(e)) from None
-            for line in (x for per_video in lines for x in per_video):
-                print(line)
+            for per_video, counts in outs:
+                add_counts(counts)  # for the command's summary of the warnings counted
+                for line in per_video:
+                    print(line)
             return 0
     for line in track_source(args):
         print(line)

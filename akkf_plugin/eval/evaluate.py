@@ -22,12 +22,15 @@ from typing import Any
 
 import numpy as np
 
+from ..console import WarningTally, add_counts, merge
 from ..runner import mot_rows
 from .backends import Backend, run_jobs
 from .metrics import score
 from .trackers import make_tracker
 
 __all__ = ("Sequence", "TrackerSetting", "evaluate", "find_sequences", "load_sequence", "run_jobs", "run_sequence")
+
+_REPEATS_NOTE = "[akkf: repeats in every sequence are counted and summarized at the end; --verbose shows each]"
 
 
 @dataclass(frozen=True)
@@ -118,30 +121,36 @@ def _state_kib(obj: Any) -> float | None:
         return None
 
 
-def run_sequence(setting: TrackerSetting, seq: Sequence) -> dict[str, Any]:
+def run_sequence(setting: TrackerSetting, seq: Sequence, show_warnings: str = "none") -> dict[str, Any]:
     """Run one tracker on one sequence.
+
+    Per-frame warnings (Ultralytics' GMC on textureless frames, NaN/inf detections dropped) are counted in a
+    :class:`~akkf_plugin.console.WarningTally` that shows ``show_warnings`` of them (``"none"``, ``"first"``; all
+    with ``AKKF_VERBOSE=1``).
 
     Returns:
         ``res``: (M, 7) rows ``frame, id, x, y, w, h, conf`` (1-based frames, top-left px, coasted boxes included);
         ``update_s``: (n_frames,) seconds spent in the tracker's update per frame; ``state_kib``: the pickled size
-        of the tracker after the last frame (None if not picklable).
+        of the tracker after the last frame (None if not picklable); ``warnings``: the counts
+        (:meth:`~akkf_plugin.console.WarningTally.as_dict`).
     """
     tracker = make_tracker(setting.name, dict(setting.overrides), (seq.height, seq.width))
     rows, times = [], np.zeros(len(seq.frames))
-    for i, (dets, image) in enumerate(zip(seq.frames, _images(seq), strict=False)):  # _images never ends
-        prepared = tracker.prepare(dets)
-        t0 = time.perf_counter()
-        out = tracker.update(prepared, image)
-        times[i] = time.perf_counter() - t0
-        if len(out):
-            rows.append(mot_rows(out, i + 1))
+    with WarningTally(show_warnings, note=_REPEATS_NOTE) as tally:
+        for i, (dets, image) in enumerate(zip(seq.frames, _images(seq), strict=False)):  # _images never ends
+            prepared = tracker.prepare(dets)
+            t0 = time.perf_counter()
+            out = tracker.update(prepared, image)
+            times[i] = time.perf_counter() - t0
+            if len(out):
+                rows.append(mot_rows(out, i + 1))
     res = np.vstack(rows) if rows else np.zeros((0, 7))
-    return {"res": res, "update_s": times, "state_kib": _state_kib(tracker.tracker)}
+    return {"res": res, "update_s": times, "state_kib": _state_kib(tracker.tracker), "warnings": tally.as_dict()}
 
 
-def _job(setting: TrackerSetting, seq_dir: str) -> dict[str, Any]:
+def _job(setting: TrackerSetting, seq_dir: str, show_warnings: str = "none") -> dict[str, Any]:
     """Worker entry point: load one sequence and run one tracker on it."""
-    return run_sequence(setting, load_sequence(seq_dir))
+    return run_sequence(setting, load_sequence(seq_dir), show_warnings)
 
 
 def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: int = 2,
@@ -153,10 +162,12 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
 
     Returns:
         ``{label: {HOTA, HOTA0, DetA, AssA, MOTA, IDF1, IDSW, FP, FN, frames, fps, ms_per_frame, state_kib, name,
-        overrides, per_sequence, tracks}}`` where ``frames`` is the frames tracked over every sequence (each
+        overrides, per_sequence, warnings, tracks}}`` where ``frames`` is the frames tracked over every sequence (each
         sequence's ``seqLength``), ``fps`` those frames divided by the total time in tracker updates,
-        ``state_kib`` the mean pickled tracker size, ``per_sequence`` the per-sequence metrics, and ``tracks`` the
-        ``{sequence: (M, 7) array}`` tracker output (not written to JSON).
+        ``state_kib`` the mean pickled tracker size, ``per_sequence`` the per-sequence metrics, ``warnings`` the
+        per-frame warnings counted over the sequences (:func:`akkf_plugin.console.merge`; also added to the running
+        ``akkf`` command's count) and ``tracks`` the ``{sequence: (M, 7) array}`` tracker output (not written to
+        JSON).
     """
     settings = list(settings)
     labels = [s.label for s in settings]
@@ -164,7 +175,8 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
         raise ValueError(f"tracker labels must be unique; got {labels}")
     seq_dirs = find_sequences(data_dir)
     gt = {p.name: load_sequence(p).gt for p in seq_dirs}
-    jobs = [(s, str(p)) for s in settings for p in seq_dirs]
+    # the first sequence of each tracker shows the first per-frame warning of each kind; all are counted
+    jobs = [(s, str(p), "first" if i == 0 else "none") for s in settings for i, p in enumerate(seq_dirs)]
     outs = iter(run_jobs(_job, jobs, workers, progress, "tracking", backend))
     results = {}
     for s in settings:
@@ -177,5 +189,7 @@ def evaluate(data_dir: str | Path, settings: Iterable[TrackerSetting], workers: 
         results[s.label] = {**metrics, "name": s.name, "overrides": dict(s.overrides), "frames": n_frames,
                             "fps": n_frames / total_s if total_s > 0 else float("inf"),
                             "ms_per_frame": 1000 * total_s / max(n_frames, 1),
-                            "state_kib": float(np.mean(sizes)) if sizes else None, "tracks": tracks}
+                            "state_kib": float(np.mean(sizes)) if sizes else None, "tracks": tracks,
+                            "warnings": merge(v["warnings"] for v in runs.values())}
+        add_counts(results[s.label]["warnings"])  # for the summary of a running akkf command
     return results

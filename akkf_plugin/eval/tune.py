@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from ..console import add_counts
 from .backends import Backend, make_backend, require
 from .evaluate import TrackerSetting, _job, evaluate, find_sequences, load_sequence
 
@@ -179,6 +180,7 @@ class _Objective:
                 res[p.name] = o["res"]
                 frames += len(o["update_s"])
                 seconds += float(o["update_s"].sum())
+                add_counts(o["warnings"])  # counted per-frame warnings, for the running akkf command's summary
             if self.prune and start + step < len(self.seq_dirs):
                 partial = self.score({p.name: self.gt[p.name] for p in chunk}, {p.name: res[p.name] for p in chunk})
                 parts.update(partial["hota_parts"])

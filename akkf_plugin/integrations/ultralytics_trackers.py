@@ -7,6 +7,10 @@
 
 Output rows are Ultralytics' ``[x1, y1, x2, y2, track_id, score, cls, det_idx]`` (float32); a coasted track has
 ``det_idx = -1`` and its predicted box.
+
+Per-frame warnings (Ultralytics' GMC on textureless frames, rows dropped for NaN/inf) are counted per tracker in
+``tracker.warning_tally`` (:mod:`akkf_plugin.console`): the 1st, 10th, 100th... of each kind is shown, or one and a
+summary inside the ``akkf`` commands.
 """
 
 from __future__ import annotations
@@ -25,10 +29,13 @@ from ultralytics.utils.ops import xywh2ltwh
 
 from ..association import drop_duplicates, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
+from ..console import WarningTally
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKF", "AKKFTrack", "BoTSORTHooks", "ByteTrackHooks")
+
+_REPEATS_NOTE = "[akkf: repeats counted in tracker.warning_tally, the 10th, 100th... shown; AKKF_VERBOSE=1: each]"
 
 
 class AKKFTrack(BOTrack):
@@ -85,6 +92,7 @@ class PipelineHooks:
             if key not in vars(args):
                 setattr(args, key, getattr(self.config, key))
         self._oriented = False  # whether this frame's detections are oriented boxes (OBB)
+        self.warning_tally = WarningTally("decades", defer=True, note=_REPEATS_NOTE)
         super().__init__(args)
 
     @classmethod
@@ -129,12 +137,18 @@ class PipelineHooks:
         finite = np.isfinite(data).all(axis=1)
         if finite.all():
             return high, low, mask_high, mask_low
-        LOGGER.warning(
-            f"{type(self).__name__}: dropped {int((~finite).sum())} detection(s) with NaN/inf coordinates or score "
-            f"at rows {np.flatnonzero(~finite).tolist()}"
-        )
+        with self.warning_tally:  # one line and a count, not one per frame (akkf_plugin.console)
+            LOGGER.warning(
+                f"{type(self).__name__}: dropped {int((~finite).sum())} detection(s) with NaN/inf coordinates or "
+                f"score at rows {np.flatnonzero(~finite).tolist()}"
+            )
         mask_high, mask_low = mask_high & finite, mask_low & finite
         return results[mask_high], results[mask_low], mask_high, mask_low
+
+    def _pre_first_associate(self, strack_pool: list, unconfirmed: list, img, results_high) -> None:
+        """The stock step (camera-motion compensation), its per-frame GMC warnings counted in ``warning_tally``."""
+        with self.warning_tally:
+            super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
 
     # ----------------------------------------------------------------------------------------------------------
     # Association (issue: 10-pixel targets). With match_metric "iou" and no buffers the stock stages run unchanged.
