@@ -44,12 +44,20 @@ def add_parser(subparsers: argparse._SubParsersAction) -> argparse.ArgumentParse
     add_comparison_args(p, "tracker every other is compared with: HOTA difference and its paired bootstrap 95%% "
                            "interval over sequences (default: the first of --trackers)")
     p.add_argument("--out", type=Path, default=Path("runs/akkf_eval"), help="output folder (default: %(default)s)")
+    p.add_argument("--report", type=Path, default=None, metavar="DIR",
+                   help="also write DIR/report.html (opens offline, images embedded) and its PNGs: summary table, "
+                        "per-sequence ΔHOTA against --baseline with 95%% intervals, HOTA/DetA/AssA against alpha, "
+                        "and frames with ground truth and tracker boxes for video data")
+    p.add_argument("--report-frames", type=int, default=4, metavar="N",
+                   help="frames drawn in the report (default: %(default)s; 0: none)")
     p.set_defaults(func=run)
     return p
 
 
 def score_results_dir(data_dir: Path, results_dir: Path, classes: list[int] | None) -> dict:
     """Metrics of the ``<seq>.txt`` MOT files in ``results_dir`` against the labels of ``data_dir``'s sequences.
+
+    The result holds the rows read as ``tracks`` (``{sequence: (M, >=6) array}``), as :func:`evaluate`'s do.
 
     A sequence without a result file scores as empty output (every label missed); a result file without a
     sequence is an error.
@@ -74,7 +82,7 @@ def score_results_dir(data_dir: Path, results_dir: Path, classes: list[int] | No
             raise CommandError(f"{f}: rows must be frame,id,x,y,w,h,...; got {rows.shape[1]} columns")
         res[f.stem] = rows.reshape(-1, rows.shape[1] if rows.size else 10)
     try:
-        return score(gt, res)
+        return {**score(gt, res), "tracks": res}
     except ValueError as e:
         raise CommandError(f"{results_dir}: {e}") from None
 
@@ -96,6 +104,7 @@ def run(args: argparse.Namespace) -> int:
     from ..eval.report import format_table, write_results
 
     diffs = base = None
+    data = args.data_dir
     if args.results is not None:
         metrics = score_results_dir(args.data_dir, args.results, None if args.classes == [0] else args.classes)
         results = {str(args.results): {**metrics, "fps": None, "ms_per_frame": None, "state_kib": None}}
@@ -118,4 +127,14 @@ def run(args: argparse.Namespace) -> int:
         print(_per_sequence_table(results))
     jpath, cpath = write_results(results, args.out, differences=diffs, baseline=base)
     print(f"wrote {jpath} and {cpath}")
+    if args.report is not None:
+        from ..eval.report import write_report
+
+        source = f"--results {args.results}" if args.results is not None else f"trackers {', '.join(results)}"
+        html = write_report(results, args.report, data, differences=diffs, baseline=base,
+                            title=f"akkf eval: {args.data_dir}", n_frames=args.report_frames,
+                            classes=None if args.classes == [0] else tuple(args.classes),
+                            notes=(f"data: {args.data_dir} ({len(next(iter(results.values()))['per_sequence'])} "
+                                   f"sequences); {source}",))
+        print(f"wrote {html} (and its PNGs)")
     return 0

@@ -67,7 +67,9 @@ def score(gt: dict[str, np.ndarray], res: dict[str, np.ndarray]) -> dict[str, An
     Returns:
         Combined over all sequences: ``HOTA`` (mean over TrackEval's 19 localization thresholds), ``HOTA0`` (HOTA at
         alpha = 0.05), ``DetA``, ``AssA``, ``MOTA``, ``IDF1`` (fractions, not percent), ``IDSW``, ``FP``, ``FN``
-        (CLEAR counts at IoU 0.5); plus ``per_sequence``: ``{sequence: same keys}``.
+        (CLEAR counts at IoU 0.5); plus ``per_alpha``: TrackEval's combined ``HOTA``, ``DetA`` and ``AssA`` at each
+        localization threshold (lists of 19, with the thresholds as ``alpha``) and ``per_sequence``:
+        ``{sequence: same keys}``.
     """
     import trackeval
 
@@ -106,6 +108,9 @@ def score(gt: dict[str, np.ndarray], res: dict[str, np.ndarray]) -> dict[str, An
         return _summary(m["HOTA"], m["CLEAR"], m["Identity"])
 
     result: dict[str, Any] = pick("COMBINED_SEQ")
+    combined = per["COMBINED_SEQ"][_CLASS]["HOTA"]
+    result["per_alpha"] = {"alpha": [round(float(a), 2) for a in metrics[0].array_labels],
+                           **{k: [float(v) for v in combined[k]] for k in ("HOTA", "DetA", "AssA")}}
     result["per_sequence"] = {seq: pick(seq) for seq in gt}
     result["hota_parts"] = {seq: hota_parts(per[seq][_CLASS]["HOTA"]) for seq in gt}
     return result
