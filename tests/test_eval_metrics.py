@@ -75,6 +75,12 @@ def test_localization_thresholds_are_averaged():
     assert r["HOTA0"] == pytest.approx(1.0)
     assert iou > 0.8  # the derivation above relies on it
     assert r["MOTA"] == pytest.approx(1.0)
+    # per alpha (the report's HOTA/DetA/AssA-vs-alpha chart): 1 up to alpha = 0.80, 0 above
+    curve = r["per_alpha"]
+    assert curve["alpha"] == pytest.approx([0.05 * k for k in range(1, 20)])
+    for key in ("HOTA", "DetA", "AssA"):
+        assert curve[key] == pytest.approx([1.0] * 16 + [0.0] * 3)
+    assert np.mean(curve["HOTA"]) == pytest.approx(r["HOTA"])
 
 
 def test_frames_are_one_based():

@@ -125,3 +125,21 @@ def test_without_a_browser_the_check_says_so_and_exits_2(scene_report, monkeypat
     assert "no headless browser" in capsys.readouterr().out
     with pytest.raises(FileNotFoundError, match="apt-get install chromium"):
         check_report.render(scene_report[0] / "report.html")
+
+
+def test_report_frames_pick_spread_sequences_their_middle_labelled_frame_and_its_boxes(tmp_path):
+    from akkf_plugin.eval.report import report_frames
+
+    for i, name in enumerate(("a", "b", "c", "d", "e")):
+        flat_sky_video(tmp_path / "data", name, n=9, speed=1 + i)
+    tracks = {name: np.array([[f, 5, 2 * f, 40, 12, 10, 0.9] for f in range(1, 10)]) for name in "abcde"}
+    results = {"x": {"tracks": tracks}, "y": {"tracks": {k: v[v[:, 0] != 5] for k, v in tracks.items()}}}
+    panels = report_frames(results, tmp_path / "data", n=3)
+    assert [p.title for p in panels] == ["a frame 5", "c frame 5", "e frame 5"]  # first, middle, last; frame 5 of 9
+    assert panels[1].gt.tolist() == [[20 + 3 * 4 - 2, 40 + 4 % 3 - 2, 12, 10]]  # c's label in frame 5
+    assert panels[1].tracks["x"].tolist() == [[5, 10, 40, 12, 10]] and len(panels[1].tracks["y"]) == 0
+    assert panels[0].image.shape == (128, 160, 3) and panels[0].image.dtype == np.uint8
+    frame5 = panels[2].image[..., 0].astype(int)  # e's target (speed 5) at x = 40 in frame 5
+    assert frame5[42:46, 42:46].mean() > 150 > frame5[:20].mean()
+    assert report_frames(results, tmp_path / "data", n=0) == []
+    assert report_frames({"x": {"HOTA": 1.0}}, tmp_path / "data") == []  # results without tracks
