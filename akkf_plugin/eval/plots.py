@@ -121,7 +121,7 @@ def plot_delta_hota(results: Mapping[str, Mapping[str, Any]], differences: Mappi
     seqs = sorted(results[baseline]["per_sequence"])
     base = np.array([results[baseline]["per_sequence"][s]["HOTA"] for s in seqs])
     n, k = len(seqs), max(1, len(labels))
-    fig, ax = _axes((7.0, 2.0 + 0.22 * n * min(k, 3) + 0.15 * k))
+    fig, ax = _axes((7.0, 1.8 + n * (0.1 + 0.06 * min(k, 4)) + 0.15 * k))
     height = 0.8 / k
     colors = {label: f"C{i}" for i, label in enumerate(results)}  # as in plot_alpha_curves
     for j, label in enumerate(labels):
@@ -137,8 +137,8 @@ def plot_delta_hota(results: Mapping[str, Mapping[str, Any]], differences: Mappi
             ax.axvspan(100 * d.low, 100 * d.high, color=color, alpha=0.12)
     ax.axvline(0, color="black", lw=0.8)
     ax.set_yticks(np.arange(n))
-    ax.set_yticklabels(seqs, fontsize=7)
-    ax.invert_yaxis()
+    ax.set_yticklabels(seqs, fontsize=7 if n <= 30 else 6)
+    ax.set_ylim(n - 0.5, -0.5)  # first sequence on top, no margin
     ax.set_xlabel(f"ΔHOTA vs {baseline} (points)")
     ax.set_title("bars: per sequence; line and band: combined ΔHOTA and its 95% paired bootstrap interval "
                  "over sequences", fontsize=7)
@@ -234,11 +234,13 @@ def plot_frames(panels: Sequence[FramePanel], path: str | Path) -> Path:
             ax.set_title(f"{label}\n{panel.title}" if i == 0 else panel.title, fontsize=7)
             if len(gt):
                 x, y, bw, bh = gt[0]
-                half = max(12.0, 1.5 * max(bw, bh), min(w, h) / 16)
-                inset = ax.inset_axes([0.64, 0.6, 0.35, 0.38])
+                half = min(max(12.0, 1.5 * max(bw, bh), min(w, h) / 16), min(w, h) / 2)
+                cx, cy = np.clip(x + bw / 2, half, w - half), np.clip(y + bh / 2, half, h - half)  # inside the frame
+                # the inset in the quarter away from the target, so both show
+                inset = ax.inset_axes([0.01 if cx > w / 2 else 0.64, 0.6 if cy > h / 2 else 0.02, 0.35, 0.38])
                 _draw_boxes(inset, panel, label, ids=False)
-                inset.set_xlim(x + bw / 2 - half, x + bw / 2 + half)
-                inset.set_ylim(y + bh / 2 + half, y + bh / 2 - half)
+                inset.set_xlim(cx - half, cx + half)
+                inset.set_ylim(cy + half, cy - half)
                 for side in inset.spines.values():
                     side.set_edgecolor("yellow")
                 ax.indicate_inset_zoom(inset, edgecolor="yellow")
