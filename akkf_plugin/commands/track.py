@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from . import CommandError, positive_int
-from ._data import add_detector_args_arg, detector_args, load_detector_with_args
+from ._data import add_detector_args_arg, detector_args, load_detector_with_args, resolve_tracker_arg
 
 __all__ = ("add_parser", "batch_videos", "check_source", "mot_rows", "resolve_tracker_arg", "run", "source_length",
            "track_source")
@@ -65,29 +65,6 @@ def add_model_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--conf", type=float, default=None,
                    help="detection threshold (default: the tracker's track_low_thresh; 0.1 for YOLO)")
     p.add_argument("--device", default=None, help="device for the model (cpu, 0, cuda:0...)")
-
-
-def resolve_tracker_arg(tracker: str) -> str:
-    """Path of a tracker config; a clear :class:`CommandError` when there is no such config."""
-    import yaml
-    from ultralytics.utils.checks import check_yaml
-
-    from ..configs import packaged_configs
-    from ..integrations.ultralytics_callbacks import resolve_tracker
-    from ..runner import check_tracker_config
-
-    try:
-        path = str(check_yaml(resolve_tracker(tracker)))
-    except FileNotFoundError:
-        raise CommandError(
-            f"unknown tracker config '{tracker}'; packaged: {', '.join(packaged_configs())}; Ultralytics: "
-            "botsort.yaml, bytetrack.yaml; or the path of a YAML file"
-        ) from None
-    try:
-        check_tracker_config(path)  # a bad key or value fails here, before any frame is read
-    except (ValueError, yaml.YAMLError) as e:
-        raise CommandError(f"tracker config {tracker}: {e}" if tracker not in str(e) else str(e)) from None
-    return path
 
 
 def check_source(source: str) -> str:
@@ -266,10 +243,18 @@ def _parallel_detector_args(args: argparse.Namespace, backend: Any) -> str | Non
     return json.dumps(kwargs) if kwargs != given else args.detector_args
 
 
-def _track_job(options: dict, video: str) -> list[str]:
-    """Worker entry point of batch mode: track one video with the command's options; returns its summary lines."""
+def _track_job(options: dict, video: str, show_warnings: str = "none") -> tuple[list[str], dict]:
+    """Worker entry point of batch mode: track one video with the command's options.
+
+    Returns its summary lines and its per-frame warning counts (:mod:`akkf_plugin.console`), of which it shows
+    ``show_warnings`` (``"first"``: the first of each kind; ``"none"``).
+    """
+    from ..console import WarningTally
+
     args = argparse.Namespace(**{**options, "source": video, "no_progress": True})
-    return track_source(args)
+    with WarningTally(show_warnings, note="[akkf: repeats are counted and summarized at the end]") as tally:
+        lines = track_source(args)
+    return lines, tally.as_dict()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -282,6 +267,7 @@ def run(args: argparse.Namespace) -> int:
         kind = check_source(args.source)
         videos = batch_videos(args.source, kind) if kind in ("images", "glob") else []
         if videos:
+            from ..console import add_counts
             from ..eval.backends import MissingExtraError, make_backend
 
             resolve_tracker_arg(args.tracker)  # a bad config fails once, here, not in every worker
@@ -289,12 +275,14 @@ def run(args: argparse.Namespace) -> int:
             try:
                 with make_backend(backend_name, args.workers, args.address) as backend:
                     options["detector_args"] = _parallel_detector_args(args, backend)
-                    lines = backend.map(_track_job, [(options, str(v)) for v in videos], not args.no_progress,
-                                        "akkf track")
+                    jobs = [(options, str(v), "first" if i == 0 else "none") for i, v in enumerate(videos)]
+                    outs = backend.map(_track_job, jobs, not args.no_progress, "akkf track")
             except (MissingExtraError, ValueError) as e:
                 raise CommandError(str(e)) from None
-            for line in (x for per_video in lines for x in per_video):
-                print(line)
+            for per_video, counts in outs:
+                add_counts(counts)  # for the command's summary of the warnings counted
+                for line in per_video:
+                    print(line)
             return 0
     for line in track_source(args):
         print(line)
