@@ -14,6 +14,11 @@ Relative to the constant-velocity filter, two terms depend on the state (paper S
 - the measurement noise ``R_k = rho_k R`` (DMNE), ``rho`` from the measured and predicted aspect ratios.
 
 With ``aamd = pavb = dmne = False`` it is the constant-velocity BoT-SORT filter.
+
+A subclass may measure more than the box: with :attr:`AKKFKalmanFilter.ndim` = 5 the state is
+``[xc, yc, w, h, theta, vx, vy, vw, vh, vtheta]`` (BoxMOT's oriented-box layout); the subclass gives the extra terms of
+``Q``, ``R`` and the initial covariance, the AKKF terms act on the box only (the extra velocity is kept, ``r = 1``;
+DMNE scales the box's measurement noise), and the Kalman steps below are the same for both.
 """
 
 from __future__ import annotations
@@ -52,14 +57,17 @@ class AKKFKalmanFilter:
         >>> mean, cov = kf.update(mean, cov, np.array([51.0, 40.5, 10.0, 9.0]))
     """
 
+    ndim = NDIM  # measured dimensions: the box, then those a subclass adds (see the module docstring)
+
     def __init__(self, **params) -> None:
         self.params = FilterParams(**params)
         p = self.params
         self.aamd, self.pavb, self.dmne = p.aamd, p.pavb, p.dmne
         self.alpha, self.beta, self.gamma, self.kappa, self.eps = p.alpha, p.beta, p.gamma, p.kappa, p.eps
-        self._motion_mat = np.eye(2 * NDIM)
-        self._motion_mat[:NDIM, NDIM:] = np.eye(NDIM)  # position += velocity * dt, dt = 1
-        self._update_mat = np.eye(NDIM, 2 * NDIM)
+        n = self.ndim
+        self._motion_mat = np.eye(2 * n)
+        self._motion_mat[:n, n:] = np.eye(n)  # position += velocity * dt, dt = 1
+        self._update_mat = np.eye(n, 2 * n)
         self._std_weight_position = STD_WEIGHT_POSITION
         self._std_weight_velocity = STD_WEIGHT_VELOCITY
 
@@ -85,7 +93,7 @@ class AKKFKalmanFilter:
         excessive scale variation"; we brake both signs, which keeps ``F_k`` a function of the box size only (not
         of the velocity's sign), so the same ``F_k`` serves mean and covariance and growth drift is braked too.
         """
-        r = np.ones((mean.shape[0], NDIM))
+        r = np.ones((mean.shape[0], self.ndim))  # a measured dimension after the box keeps its velocity
         w, h = mean[:, 2], mean[:, 3]
         if self.aamd:
             area = np.maximum(1.0, w * h)
@@ -138,15 +146,16 @@ class AKKFKalmanFilter:
         """
         mean = np.asarray(mean, dtype=np.float64)
         covariance = np.asarray(covariance, dtype=np.float64)
+        n = self.ndim
         q = self._process_noise(mean)
         r = self.retention(mean, unobserved)
-        pos, vel = mean[:, :NDIM], mean[:, NDIM:]
+        pos, vel = mean[:, :n], mean[:, n:]
         new_mean = np.concatenate([pos + vel, vel * r], axis=1)
         # Left multiplication F P: rows 0..3 += rows 4..7, rows 4..7 *= r.
-        fp = np.concatenate([covariance[:, :NDIM] + covariance[:, NDIM:], covariance[:, NDIM:] * r[:, :, None]], axis=1)
+        fp = np.concatenate([covariance[:, :n] + covariance[:, n:], covariance[:, n:] * r[:, :, None]], axis=1)
         # Right multiplication (F P) F^T: the same on the columns.
-        fpf = np.concatenate([fp[:, :, :NDIM] + fp[:, :, NDIM:], fp[:, :, NDIM:] * r[:, None, :]], axis=2)
-        idx = np.arange(2 * NDIM)
+        fpf = np.concatenate([fp[:, :, :n] + fp[:, :, n:], fp[:, :, n:] * r[:, None, :]], axis=2)
+        idx = np.arange(2 * n)
         fpf[:, idx, idx] += q
         return new_mean, fpf
 
@@ -164,9 +173,16 @@ class AKKFKalmanFilter:
         """
         if confidence is not None:
             rho = rho * max(1.0 - float(confidence), 0.05)
-        s = covariance[:NDIM, :NDIM].copy()
-        s.ravel()[:: NDIM + 1] += self._measurement_noise(mean[None])[0] * rho  # add R on the diagonal
+        n = self.ndim
+        s = covariance[:n, :n].copy()
+        s.ravel()[:: n + 1] += self._scaled_noise(mean[None], np.array([rho]))[0]  # add rho R on the diagonal
         return s
+
+    def _scaled_noise(self, mean: np.ndarray, rho: np.ndarray) -> np.ndarray:
+        """Diagonal of ``rho R`` (K, ndim) for states (K, 2 ndim) and factors (K,): rho scales the box's terms."""
+        noise = self._measurement_noise(mean)
+        noise[:, :NDIM] *= rho[:, None]
+        return noise
 
     def _measurement_noise(self, mean: np.ndarray) -> np.ndarray:
         """Diagonal of the measurement noise ``R`` for states (K, 8); returns (K, 4).
@@ -184,7 +200,7 @@ class AKKFKalmanFilter:
 
         ``rho`` is the DMNE factor (1: the plain filter); ``confidence`` as in :meth:`_innovation`.
         """
-        return mean[:NDIM].copy(), self._innovation(mean, covariance, confidence, rho)
+        return mean[: self.ndim].copy(), self._innovation(mean, covariance, confidence, rho)
 
     def update(
         self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: float | None = None
@@ -211,12 +227,13 @@ class AKKFKalmanFilter:
         rho = self.noise_scale(mean, measurement)
         if confidence is not None:
             rho = rho * np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
-        s = covariance[:, :NDIM, :NDIM].copy()
-        idx = np.arange(NDIM)
-        s[:, idx, idx] += self._measurement_noise(mean) * rho[:, None]  # add R on the diagonal
-        gain_t = np.linalg.solve(s, covariance[:, :NDIM])  # (K, 4, 8) = K^T
-        innovation = (measurement - mean[:, :NDIM])[:, None]  # (K, 1, 4)
-        return mean + (innovation @ gain_t)[:, 0], covariance - covariance[:, :, :NDIM] @ gain_t
+        n = self.ndim
+        s = covariance[:, :n, :n].copy()
+        idx = np.arange(n)
+        s[:, idx, idx] += self._scaled_noise(mean, rho)  # add rho R on the diagonal
+        gain_t = np.linalg.solve(s, covariance[:, :n])  # (K, 4, 8) = K^T
+        innovation = (measurement - mean[:, :n])[:, None]  # (K, 1, 4)
+        return mean + (innovation @ gain_t)[:, 0], covariance - covariance[:, :, :n] @ gain_t
 
     def gating_distance(
         self,

@@ -239,13 +239,6 @@ def test_coast_frames_must_not_outlive_the_lost_track():
     assert make(coast_frames=30, track_buffer=30).coast_frames == 30
 
 
-def test_obb_is_refused_at_construction():
-    with pytest.raises(ValueError, match="obb"):
-        make(geometry="obb")
-    with pytest.raises(ValueError, match="OBB"):
-        AKKFBotSort(is_obb=True)
-
-
 def test_variable_dt_and_kf_noise_scales_are_refused():
     with pytest.raises(ValueError, match="variable_dt"):
         make(variable_dt=True)

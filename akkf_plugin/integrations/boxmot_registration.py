@@ -51,7 +51,7 @@ def _capabilities(specs: ModuleType, structures: ModuleType):
     """AKKF's static capabilities; equal to ``AKKFBotSort.capabilities`` (a test checks), built without torch."""
     return specs.TrackerCapabilities(
         family=specs.TrackerFamily.BOX,
-        geometry_kinds=frozenset({structures.GeometryKind.AABB}),  # 8-D state [xc, yc, w, h, v...]: no angle
+        geometry_kinds=frozenset({structures.GeometryKind.AABB, structures.GeometryKind.OBB}),  # as BotSort
         accepts_embeddings=True,
         accepts_frame=True,
     )

@@ -8,6 +8,13 @@ Input: ``(N, 6)`` rows ``x1, y1, x2, y2, conf, cls`` (pixels, conf in [0, 1], in
 ``Detections``. Output: ``(M, 8)`` float64 rows ``x1, y1, x2, y2, id, conf, cls, det_ind`` (or ``Tracks``); a
 coasted track has its predicted box and ``det_ind = -1``. Invalid rows are rejected by BoxMOT's ``BaseTracker``
 (``ValueError`` before any state changes), exactly as for every BoxMOT tracker.
+
+Oriented boxes (``geometry="obb"``, ``is_obb=True``), as BoxMOT's built-in OBB trackers: ``(N, 7)`` rows
+``xc, yc, w, h, angle, conf, cls`` (angle in radians) or ``Detections`` with ``OrientedBoxes`` in, ``(M, 9)`` rows
+``xc, yc, w, h, angle, id, conf, cls, det_ind`` (or ``Tracks``) out. The state is BoxMOT's OBB state
+``[xc, yc, w, h, angle, vxc, vyc, vw, vh, vangle]``: the AKKF terms act on centre and size, the angle is carried as
+BoxMOT's ``KalmanFilterXYWH(ndim=5)`` carries it (:class:`BoxMOTAKKFOBBFilter`); association is BoxMOT's rotated-box
+``asso_func`` (rotated IoU by default), as Ultralytics AKKF uses its stock rotated-box IoU for OBB results.
 """
 
 from __future__ import annotations
@@ -16,6 +23,7 @@ import sys
 from typing import Any
 
 import numpy as np
+from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
@@ -31,13 +39,17 @@ from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
 
-__all__ = ("AKKFBotSort", "BoxMOTAKKFFilter")
+__all__ = ("AKKFBotSort", "BoxMOTAKKFFilter", "BoxMOTAKKFOBBFilter")
 
 _FILTER_DEFAULTS = FilterParams()  # constructor defaults come from the one validated source
 _HOOK_DEFAULTS = AKKFConfig()  # the AKKF tracker's pipeline and association defaults, as Ultralytics akkf.yaml
 MIN_BOX_SIZE = 1e-4  # BoxMOT's KalmanFilterXYWH keeps w, h >= 1e-4 after every step; we keep its invariant
 # BoxMOT's output formatting reads the first of these a track has before ``xyxy``; STrack has none of them
 _STRACK_BOX_OVERRIDES = [name for name in ("output_box", "box", "bbox") if hasattr(STrack, name)]
+# BoxMOT's OBB state [xc, yc, w, h, angle, vxc, vyc, vw, vh, vangle]: the AKKF box block and the angle block
+OBB_BOX = np.array([0, 1, 2, 3, 5, 6, 7, 8])
+OBB_ANGLE = np.array([4, 9])
+_THETA_VELOCITY_DAMPING = 0.8  # BoxMOT's KalmanFilterXYWH.update damps the OBB angle velocity by this after a step
 
 
 def _xyxy(xywh: np.ndarray) -> np.ndarray:
@@ -119,6 +131,80 @@ class BoxMOTAKKFFilter(AKKFKalmanFilter):
         return mean, covariance
 
 
+def _angle_noise() -> tuple[np.ndarray, np.ndarray, float]:
+    """BoxMOT's standard deviations of the angle (initial, process: ``[angle, vangle]``; measurement), read from its
+    ``KalmanFilterXYWH(ndim=5)`` (they are constants there, independent of the box)."""
+    stock = KalmanFilterXYWH(ndim=5)
+    state = np.array([0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    initial = np.asarray(stock._get_initial_covariance_std(state[:5]), dtype=np.float64)[OBB_ANGLE]
+    std_pos, std_vel = stock._get_process_noise_std(state)
+    measured = float(stock._get_measurement_noise_std(state, 0.0)[4])
+    return initial, np.array([std_pos[4], std_vel[4]], dtype=np.float64), measured
+
+
+class BoxMOTAKKFOBBFilter(BoxMOTAKKFFilter):
+    """The AKKF filter on BoxMOT's oriented-box state; the angle as BoxMOT's OBB ``KalmanFilterXYWH`` carries it.
+
+    State ``[xc, yc, w, h, angle, vxc, vyc, vw, vh, vangle]`` (10,), measurement ``(xc, yc, w, h, angle)``. The
+    Kalman steps and AKKF terms are :class:`AKKFKalmanFilter`'s with ``ndim = 5``: AAMD, PAVB and DMNE act on centre
+    and size, the angle is a constant-velocity state with BoxMOT's noise. As in BoxMOT, a measurement is first
+    aligned to the state's equivalent form (``(w, h, angle)``, ``(h, w, angle +- pi/2)``, ``angle + pi``), the angle
+    velocity is damped after each update, and the angle is wrapped to [-pi, pi) after every step; BoxMOT's own
+    functions do these. With AAMD, PAVB and DMNE off and ``size_noise=0.05`` it is BoxMOT's ``KalmanFilterXYWH(ndim=5)``
+    (a test checks), so everything but the AKKF terms is BoxMOT's.
+    """
+
+    ndim = 5
+
+    def __init__(self, **params) -> None:
+        super().__init__(**params)
+        self._angle_initial, self._angle_process, self._angle_measured = _angle_noise()
+
+    @staticmethod
+    def _constrain(mean: np.ndarray) -> np.ndarray:
+        """BoxMOT's OBB invariants on states (K, 10), in place: w, h >= 1e-4 and the angle in [-pi, pi)."""
+        KalmanFilterXYWH._enforce_xywh_constraints(mean.T, True)
+        return mean
+
+    def initiate(self, measurement: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Start a track from ``(xc, yc, w, h, angle)``: mean (10,) with zero velocity, diagonal covariance (10, 10)."""
+        z = np.asarray(measurement, dtype=np.float64)
+        box_mean, box_cov = super().initiate(z[:4])
+        mean, cov = np.zeros(10), np.zeros((10, 10))
+        mean[OBB_BOX], mean[4] = box_mean, KalmanFilterXYWH._wrap_angle(float(z[4]))
+        cov[np.ix_(OBB_BOX, OBB_BOX)] = box_cov
+        cov[OBB_ANGLE, OBB_ANGLE] = np.square(self._angle_initial)
+        return self._constrain(mean[None])[0], cov
+
+    def _process_noise(self, mean: np.ndarray) -> np.ndarray:
+        """Diagonal of ``Q`` (N, 10): AKKF's box terms and BoxMOT's angle terms."""
+        q = np.empty((len(mean), 10))
+        q[:, OBB_BOX] = super()._process_noise(mean)  # reads w, h (columns 2, 3) only
+        q[:, OBB_ANGLE] = np.square(self._angle_process)
+        return q
+
+    def _measurement_noise(self, mean: np.ndarray) -> np.ndarray:
+        """Diagonal of ``R`` (K, 5): AKKF's box terms (``size_noise``) and BoxMOT's angle term."""
+        box = super()._measurement_noise(mean)  # reads w, h (columns 2, 3) only
+        return np.column_stack([box, np.full(len(mean), self._angle_measured ** 2)])
+
+    def _predict(self, mean: np.ndarray, covariance: np.ndarray, unobserved: np.ndarray | None):
+        mean, covariance = super()._predict(mean, covariance, unobserved)
+        return self._constrain(mean), covariance
+
+    def multi_update(
+        self, mean: np.ndarray, covariance: np.ndarray, measurement: np.ndarray, confidence: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Correct K states (K, 10) with boxes (K, 5), each first aligned to its state's form (BoxMOT's rule)."""
+        mean = np.asarray(mean, dtype=np.float64)
+        z = np.array([KalmanFilterXYWH._align_obb_measurement(row, ref)
+                      for row, ref in zip(np.asarray(measurement, dtype=np.float64).reshape(-1, 5), mean,
+                                          strict=True)]).reshape(-1, 5)
+        mean, covariance = super().multi_update(mean, covariance, z, confidence)
+        mean[:, 9] *= _THETA_VELOCITY_DAMPING
+        return self._constrain(mean), covariance
+
+
 class AKKFBotSort(BotSort):
     """BoxMOT's BoT-SORT with the Adaptive Kinematic Kalman Filter, TFPS and predictive coasting (paper Sec. 3).
 
@@ -143,10 +229,14 @@ class AKKFBotSort(BotSort):
             an unknown option is a ``TypeError`` as for every BoxMOT tracker. ``variable_dt`` and the ``kf_*``
             noise scales are not supported (AKKF's noise terms are its own; ``ValueError``).
 
-    Only axis-aligned boxes: AKKF's state is ``[xc, yc, w, h, vx, vy, vw, vh]``; ``is_obb=True`` raises ValueError.
+    Both geometries, as BoxMOT's ``BotSort``: axis-aligned boxes (state ``[xc, yc, w, h, vx, vy, vw, vh]``,
+    :class:`BoxMOTAKKFFilter`) and, with ``is_obb=True`` (``TrackerSpec(..., geometry="obb")``), oriented boxes
+    (:class:`BoxMOTAKKFOBBFilter`). For oriented boxes every association stage uses BoxMOT's rotated-box
+    ``asso_func``, as Ultralytics AKKF uses its stock rotated-box IoU for OBB results: the tiny-target costs
+    (``match_metric``, the IoU buffers, the gates) are axis-aligned and do not apply there.
     """
 
-    supported_geometry_kinds = frozenset({GeometryKind.AABB})
+    supported_geometry_kinds = frozenset({GeometryKind.AABB, GeometryKind.OBB})
     supports_variable_dt = False
 
     def __init__(
@@ -200,7 +290,9 @@ class AKKFBotSort(BotSort):
         self.iou_buffer, self.iou_buffer_lost = hooks.iou_buffer, hooks.iou_buffer_lost
         self.lost_buffer_reach, self.lost_cascade = hooks.lost_buffer_reach, hooks.lost_cascade
         self.gating_min_pairs = hooks.gating_min_pairs
-        self._plain_iou = self.match_metric == "iou" and self.iou_buffer == 0 and self.iou_buffer_lost == 0
+        # oriented boxes: BoxMOT's rotated-box asso_func in every stage (the AKKF costs are axis-aligned)
+        self._plain_iou = self.is_obb or (
+            self.match_metric == "iou" and self.iou_buffer == 0 and self.iou_buffer_lost == 0)
         if not self._plain_iou and self._asso_func_base_name != "iou":
             raise ConfigError(
                 f"{where}: match_metric / iou_buffer / iou_buffer_lost replace asso_func; got asso_func="
@@ -210,8 +302,8 @@ class AKKFBotSort(BotSort):
         self.kalman_filter = self._new_filter()
 
     def _new_filter(self) -> BoxMOTAKKFFilter:
-        """This tracker's own filter; every track it creates predicts and updates with it (single and batched)."""
-        return BoxMOTAKKFFilter(**vars(self.filter_params))
+        """This tracker's own filter (the OBB one for oriented boxes); its tracks predict and update with it."""
+        return (BoxMOTAKKFOBBFilter if self.is_obb else BoxMOTAKKFFilter)(**vars(self.filter_params))
 
     def _first_association(
         self, dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
@@ -346,7 +438,7 @@ class AKKFBotSort(BotSort):
             return confirmed
         shown, coasted = self._output_tracks()
         rows = [
-            self.format_output_row(t.xyxy, t.id, t.conf, t.cls, t.det_ind) for t in shown if not t.is_activated
+            self.format_output_row(self._box_of(t), t.id, t.conf, t.cls, t.det_ind) for t in shown if not t.is_activated
         ]
         for t, box in coasted:  # Sec. 3.2.2: predicted box (the track was predicted this frame, not updated)
             rows.append(self.format_output_row(box, t.id, t.conf, t.cls, -1))
@@ -369,15 +461,22 @@ class AKKFBotSort(BotSort):
         for track, _ in coasted:
             yield track, "predicted", "dashed"
 
-    def _output_tracks(self) -> tuple[list, list[tuple[Any, np.ndarray]]]:
-        """This frame's shown tracks (TFPS) and its coasted ones with their float32 ``xyxy`` box, degenerate ones out.
+    def _box_of(self, track) -> np.ndarray:
+        """A track's output box: ``xyxy`` (axis-aligned) or ``xc, yc, w, h, angle`` (OBB), float32 (BoxMOT's rows)."""
+        return np.float32(track.xywha if self.is_obb else track.xyxy)
 
-        The coasted box is the output precision; BoxMOT rejects degenerate output boxes.
+    def _output_tracks(self) -> tuple[list, list[tuple[Any, np.ndarray]]]:
+        """This frame's shown tracks (TFPS) and its coasted ones with their float32 output box, degenerate ones out.
+
+        The coasted box is the output precision (``xyxy``, or ``xc, yc, w, h, angle`` for OBB); BoxMOT rejects
+        degenerate output boxes (``x2 <= x1`` or ``y2 <= y1``; a size of 0).
         """
         shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
                                               coast_frames=self.coast_frames, lost_state=TrackState.Lost,
                                               coast_min_hit_rate=self.coast_min_hit_rate)
-        boxes = [(t, np.float32(t.xyxy)) for t in coasted]
+        boxes = [(t, self._box_of(t)) for t in coasted]
+        if self.is_obb:
+            return shown, [(t, b) for t, b in boxes if b[2] > 0 and b[3] > 0]
         return shown, [(t, b) for t, b in boxes if b[2] > b[0] and b[3] > b[1]]
 
     def reset(self) -> None:
