@@ -132,8 +132,10 @@ class BoxMOTAKKFFilter(AKKFKalmanFilter):
 
 
 def _angle_noise() -> tuple[np.ndarray, np.ndarray, float]:
-    """BoxMOT's standard deviations of the angle (initial, process: ``[angle, vangle]``; measurement), read from its
-    ``KalmanFilterXYWH(ndim=5)`` (they are constants there, independent of the box)."""
+    """BoxMOT's standard deviations of the OBB angle: initial and process ``[angle, vangle]``, measurement.
+
+    Read from its ``KalmanFilterXYWH(ndim=5)``, where they are constants (independent of the box).
+    """
     stock = KalmanFilterXYWH(ndim=5)
     state = np.array([0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     initial = np.asarray(stock._get_initial_covariance_std(state[:5]), dtype=np.float64)[OBB_ANGLE]
