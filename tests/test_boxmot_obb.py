@@ -185,18 +185,35 @@ def textured_frames(frames: int, shift=(2, 1)) -> list[np.ndarray]:
     return [np.ascontiguousarray(np.roll(base, (f * shift[1], f * shift[0]), axis=(0, 1))) for f in range(frames)]
 
 
-@pytest.mark.parametrize("cmc", [False, True], ids=["plain", "cmc"])
-def test_akkf_obb_with_terms_off_is_boxmot_botsort_obb(cmc):
+def with_embeddings(dets: np.ndarray, k: int) -> Detections:
+    """OBB ``Detections`` with a fixed 16-D embedding per target row (seeded by the row's position)."""
+    rng = np.random.default_rng(np.round(dets[:, 0] / 50).astype(int) % 97 + 1)
+    return Detections(
+        geometry=OrientedBoxes(torch.as_tensor(dets[:, :5], dtype=torch.float32)),
+        scores=torch.as_tensor(dets[:, 5], dtype=torch.float32),
+        class_ids=torch.as_tensor(dets[:, 6], dtype=torch.int64),
+        sample_id=f"s{k}",
+        embeddings=torch.as_tensor(rng.random((len(dets), 16)).astype(np.float32)),
+    )
+
+
+@pytest.mark.parametrize("options", [{}, {"use_cmc": True, "cmc_method": "sof"}, {"use_embeddings": True}],
+                         ids=["plain", "cmc", "embeddings"])
+def test_akkf_obb_with_terms_off_is_boxmot_botsort_obb(options):
     akkf_defaults, botsort_defaults = load_tracker_defaults("akkf"), load_tracker_defaults("botsort")
     shared = {k: v for k, v in akkf_defaults.items() if k in botsort_defaults}
-    shared.update(use_cmc=cmc, cmc_method="sof", use_embeddings=False)
+    shared.update({"use_cmc": False, "use_embeddings": False, **options})
     akkf = make(coast_frames=0, **OFF, **shared)
     botsort = make("botsort", **shared)
     frames = scene(3, frames=30, spin=0.01)
-    images = textured_frames(len(frames)) if cmc else [None] * len(frames)
+    images = textured_frames(len(frames)) if shared["use_cmc"] else [None] * len(frames)
     total = 0
     for k, (dets, img) in enumerate(zip(frames, images, strict=True)):
-        a, b = by_id(akkf.update(dets, img)), by_id(botsort.update(dets, img))
+        inputs = with_embeddings(dets, k) if shared["use_embeddings"] else dets
+        a, b = akkf.update(inputs, img), botsort.update(inputs, img)
+        if shared["use_embeddings"]:
+            a, b = a.to_obb_rows(), b.to_obb_rows()
+        a, b = by_id(a), by_id(b)
         assert a.shape == b.shape, f"frame {k + 1}"
         np.testing.assert_array_equal(a[:, 5:], b[:, 5:], err_msg=f"frame {k + 1}")
         np.testing.assert_allclose(a[:, :5], b[:, :5], atol=1e-3, err_msg=f"frame {k + 1}")
@@ -350,14 +367,21 @@ def test_plot_results_draws_oriented_tracks():
 # ----------------------------------------------------------------------------------------------------------------
 # 4. Parity with Ultralytics AKKF on OBB results
 # ----------------------------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("seed", [0, 1])
-def test_boxmot_akkf_obb_tracks_equal_ultralytics_akkf_obb(seed):
+@pytest.mark.parametrize("settings", [{}, {"lost_cascade": True, "tfps": False, "coast_frames": 3}],
+                         ids=["defaults", "cascade-tfps-off-coast-3"])
+@pytest.mark.parametrize("seed", [0, 2])
+def test_boxmot_akkf_obb_tracks_equal_ultralytics_akkf_obb(seed, settings):
     """Same detections (rotated, constant angle per target) through both hosts' ``akkf``: same rows frame by frame.
 
     Both use their stock rotated-box IoU for OBB (Ultralytics' probiou, BoxMOT's exact rotated IoU: the scene keeps
     matches clear of their thresholds) and the same AKKF filter on centre and size. With a constant angle both carry
     the detection's angle exactly (Ultralytics as a track attribute, BoxMOT in its angle state). Boxes are given with
     ``w >= h``: Ultralytics turns a ``h > w`` box into its ``(h, w, angle + pi/2)`` form, BoxMOT keeps the detector's.
+
+    The two similarities differ (probiou is a Gaussian overlap, not an IoU), so a pair whose cost falls between them
+    around a threshold is matched on one side only: seed 1 with ``lost_cascade`` has a tracked track and a lost one
+    near the same box, at cost 0.786 (Ultralytics) and 0.858 (BoxMOT) against ``match_thresh`` 0.8, and the hosts
+    continue different tracks from frame 7 (checked by hand when this test was written; not a filter difference).
     """
     pytest.importorskip("ultralytics")
     from ultralytics.engine.results import OBB
@@ -368,8 +392,8 @@ def test_boxmot_akkf_obb_tracks_equal_ultralytics_akkf_obb(seed):
     frames = scene(seed, n=8, frames=40, long_side_first=True)
     for dets in frames:  # first-stage scores only (no low-score stage): probiou and IoU differ most at low IoU
         dets[:, 5] = rng.uniform(0.6, 0.95, len(dets))
-    ultralytics = build_tracker("akkf.yaml", gmc_method="none")
-    boxmot = make()
+    ultralytics = build_tracker("akkf.yaml", gmc_method="none", **settings)
+    boxmot = make(**settings)
     rows = 0
     for k, dets in enumerate(frames):
         ul_out = ultralytics.update(OBB(dets.astype(np.float32), (512, 640)), None)
