@@ -434,19 +434,18 @@ def test_create_tracker_obb_in_a_fresh_interpreter(tmp_path):
     np.testing.assert_allclose(box, [53.0, 60.0, 30.0, 10.0, 0.7], atol=0.3)  # the last detection, filtered
 
 
-MAKE_DETECTOR = """
-import numpy as np, cv2
-from ultralytics import YOLO
+def hot_obb_detector(path: Path) -> Path:
+    """An Ultralytics OBB model built without downloads, its class biases raised so that it detects (the same
+    oriented boxes in every blank frame); saved as a ``.pt`` artifact for BoxMOT's Ultralytics detector backend."""
+    from ultralytics import YOLO
 
-model = YOLO("yolo26n-obb.yaml")  # no weights: an OBB model whose class biases are raised so that it detects
-head = model.model.model[-1]
-for name in ("cv3", "one2one_cv3"):
-    for branch in getattr(head, name, []):
-        branch[-1].bias.data.fill_(4.0)
-model.save("hot-obb.pt")
-for f in range(4):
-    cv2.imwrite(f"frames/{f:06d}.png", np.zeros((128, 160, 3), np.uint8))
-"""
+    model = YOLO("yolo26n-obb.yaml")
+    head = model.model.model[-1]
+    for name in ("cv3", "one2one_cv3"):
+        for branch in getattr(head, name, []):
+            branch[-1].bias.data.fill_(4.0)
+    model.save(path)
+    return path
 
 
 @pytest.mark.slow
@@ -457,10 +456,13 @@ def test_boxmot_track_cli_with_an_obb_detector_and_akkf(tmp_path):
     boxmot = shutil.which("boxmot", path=str(Path(sys.executable).parent)) or shutil.which("boxmot")
     if boxmot is None:
         pytest.skip("the boxmot console script is not installed")
+    pytest.importorskip("ultralytics")
+    import cv2
+
+    hot_obb_detector(tmp_path / "hot-obb.pt")
     (tmp_path / "frames").mkdir()
-    made = subprocess.run([sys.executable, "-c", MAKE_DETECTOR], cwd=tmp_path, env=ENV, capture_output=True,
-                          text=True, timeout=300)
-    assert made.returncode == 0, made.stderr
+    for f in range(3):
+        cv2.imwrite(str(tmp_path / "frames" / f"{f:06d}.png"), np.zeros((128, 160, 3), np.uint8))
     run = subprocess.run(
         [boxmot, "track", "--tracker", "akkf", "--geometry", "obb", "--detector", "hot-obb.pt", "--source", "frames",
          "--conf", "0.5", "--imgsz", "128", "--device", "cpu", "--save-json", "--project", "runs"],
@@ -468,7 +470,7 @@ def test_boxmot_track_cli_with_an_obb_detector_and_akkf(tmp_path):
     )
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     frames = [json.loads(line) for line in (tmp_path / "runs" / "exp" / "tracks.jsonl").read_text().splitlines()]
-    assert len(frames) == 4
+    assert len(frames) == 3
     first = {t["detection_index"]: t for t in frames[0]["tracks"]}
     assert len(first) > 3 and {t["geometry_mode"] for t in first.values()} == {"obb"}
     assert all(len(t["geometry"]) == 5 for t in first.values())
