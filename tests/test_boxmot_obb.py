@@ -262,6 +262,15 @@ def test_rotating_targets_keep_their_ids_and_angles():
     assert (steps > 0).all() and (steps < 0.1).all() and spinning[-1] > np.pi
 
 
+@pytest.mark.parametrize("name", ["akkf", "botsort"])
+def test_oriented_boxes_are_matched_by_their_rotated_overlap(name):
+    """A 100x10 box turned 90 degrees moving 12 px a frame along its length (as the Ultralytics side's test): one
+    identity in every frame. Unrotated, successive boxes would barely overlap."""
+    tracker = make(name)
+    ids = [tracker.update(obb([[320, 60 + 12 * k]], size=(100, 10), angle=np.pi / 2))[:, 5].tolist() for k in range(8)]
+    assert ids == [[0.0]] * 8
+
+
 def test_equivalent_box_forms_keep_the_track_and_its_size():
     """A detector may report one rectangle as ``(w, h, a)`` or ``(h, w, a + pi/2)``: one track, one consistent size."""
     tracker = make()

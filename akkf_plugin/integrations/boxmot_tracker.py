@@ -471,14 +471,14 @@ class AKKFBotSort(BotSort):
         """This frame's shown tracks (TFPS) and its coasted ones with their float32 output box, degenerate ones out.
 
         The coasted box is the output precision (``xyxy``, or ``xc, yc, w, h, angle`` for OBB); BoxMOT rejects
-        degenerate output boxes (``x2 <= x1`` or ``y2 <= y1``; a size of 0).
+        degenerate output boxes (``x2 <= x1`` or ``y2 <= y1`` in float32).
         """
         shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
                                               coast_frames=self.coast_frames, lost_state=TrackState.Lost,
                                               coast_min_hit_rate=self.coast_min_hit_rate)
         boxes = [(t, self._box_of(t)) for t in coasted]
-        if self.is_obb:
-            return shown, [(t, b) for t, b in boxes if b[2] > 0 and b[3] > 0]
+        if self.is_obb:  # w, h >= 1e-4 in the OBB filter's state: never degenerate
+            return shown, boxes
         return shown, [(t, b) for t, b in boxes if b[2] > b[0] and b[3] > b[1]]
 
     def reset(self) -> None:
