@@ -132,7 +132,9 @@ def test_obb_filter_with_terms_off_is_boxmot_obb_filter(seed):
         np.testing.assert_allclose(single[0], stock.predict(mean[0], cov[0])[0], rtol=1e-12, atol=1e-9)
         meas = np.column_stack([pm[:, :4] + rng.normal(0, 1, (8, 4)), pm[:, 4] + rng.normal(0, 0.05, 8)])
         meas = np.array([equivalent_form(row, k + step) if k % 2 else row for k, row in enumerate(meas)])
+        given = meas.copy()
         batched = ours.multi_update(pm, pc, meas)
+        np.testing.assert_array_equal(meas, given)  # the caller's measurements are not aligned in place
         for k in range(8):
             sm1, sc1 = stock.update(pm[k], pc[k], meas[k])
             np.testing.assert_allclose(batched[0][k], sm1, rtol=1e-9, atol=1e-9)

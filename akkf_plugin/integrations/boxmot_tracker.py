@@ -131,7 +131,7 @@ class BoxMOTAKKFFilter(AKKFKalmanFilter):
         return mean, covariance
 
 
-def _angle_noise() -> tuple[np.ndarray, np.ndarray, float]:
+def _angle_noise() -> tuple[np.ndarray, np.ndarray, float]:  # pragma: no mutate block (reads BoxMOT's constants)
     """BoxMOT's standard deviations of the OBB angle: initial and process ``[angle, vangle]``, measurement.
 
     Read from its ``KalmanFilterXYWH(ndim=5)``, where they are constants (independent of the box).
@@ -173,7 +173,7 @@ class BoxMOTAKKFOBBFilter(BoxMOTAKKFFilter):
         z = np.asarray(measurement, dtype=np.float64)
         box_mean, box_cov = super().initiate(z[:4])
         mean, cov = np.zeros(10), np.zeros((10, 10))
-        mean[OBB_BOX], mean[4] = box_mean, KalmanFilterXYWH._wrap_angle(float(z[4]))
+        mean[OBB_BOX], mean[4] = box_mean, z[4]  # the angle wrapped by _constrain
         cov[np.ix_(OBB_BOX, OBB_BOX)] = box_cov
         cov[OBB_ANGLE, OBB_ANGLE] = np.square(self._angle_initial)
         return self._constrain(mean[None])[0], cov
@@ -199,9 +199,9 @@ class BoxMOTAKKFOBBFilter(BoxMOTAKKFFilter):
     ) -> tuple[np.ndarray, np.ndarray]:
         """Correct K states (K, 10) with boxes (K, 5), each first aligned to its state's form (BoxMOT's rule)."""
         mean = np.asarray(mean, dtype=np.float64)
-        z = np.array([KalmanFilterXYWH._align_obb_measurement(row, ref)
-                      for row, ref in zip(np.asarray(measurement, dtype=np.float64).reshape(-1, 5), mean,
-                                          strict=True)]).reshape(-1, 5)
+        z = np.array(measurement, dtype=np.float64).reshape(len(mean), 5)  # a copy: aligned in place
+        for k in range(len(z)):
+            z[k] = KalmanFilterXYWH._align_obb_measurement(z[k], mean[k])
         mean, covariance = super().multi_update(mean, covariance, z, confidence)
         mean[:, 9] *= _THETA_VELOCITY_DAMPING
         return self._constrain(mean), covariance
