@@ -123,6 +123,7 @@ def test_obb_filter_with_terms_off_is_boxmot_obb_filter(seed):
     assert states[0][0][4] == pytest.approx(4.0 - 2 * np.pi)
     mean, cov = np.array([s[0] for s in states]), np.array([s[1] for s in states])
     mean[:, 5:] = rng.normal(0, 1.5, (8, 5))
+    mean[1, 4], mean[1, 9] = np.pi - 0.005, 0.0  # measured just beyond pi below: the posterior is wrapped
     for step in range(4):
         pm, pc = ours.multi_predict(mean, cov)
         sm, sc = stock.multi_predict(mean.copy(), cov.copy())
@@ -131,6 +132,7 @@ def test_obb_filter_with_terms_off_is_boxmot_obb_filter(seed):
         single = ours.predict(mean[0], cov[0])
         np.testing.assert_allclose(single[0], stock.predict(mean[0], cov[0])[0], rtol=1e-12, atol=1e-9)
         meas = np.column_stack([pm[:, :4] + rng.normal(0, 1, (8, 4)), pm[:, 4] + rng.normal(0, 0.05, 8)])
+        meas[1, 4] = pm[1, 4] + 0.04
         meas = np.array([equivalent_form(row, k + step) if k % 2 else row for k, row in enumerate(meas)])
         given = meas.copy()
         batched = ours.multi_update(pm, pc, meas)
