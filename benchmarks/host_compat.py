@@ -54,12 +54,14 @@ def run_version(root: Path, v: str, fast: bool) -> tuple[bool, str, float]:
     installed = subprocess.run([str(python), "-c", ask],
                                capture_output=True, text=True, check=True).stdout.strip()
     assert installed == v, f"asked for ultralytics {v}, the venv has {installed}"
-    cmd = [str(python), "-m", "pytest", "-q", "-p", "no:cacheprovider", *(["-m", "not slow"] if fast else [])]
+    cmd = [str(python), "-m", "pytest", "-q", "-rf", "-p", "no:cacheprovider", *(["-m", "not slow"] if fast else [])]
     # its own settings folder: another release rewrites Ultralytics' settings.json, and the next run of the main
     # venv would print a "settings updated" banner into the output of the tests that read it
     env = {**_env(), "YOLO_OFFLINE": "1", "YOLO_CONFIG_DIR": str(python.parents[1] / "ultralytics-config")}
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, env=env)
     lines = [ln for ln in proc.stdout.splitlines() if re.search(r"\d+ (passed|failed)", ln)]
+    for failed in (ln for ln in proc.stdout.splitlines() if ln.startswith("FAILED ")):
+        print(f"  ultralytics {v}: {failed[:200]}", flush=True)
     return proc.returncode == 0, lines[-1].strip("= ") if lines else proc.stdout[-500:], (time.time() - start) / 60
 
 

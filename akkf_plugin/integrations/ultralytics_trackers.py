@@ -15,7 +15,6 @@ summary inside the ``akkf`` commands.
 
 from __future__ import annotations
 
-import itertools
 from typing import Any
 
 import numpy as np
@@ -95,17 +94,6 @@ class PipelineHooks:
         self._oriented = False  # whether this frame's detections are oriented boxes (OBB)
         self.warning_tally = WarningTally("decades", defer=True, note=_REPEATS_NOTE)
         super().__init__(args)
-
-    def reset_id(self) -> None:
-        """Restart this tracker's track IDs at 1 (as Ultralytics 8.4.175+; before, one counter served all trackers)."""
-        self._ids = itertools.count(1)
-
-    def init_track(self, results, img: np.ndarray | None = None) -> list:
-        """The host's detections, each drawing its ID from this tracker (older hosts drew from one shared counter)."""
-        tracks = super().init_track(results, img)
-        for track in tracks:
-            track.next_id = self._ids.__next__
-        return tracks
 
     @classmethod
     def setup_predictor(cls, predictor: Any) -> None:  # pragma: no mutate block (predictor wiring, not the core)
