@@ -7,8 +7,8 @@ are). After ``pip install`` the start-up hook does the same without this import.
 from __future__ import annotations
 
 from .config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig, ConfigError, FilterParams
-from .configs import packaged_config, packaged_configs
 from .kalman import AKKFKalmanFilter
+from .packaged import packaged_config, packaged_configs
 from .registry import register, register_boxmot, register_ultralytics
 
 __version__ = "0.1.0"

@@ -24,9 +24,9 @@ from boxmot.trackers.config import TRACKER_CONFIGS_DIR, load_tracker_defaults  #
 from boxmot.trackers.registry import get_tracker_definition  # noqa: E402
 
 from akkf_plugin.config import AKKFConfig, FilterParams  # noqa: E402
-from akkf_plugin.configs import CONFIG_DIR  # noqa: E402
 from akkf_plugin.integrations.boxmot_registration import CONFIG_PATH  # noqa: E402
 from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort  # noqa: E402
+from akkf_plugin.packaged import CONFIG_DIR  # noqa: E402
 
 SHIPPED = CONFIG_DIR / "boxmot" / "akkf.yaml"
 BASE_TRACKER_TUNED = {"asso_func"}  # a BaseTracker option that BoxMOT's own botsort.yaml also tunes

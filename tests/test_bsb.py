@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from akkf_plugin.bsb import (
+from akkf_plugin.bsb_submission import (
     find_sequences,
     init_from_labels,
     read_first_frame_labels,

@@ -260,7 +260,7 @@ def test_a_stride_or_worker_count_below_one_is_a_usage_error(option, video, tmp_
 def test_a_partial_tracker_yaml_takes_the_defaults_of_the_missing_keys(video, tmp_path):
     """Only the keys that differ: the stock tracker classes read every key, so the missing ones are filled in with
     akkf.yaml's values: the same output as the whole of akkf.yaml with that one key changed."""
-    from akkf_plugin.configs import packaged_config
+    from akkf_plugin.packaged import packaged_config
 
     (tmp_path / "short.yaml").write_text("tracker_type: akkf\ncoast_frames: 0\nnew_track_thresh: 0.6\n")
     full_text = packaged_config("akkf.yaml").read_text()
@@ -329,7 +329,7 @@ def test_track_with_an_rfdetr_checkpoint_and_a_tracker_yaml_path(tmp_path):
     import yaml
     from rfdetr import RFDETRNano
 
-    from akkf_plugin.configs import packaged_config
+    from akkf_plugin.packaged import packaged_config
 
     model = RFDETRNano(pretrain_weights=None, resolution=128, num_classes=2)
     args = dict(model.model_config.model_dump(), class_names=["uav", "bird"])

@@ -9,7 +9,7 @@ import pytest
 import yaml
 
 from akkf_plugin import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig, ConfigError, FilterParams
-from akkf_plugin.configs import CONFIG_DIR, packaged_configs
+from akkf_plugin.packaged import CONFIG_DIR, packaged_configs
 from akkf_plugin.registry import ULTRALYTICS_TRACKERS
 
 CLASSES = {"akkf": AKKFConfig, "botsort_hooks": BoTSORTHooksConfig, "bytetrack_hooks": ByteTrackHooksConfig}

@@ -242,7 +242,7 @@ def test_shipped_configs_are_what_write_configs_renders():
     import importlib.util
     from pathlib import Path
 
-    from akkf_plugin.configs import CONFIG_DIR
+    from akkf_plugin.packaged import CONFIG_DIR
 
     spec = importlib.util.spec_from_file_location("write_configs", Path(__file__).parents[1] / "tools" /
                                                   "write_configs.py")

@@ -31,7 +31,7 @@ def params_of(result):
 def test_search_space_comes_from_the_boxmot_yaml():
     import yaml
 
-    from akkf_plugin.configs import CONFIG_DIR
+    from akkf_plugin.packaged import CONFIG_DIR
 
     spec = yaml.safe_load((Path(CONFIG_DIR) / "boxmot" / "akkf.yaml").read_text())
     flat = {**spec, **spec["aamd"]["activates"], **spec["pavb"]["activates"], **spec["dmne"]["activates"]}
@@ -46,8 +46,8 @@ def test_search_space_comes_from_the_boxmot_yaml():
 
 
 def test_search_range_outside_the_allowed_values_is_an_error(tmp_path, monkeypatch):
-    import akkf_plugin.configs as configs
-    from akkf_plugin.configs import CONFIG_DIR
+    import akkf_plugin.packaged as configs
+    from akkf_plugin.packaged import CONFIG_DIR
 
     (tmp_path / "boxmot").mkdir()
     text = (Path(CONFIG_DIR) / "boxmot" / "akkf.yaml").read_text().replace("range: [0.005, 0.3]", "range: [0.0, 2.0]")

@@ -111,7 +111,7 @@ def test_stock_trackers_unchanged():
 
 def test_bad_config_fails_at_build_naming_the_key(tmp_path):
     cfg = tmp_path / "bad.yaml"
-    cfg.write_text((Path(__import__("akkf_plugin").configs.CONFIG_DIR) / "akkf.yaml").read_text() + "alpha: 3\n")
+    cfg.write_text((Path(__import__("akkf_plugin").packaged.CONFIG_DIR) / "akkf.yaml").read_text() + "alpha: 3\n")
     with pytest.raises(ValueError, match="alpha"):
         YOLO("yolo26n.yaml").track(frames(1)[0], tracker=str(cfg), verbose=False, imgsz=320)
 
@@ -144,7 +144,7 @@ def test_yolo_cli_finds_packaged_config_without_import(tmp_path, image_dir):
     work = tmp_path / "cwd"
     work.mkdir()
     # low thresholds so the random-weight model yields tracks whose IDs reach the label files
-    cfg = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / "akkf.yaml").read_text()
+    cfg = (Path(__import__("akkf_plugin").packaged.CONFIG_DIR) / "akkf.yaml").read_text()
     low = cfg.replace("track_high_thresh: 0.25", "track_high_thresh: 0.0").replace(
         "new_track_thresh: 0.25", "new_track_thresh: 0.0").replace("track_low_thresh: 0.1", "track_low_thresh: 0.0")
     (work / "akkf_low.yaml").write_text(low)
@@ -210,7 +210,7 @@ def test_local_file_wins_over_packaged(tmp_path, monkeypatch):
 @pytest.mark.parametrize(("name", "cls"), [("akkf.yaml", "AKKF"), ("botsort_tfps_coast.yaml", "BoTSORTHooks")])
 def test_with_reid_uses_detector_features(tmp_path, name, cls):
     cfg = tmp_path / "reid.yaml"
-    text = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / name).read_text()
+    text = (Path(__import__("akkf_plugin").packaged.CONFIG_DIR) / name).read_text()
     for key in ("track_high_thresh", "track_low_thresh", "new_track_thresh"):  # random weights: low scores
         text = re.sub(rf"{key}: [0-9.]+", f"{key}: 0.0", text)
     cfg.write_text(text.replace("with_reid: False", "with_reid: True"))
@@ -251,7 +251,7 @@ def test_appearance_features_follow_the_tracked_boxes():
 def _reid_auto_config(tmp_path, name):
     """A copy of packaged config ``name`` with ``with_reid: True`` and ``model: auto`` (the detector's own features)."""
     cfg = tmp_path / f"reid_{name}"
-    text = (Path(__import__("akkf_plugin").configs.CONFIG_DIR) / name).read_text()
+    text = (Path(__import__("akkf_plugin").packaged.CONFIG_DIR) / name).read_text()
     assert "model: auto" in text
     cfg.write_text(text.replace("with_reid: False", "with_reid: True"))
     return cfg

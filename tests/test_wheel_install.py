@@ -60,7 +60,7 @@ def test_clean_venv_yolo_track(wheel, tmp_path):
         cv2.imwrite(str(work / "images" / f"{i}.png"), img)
     probe = (
         "import sys, ultralytics.trackers.track as t, akkf_plugin, _akkf_plugin_startup as s;"
-        "print(t.TRACKER_MAP['akkf'].__module__, akkf_plugin.__file__, s.__file__, akkf_plugin.configs.CONFIG_DIR)"
+        "print(t.TRACKER_MAP['akkf'].__module__, akkf_plugin.__file__, s.__file__, akkf_plugin.packaged.CONFIG_DIR)"
     )
     out = _run([str(py), "-c", probe], cwd=work, env=env).stdout.split()
     assert out[0] == "akkf_plugin.integrations.ultralytics_trackers"

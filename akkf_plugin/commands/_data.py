@@ -63,8 +63,8 @@ def resolve_tracker_arg(tracker: str) -> str:
     import yaml
     from ultralytics.utils.checks import check_yaml
 
-    from ..configs import packaged_configs
     from ..integrations.ultralytics_callbacks import resolve_tracker
+    from ..packaged import packaged_configs
     from ..runner import check_tracker_config
 
     try:

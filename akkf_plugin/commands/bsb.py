@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     """Track all sequences and write the submission; prints one line per sequence and the zip's path."""
     from ultralytics.utils import TQDM
 
-    from ..bsb import find_sequences, read_first_frame_labels, track_sequence, write_submission
+    from ..bsb_submission import find_sequences, read_first_frame_labels, track_sequence, write_submission
     from ..detectors import iter_source, model_kind
     from ..runner import build_tracker
     from ._data import load_detector_with_args

@@ -62,7 +62,7 @@ def search_space(keys: Sequence[str] = SEARCH_KEYS) -> dict[str, tuple]:
     import yaml
 
     from ..config import AKKFConfig
-    from ..configs import CONFIG_DIR
+    from ..packaged import CONFIG_DIR
 
     spec = _flatten(yaml.safe_load((Path(CONFIG_DIR) / "boxmot" / "akkf.yaml").read_text()))
     meta = {f.name: f.metadata for f in fields(AKKFConfig)}

@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 from types import ModuleType
 
-from ..configs import CONFIG_DIR
+from ..packaged import CONFIG_DIR
 
 __all__ = ("CLASS_PATH", "CONFIG_PATH", "NAME", "register")
 

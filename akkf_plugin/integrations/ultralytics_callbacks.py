@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from ultralytics.engine.results import Results
 
-from ..configs import packaged_config
+from ..packaged import packaged_config
 
 __all__ = ("TrackedResults", "on_predict_postprocess_end", "on_predict_start", "patch", "resolve_tracker")
 

@@ -42,7 +42,7 @@ def pytest_configure(config):
     """Make ``YAML.load`` of a missing ``ROOT/cfg/trackers/<ours>.yaml`` read our packaged config of that name."""
     from ultralytics.utils import ROOT, YAML
 
-    from akkf_plugin.configs import packaged_config
+    from akkf_plugin.packaged import packaged_config
 
     original = YAML.load.__func__
     trackers_dir = (ROOT / "cfg" / "trackers").resolve()
