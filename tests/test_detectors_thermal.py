@@ -431,7 +431,7 @@ def test_detector_pickles_without_its_thread():
 
 @pytest.mark.parametrize("n", [255, 256, 1, 2])
 def test_row_medians_equal_numpy(n):
-    from akkf_plugin.detectors.thermal.detector import _row_medians
+    from akkf_plugin.detectors.thermal.normalize import _row_medians
 
     a = np.random.default_rng(n).normal(0, 3, (7, n)).astype(np.float32)
     a[0] = 2.0  # ties

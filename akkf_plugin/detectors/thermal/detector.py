@@ -3,8 +3,9 @@
 Per frame (OpenCV and NumPy, no weights):
 
 1. normalise the frame (uint8 or uint16, grey or BGR) with the stream's fixed affine map (:mod:`.normalize`);
-2. estimate the camera shift against the previous frame (:mod:`.motion`) and register the background to it; the
-   motion z-score (:mod:`.background`) is near 0 on static clutter, whatever its temperature;
+2. estimate the camera shift against the previous frame (:mod:`.motion`: from the background, the warm blobs masked
+   out, so a formation of drones cannot drag it; 0 where the background has no texture to correlate) and register the
+   background to it; the motion z-score (:mod:`.background`) is near 0 on static clutter, whatever its temperature;
 3. spatial contrast by a white top-hat ``S = I - open(I, K)`` whose opening runs on a 2x min-pooled frame, so the
    kernel spans targets up to about 60 px at the cost of a small one;
 4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 64 px block and
@@ -48,7 +49,7 @@ from ..base import empty_detections, params_from_kwargs
 from .background import DwellMap, RegisteredBackground
 from .calibration import BoxCalibration
 from .motion import PhaseCorrelationMotion
-from .normalize import FrameNormalizer
+from .normalize import FrameNormalizer, block_levels
 
 __all__ = ("ThermalDetector", "ThermalParams")
 
@@ -67,8 +68,11 @@ class ThermalParams:
     tile: int = 64  # block side (px, even) of the local noise estimate
     fine_tile: int = 16  # also at this block side (px, even), the smaller sigma kept (0: off)
     noise_floor: float = 1.5  # added to every local sigma (normalised grey levels, 255 = the stream's range)
+    snr_centre: bool = True  # components grow and seed on (S - local median) / sigma, not S / sigma (a noisy sky)
     bg_rate: float = 0.02  # background learning rate a (background.py: how fast a hovering target's z fades)
     motion_downscale: int = 0  # phase correlation on a frame this many times smaller (0: automatic, motion.py)
+    motion_mask: bool = True  # camera motion from the background only, warm blobs masked out (motion.py)
+    motion_significance: float = 8.0  # camera motion taken as 0 where its correlation peak is weaker (sigmas)
     c0: float = -11.7591  # confidence logistic (fitted on train, benchmarks/fit_thermal_detector.py): intercept
     c_s: float = 5.1243  # ... weight of log(snr)
     c_m: float = 0.0368  # ... weight of clip(z, -m_cap, m_cap)
@@ -99,6 +103,8 @@ class ThermalParams:
             raise ValueError(f"tile and fine_tile must be even (fine_tile 0: off), got {self.tile}, {self.fine_tile}")
         if not 0 <= self.box_level < 1:
             raise ValueError(f"box_level must be in [0, 1), got {self.box_level}")
+        if self.motion_significance < 0:
+            raise ValueError(f"motion_significance must be >= 0, got {self.motion_significance}")
         if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0 or self.dwell_hold < 0 or self.dwell_start < 0:
             raise ValueError("need blur >= 0, motion_downscale >= 0 (0: automatic), m_cap > 0, dwell_hold >= 0 and "
                              "dwell_start >= 0")
@@ -127,7 +133,8 @@ class ThermalDetector:
     def __post_init__(self) -> None:
         p = self.params
         self.normalizer = FrameNormalizer()
-        self.motion = PhaseCorrelationMotion(downscale=p.motion_downscale)
+        self.motion = PhaseCorrelationMotion(downscale=p.motion_downscale, mask_targets=p.motion_mask,
+                                             min_significance=p.motion_significance)
         self.background = RegisteredBackground(rate=p.bg_rate)
         self.dwell = DwellMap(start=p.dwell_start)
         self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h, p.d_x, p.d_y)
@@ -163,21 +170,11 @@ class ThermalDetector:
         blob inside texture (tree lines, roofs) is judged against that texture and one over sky against the sky; MAD
         ignores up to half a block of target.
         """
-        p = self.params
-        h, w = spatial.shape
-        t = tile or p.tile
-        th, tw = -(-h // t), -(-w // t)
-        sub = spatial[::2, ::2]
-        pad_h, pad_w = th * t // 2 - sub.shape[0], tw * t // 2 - sub.shape[1]
-        if pad_h or pad_w:
-            sub = np.pad(sub, ((0, pad_h), (0, pad_w)), mode="edge")
-        blocks = sub.reshape(th, t // 2, tw, t // 2).transpose(0, 2, 1, 3).reshape(th * tw, -1)
-        if np.may_share_memory(blocks, spatial):  # the medians below reorder the blocks in place
-            blocks = blocks.copy()
-        med = _row_medians(blocks)
-        np.abs(np.subtract(blocks, med[:, None], out=blocks), out=blocks)
-        mad = _row_medians(blocks).reshape(th, tw)
-        return cv2.dilate((1.4826 * mad + p.noise_floor).astype(np.float32), np.ones((3, 3), np.uint8))
+        return self._block_levels(spatial, tile)[1]
+
+    def _block_levels(self, spatial: np.ndarray, tile: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Per ``tile`` block, the median of ``S`` and its sigma (:meth:`local_noise`), each the 3x3 blocks' largest."""
+        return block_levels(spatial, tile or self.params.tile, self.params.noise_floor)
 
     def noise_sigma(self, spatial: np.ndarray) -> np.ndarray:
         """Per pixel, the smaller of the ``tile`` and ``fine_tile`` block sigmas (:meth:`local_noise`), (H, W).
@@ -196,6 +193,19 @@ class ThermalDetector:
             grid = np.minimum(fine, np.repeat(np.repeat(coarse, r, axis=0), r, axis=1))
             return cv2.resize(grid, (w, h), interpolation=cv2.INTER_NEAREST)
         return np.minimum.reduce([cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in maps])
+
+    def noise_levels(self, spatial: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per pixel ``(level, sigma)``, (H, W) each: the local median of ``S`` and its noise (:meth:`noise_sigma`).
+
+        Components grow and seed on ``(S - level) / sigma`` (``snr_centre``): the top-hat of pure noise is positive,
+        its median about as large as its spread, so on ``S / sigma`` a noisy sky scores near ``k_grow`` everywhere and
+        its components merge into one frame-wide component with the drones in it.
+        The level is the smallest median of ``S`` over the ``tile`` block and its 8 neighbours: a large target that
+        fills a block does not lift the level it is measured from.
+        """
+        h, w = spatial.shape
+        level = cv2.resize(self._block_levels(spatial, self.params.tile)[0], (w, h), interpolation=cv2.INTER_NEAREST)
+        return level, self.noise_sigma(spatial)
 
     def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
         """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
@@ -237,8 +247,15 @@ class ThermalDetector:
             z = self._register(gray, smooth) if pending is None else None
             spatial = self.spatial_contrast(smooth)
             # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
-            snr_map = spatial / self.noise_sigma(spatial)
-            n, labels, stats, _ = cv2.connectedComponentsWithStats((snr_map > p.k_grow).astype(np.uint8),
+            # components and seeds on the contrast above the local level (snr_centre); the confidence's feature is
+            # the peak of S / sigma, as the logistic was fitted
+            if p.snr_centre:
+                level, sigma = self.noise_levels(spatial)
+                snr_map = cv2.divide(spatial, sigma)
+                grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma))
+            else:
+                snr_map = grow_map = spatial / self.noise_sigma(spatial)
+            n, labels, stats, _ = cv2.connectedComponentsWithStats((grow_map > p.k_grow).astype(np.uint8),
                                                                    connectivity=8)
         finally:  # the models are never left mid-update, also when this thread raised
             if pending is not None:
@@ -249,7 +266,7 @@ class ThermalDetector:
             self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
         # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
-        seed = snr_map > p.k_seed
+        seed = grow_map > p.k_seed
         peak = np.zeros(n)
         np.maximum.at(peak, labels[seed], snr_map[seed])
         x, y, w, h, area = (stats[:, i] for i in range(5))
@@ -324,13 +341,3 @@ class ThermalDetector:
         if len(out) > self.params.max_detections:
             out = out[np.argsort(-out[:, 4], kind="stable")[: self.params.max_detections]]
         return out
-
-
-def _row_medians(a: np.ndarray) -> np.ndarray:
-    """The median of each row of the 2-D float array ``a``, equal to ``np.median(a, axis=1)``; reorders ``a``'s rows."""
-    k = a.shape[1] // 2
-    if a.shape[1] % 2:
-        a.partition(k, axis=1)
-        return a[:, k].copy()
-    a.partition((k - 1, k), axis=1)
-    return (a[:, k - 1] + a[:, k]) / a.dtype.type(2)

@@ -19,9 +19,21 @@ Phase correlation, computed here rather than by ``cv2.phaseCorrelate``:
   (``tests/test_detectors_thermal.py::test_phase_correlation_subpixel``);
 - a shift above 0.25 px is refined once on the previous frame re-aligned by it, where the residual is small.
 
-An estimate whose ``response`` (the correlation mass in the 5x5 neighbourhood of the peak, 1 for a perfect match) is
-below ``min_response`` (a flat or changed scene) or larger than ``max_shift`` is not trusted: the motion is then 0
-and :attr:`reliable` is False.
+Targets cannot drag the estimate. A formation of bright drones over clear sky is, to a plain phase correlation, the
+only structure in the frame, and its velocity would be taken for the camera's: the registered background would then
+follow the drones and mute them. So before the DFT every warm blob is replaced by its surroundings
+(:func:`mask_targets`, on by default, ``mask_targets=True``): the white top-hat of the small frame (an opening with a
+``target_side`` px kernel), its pixels above ``target_sigma`` local robust sigmas, grown by ``target_grow`` px (video
+codecs move the noise of a target's macroblocks with it), take the opened frame plus the local median top-hat. What
+is left to correlate is the background: sky gradient, clouds, horizon, ground texture, sensor fixed pattern. The
+frame mean is removed before the window, so the window's own edge does not pull the estimate towards 0.
+
+An estimate is not trusted, and the motion is 0 with :attr:`reliable` False, where the background has nothing to
+correlate or the scene changed: its ``response`` (the correlation mass in the 5x5 neighbourhood of the peak, 1 for a
+perfect match) is below ``min_response``, its ``significance`` (the peak over the correlation surface's standard
+deviation; about 4-5 for two frames of independent noise, up to ``sqrt(H * W)`` for a perfect match) is below
+``min_significance``, or it is larger than ``max_shift``. A formation over featureless sky with a static camera
+therefore gives 0, not the formation's velocity.
 """
 
 from __future__ import annotations
@@ -31,7 +43,9 @@ import math
 import cv2
 import numpy as np
 
-__all__ = ("PhaseCorrelationMotion", "translate", "unit_spectrum")
+from .normalize import block_levels
+
+__all__ = ("PhaseCorrelationMotion", "mask_targets", "translate", "unit_spectrum")
 
 AUTO_SIDE = 256  # automatic downscale: the short side of the frame the correlation runs on stays at least this
 
@@ -40,16 +54,24 @@ class PhaseCorrelationMotion:
     """``motion(frame) -> (dx, dy)``: the shift (px) that maps the previous frame onto this one (0 on the first)."""
 
     def __init__(self, downscale: int = 0, min_response: float = 0.05, max_shift: float = 40.0,
-                 taper: float = 0.1) -> None:
+                 taper: float = 0.1, mask_targets: bool = True, min_significance: float = 8.0,
+                 target_side: int = 48, target_sigma: float = 4.0, target_grow: int = 16) -> None:
         if downscale < 0:
             raise ValueError(f"downscale must be >= 1, or 0 for automatic, got {downscale}")
         if not 0 < taper <= 0.5:
             raise ValueError(f"taper must be in (0, 0.5], got {taper}")
+        if target_side < 3 or target_sigma <= 0 or target_grow < 0 or min_significance < 0:
+            raise ValueError(f"need target_side >= 3, target_sigma > 0, target_grow >= 0 and min_significance >= 0; "
+                             f"got {target_side}, {target_sigma}, {target_grow}, {min_significance}")
         self.downscale, self.min_response, self.max_shift, self.taper = downscale, min_response, max_shift, taper
+        self.mask_targets, self.min_significance = mask_targets, min_significance
+        self.target_side, self.target_sigma, self.target_grow = target_side, target_sigma, target_grow
         self._prev: tuple[np.ndarray, np.ndarray] | None = None  # the previous (small) frame and its unit spectrum
         self._window: np.ndarray | None = None
         self.reliable = True
         self.response = 1.0
+        self.significance = math.inf
+        self.masked = 0.0  # the fraction of the last frame taken for targets and left out
 
     def reset(self) -> None:
         """Forget the previous frame."""
@@ -63,19 +85,47 @@ class PhaseCorrelationMotion:
         if self._window is None or self._window.shape != small.shape:
             self._window = np.outer(_tukey(small.shape[0], self.taper), _tukey(small.shape[1], self.taper))
             self._window = self._window.astype(np.float32)
+        if self.mask_targets:
+            side = max(3, round(self.target_side / d) | 1)
+            small, self.masked = mask_targets(small, side, self.target_sigma, math.ceil(self.target_grow / d))
+        else:
+            small, self.masked = small.copy() if small is gray else small, 0.0
+        small -= np.float32(cv2.mean(small)[0])  # (a copy: the caller's frame is left as it was)
         spectrum = unit_spectrum(small * self._window)
         prev, self._prev = self._prev, (small, spectrum)
         if prev is None or prev[0].shape != small.shape:
-            self.reliable, self.response = True, 1.0
+            self.reliable, self.response, self.significance = True, 1.0, math.inf
             return 0.0, 0.0
-        (dx, dy), self.response = _correlation_peak(prev[1], spectrum)
+        (dx, dy), self.response, self.significance = _correlation_peak(prev[1], spectrum, significance=True)
         if max(abs(dx), abs(dy)) > 0.25:
             aligned = unit_spectrum(translate(prev[0], dx, dy) * self._window)
             (rx, ry), _ = _correlation_peak(aligned, spectrum)
             dx, dy = dx + rx, dy + ry
         dx, dy = dx * d, dy * d
-        self.reliable = self.response >= self.min_response and max(abs(dx), abs(dy)) <= self.max_shift
+        self.reliable = (self.response >= self.min_response and self.significance >= self.min_significance
+                         and max(abs(dx), abs(dy)) <= self.max_shift)
         return (float(dx), float(dy)) if self.reliable else (0.0, 0.0)
+
+
+def mask_targets(small: np.ndarray, side: int, sigmas: float, grow: int, tile: int = 32) -> tuple[np.ndarray, float]:
+    """``small`` with its warm blobs replaced by their surroundings, and the fraction of pixels replaced.
+
+    The white top-hat ``T = small - open(small, side x side)``; pixels with ``T`` above its local median plus
+    ``sigmas`` local sigmas (``1.4826 MAD + 1`` grey level per ``tile`` block and its neighbours, :func:`block_levels`:
+    a blob stands out of flat sky, while textured ground, judged against its own texture, stays to be correlated),
+    grown by ``grow`` px, take ``open(small)`` plus the local median of ``T``: the local background, with no structure
+    of the blob left to correlate.
+    """
+    h, w = small.shape
+    opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, cv2.getStructuringElement(cv2.MORPH_RECT, (side, side)))
+    top = cv2.subtract(small, opened)
+    med, sigma = (cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in block_levels(top, tile, 1.0))
+    hot = cv2.compare(top, cv2.scaleAdd(sigma, sigmas, med), cv2.CMP_GT)
+    if grow:
+        hot = cv2.dilate(hot, cv2.getStructuringElement(cv2.MORPH_RECT, (2 * grow + 1, 2 * grow + 1)))
+    out = small.copy()
+    cv2.add(opened, med, dst=out, mask=hot)
+    return out, float(cv2.countNonZero(hot)) / hot.size
 
 
 def unit_spectrum(image: np.ndarray) -> np.ndarray:
@@ -102,11 +152,26 @@ def unit_spectrum(image: np.ndarray) -> np.ndarray:
     return cv2.divide(spec, mod)
 
 
-def _correlation_peak(prev: np.ndarray, cur: np.ndarray) -> tuple[tuple[float, float], float]:
-    """``((dx, dy), response)`` of the current frame against the previous one from their unit spectra."""
+def _correlation_peak(prev: np.ndarray, cur: np.ndarray, significance: bool = False):
+    """``((dx, dy), response)`` of the current frame against the previous one from their unit spectra.
+
+    With ``significance``, ``((dx, dy), response, significance)``: also the peak's height above the surface's mean in
+    units of its standard deviation (0 for a flat surface).
+    """
     corr = cv2.idft(cv2.mulSpectrums(prev, cur, 0, conjB=True), flags=cv2.DFT_REAL_OUTPUT)
     h, w = corr.shape
-    _, _, _, (px, py) = cv2.minMaxLoc(corr)
+    _, top, _, (px, py) = cv2.minMaxLoc(corr)
+    if significance:
+        mean, std = (float(v[0][0]) for v in cv2.meanStdDev(corr))
+        sig = (top - mean) / std if std > 0 else 0.0
+        shift, response = _correlation_peak_at(corr, px, py)
+        return shift, response, sig
+    return _correlation_peak_at(corr, px, py)
+
+
+def _correlation_peak_at(corr: np.ndarray, px: int, py: int) -> tuple[tuple[float, float], float]:
+    """The sub-pixel shift and the response of the correlation surface ``corr`` around its peak ``(px, py)``."""
+    h, w = corr.shape
     ys, xs = np.arange(py - 2, py + 3), np.arange(px - 2, px + 3)
     around = corr[np.ix_(ys % h, xs % w)].astype(np.float64)  # 5x5, wrapping around the edges like the DFT
     core = np.maximum(around[1:4, 1:4], 0.0)

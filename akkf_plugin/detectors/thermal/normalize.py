@@ -14,7 +14,7 @@ import warnings
 import cv2
 import numpy as np
 
-__all__ = ("FrameNormalizer", "to_gray")
+__all__ = ("FrameNormalizer", "block_levels", "to_gray")
 
 SUPPORTED_DTYPES = (np.uint8, np.uint16, np.float32, np.float64)
 
@@ -75,3 +75,38 @@ class FrameNormalizer:
             self.shape = gray.shape
         # one OpenCV pass for (gray - lo) * scale
         return cv2.addWeighted(gray, self.scale, gray, 0.0, -self.lo * self.scale, dtype=cv2.CV_32F)
+
+
+def block_levels(image: np.ndarray, tile: int, floor: float) -> tuple[np.ndarray, np.ndarray]:
+    """Robust level and spread of a (H, W) float32 image per ``tile`` x ``tile`` block (every 2nd pixel).
+
+    Returns ``(median, 1.4826 * MAD + floor)``, each (ceil(H / tile), ceil(W / tile)): the median the smallest and the
+    spread the largest over the 3x3 neighbouring blocks (a target that fills a block raises neither the level nor,
+    through MAD, the noise it is judged against); blocks past the frame's edge repeat its last rows and columns.
+    ``tile`` must be even.
+    """
+    h, w = image.shape
+    th, tw = -(-h // tile), -(-w // tile)
+    sub = image[::2, ::2]
+    pad_h, pad_w = th * tile // 2 - sub.shape[0], tw * tile // 2 - sub.shape[1]
+    if pad_h or pad_w:
+        sub = np.pad(sub, ((0, pad_h), (0, pad_w)), mode="edge")
+    blocks = sub.reshape(th, tile // 2, tw, tile // 2).transpose(0, 2, 1, 3).reshape(th * tw, -1)
+    if np.may_share_memory(blocks, image):  # the medians below reorder the blocks in place
+        blocks = blocks.copy()
+    med = _row_medians(blocks)
+    np.abs(np.subtract(blocks, med[:, None], out=blocks), out=blocks)
+    mad = _row_medians(blocks).reshape(th, tw)
+    ones = np.ones((3, 3), np.uint8)
+    return (cv2.erode(med.reshape(th, tw).astype(np.float32), ones),
+            cv2.dilate((1.4826 * mad + floor).astype(np.float32), ones))
+
+
+def _row_medians(a: np.ndarray) -> np.ndarray:
+    """The median of each row of the 2-D float array ``a``, equal to ``np.median(a, axis=1)``; reorders ``a``'s rows."""
+    k = a.shape[1] // 2
+    if a.shape[1] % 2:
+        a.partition(k, axis=1)
+        return a[:, k].copy()
+    a.partition((k - 1, k), axis=1)
+    return (a[:, k - 1] + a[:, k]) / a.dtype.type(2)
