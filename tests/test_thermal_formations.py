@@ -77,7 +77,7 @@ def test_formation_over_textureless_sky_gives_no_camera_motion():
     without the target mask the same estimator takes the formation's velocity for the camera's."""
     masked, unmasked = ThermalDetector(), ThermalDetector.from_kwargs(motion_mask=False, motion_significance=0)
     shifts, unmasked_shifts, dwell = [], [], []
-    for t, centres, frame in sky_frames(6, 40, np.random.default_rng(4)):
+    for t, _centres, frame in sky_frames(6, 40, np.random.default_rng(4)):
         c = masked.candidates(frame)
         unmasked.candidates(frame)
         shifts.append(masked.last_shift)

@@ -22,7 +22,8 @@ def add_detector_args_arg(p: argparse.ArgumentParser) -> None:
     """``--detector-args JSON``: keyword arguments of the detector (e.g. thermal ``ThermalParams`` fields)."""
     p.add_argument("--detector-args", default=None, metavar="JSON",
                    help="detector keyword arguments as a JSON object, e.g. '{\"dwell_hold\": 90}' or '{\"c_d\": 0}' "
-                        "for the hotspot detector (docs/detectors.md)")
+                        "for the hotspot detector (docs/detectors.md), a preset (svanstrom_ir) or a JSON file "
+                        "(akkf calibrate --out)")
 
 
 def detector_args(args: argparse.Namespace) -> dict:
@@ -32,6 +33,13 @@ def detector_args(args: argparse.Namespace) -> dict:
     text = getattr(args, "detector_args", None)
     if text is None:
         return {}
+    from ..detectors.thermal.presets import detector_config, preset_names
+
+    if text.strip() in preset_names() or (text.strip().endswith(".json") and Path(text.strip()).expanduser().is_file()):
+        try:  # a preset name or a JSON file (akkf calibrate --out)
+            return detector_config(text)
+        except ValueError as e:
+            raise CommandError(f"--detector-args: {e}") from None
     try:
         value = json.loads(text)
     except json.JSONDecodeError as e:

@@ -148,6 +148,13 @@ class ThermalDetector:
         """Build with :class:`ThermalParams` fields as keyword arguments (unknown keys are an error)."""
         return cls(params_from_kwargs(ThermalParams, "thermal detector", kwargs))
 
+    @classmethod
+    def from_config(cls, config, **overrides) -> ThermalDetector:
+        """Build from a detector config (a preset name, a ``.json`` path or a dict, :mod:`.presets`) and overrides."""
+        from .presets import detector_config
+
+        return cls.from_kwargs(**{**detector_config(config), **overrides})
+
     def reset(self) -> None:
         """Start a new stream: forget the background, the previous frame and the intensity map."""
         self.normalizer.reset()
