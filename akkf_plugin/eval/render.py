@@ -1,4 +1,4 @@
-"""Thermal swarm videos rendered from real trajectories, with ground truth: the pipeline's test on pixels at swarm scale.
+"""Thermal swarm videos rendered from real trajectories, with ground truth: the pipeline on pixels at swarm scale.
 
 Every swarm scene of :mod:`.scenes` starts from simulated detections; these render the frames instead, so the whole
 pipeline (thermal detector + tracker) runs on them as on a camera's video. The layouts are real: the dense
@@ -68,6 +68,8 @@ class VideoModel:
             raise ValueError(f"need jitter >= 0 and fpn >= 0, got {self.jitter}, {self.fpn}")
 
 
+OPTICS_BLUR = 1.2  # px: the scene's point spread (the sensor's noise is added after it, unblurred)
+
 # the named backgrounds of ``akkf scenes --video --background``
 BACKGROUNDS = {
     "sky": VideoModel(),
@@ -98,13 +100,15 @@ def _world(rng: np.random.Generator, model: VideoModel, shape: tuple[int, int], 
             cx, cy = rng.uniform(0, w), rng.uniform(0.6 * height, h)
             s = rng.uniform(1.5, 4.0)
             _add_blob(world, cx, cy, s, s * rng.uniform(0.6, 1.2), rng.uniform(15, 40))
-    return world
+    # the optics' blur: the scene holds no detail finer than the lens passes, so moving it by a fraction of a pixel
+    # (bilinear, :func:`_view`) does not change its texture from frame to frame
+    return cv2.GaussianBlur(world, (0, 0), OPTICS_BLUR)
 
 
 def _clouds(rng: np.random.Generator, shape: tuple[int, int]) -> np.ndarray:
     """A layer of warm clouds (grey levels above the sky): soft-thresholded large-scale noise."""
     field = 0.7 * _smooth_noise(rng, shape, 24.0) + 0.3 * _smooth_noise(rng, shape, 6.0)
-    return 18 * np.clip(field - 0.3, 0, None).astype(np.float32)
+    return cv2.GaussianBlur(18 * np.clip(field - 0.3, 0, None).astype(np.float32), (0, 0), OPTICS_BLUR)
 
 
 def _view(world: np.ndarray, ox: float, oy: float, height: int, width: int) -> np.ndarray:
@@ -173,7 +177,16 @@ def write_video_sequence(seq_dir: str | Path, gt: np.ndarray, n_frames: int, wid
     """Render one layout and write it as a labelled video sequence (module docstring); returns ``seq_dir``.
 
     Args:
+        seq_dir: The sequence folder to write.
+        gt: The layout, rows ``frame, id, x, y, w, h, ...`` (1-based frames; rows past ``n_frames`` are dropped).
+        n_frames: Frames to render.
+        width: Frame width (px).
+        height: Frame height (px).
+        model: How to render.
+        rng: The sequence's random generator (background, noise, contrasts).
         video: ``png`` (``img1/000001.png``..., 8- or 16-bit) or ``mp4`` (``<seq>.mp4``, 8-bit only).
+        frame_rate: Written to ``seqinfo.ini`` and the mp4.
+        meta: Provenance written to ``scene.json`` beside the render model.
     """
     if video not in ("png", "mp4"):
         raise ValueError(f"video must be png or mp4, got {video!r}")
@@ -243,6 +256,7 @@ def generate_video_scenes(out: str | Path, split_dir: str | Path, source: str = 
 
     Args:
         out: Output folder (one sub-folder per sequence).
+        source: ``multiuav`` or ``antiuav410`` (see ``split_dir``).
         split_dir: ``multiuav_layouts/<split>`` (``source="multiuav"``: the split's layouts with at least
             ``min_targets`` drones a frame, by name, their first ``n_frames`` frames) or ``antiuav410/<split>``
             (``source="antiuav410"``: scenes of the given :mod:`.profiles` profile built from its trajectories).

@@ -12,11 +12,20 @@ Phase correlation, computed here rather than by ``cv2.phaseCorrelate``:
 
 - each frame's windowed DFT is whitened once (every complex entry divided by its modulus, :func:`unit_spectrum`) and
   kept for the next frame, so a frame costs one forward DFT instead of two;
-- the correlation surface is ``IDFT(U_prev conj(U_cur))``, its peak at minus the shift;
-- the sub-pixel shift is the centroid of the positive part of the 3x3 neighbourhood of the peak. The 5x5 centroid of
-  ``cv2.phaseCorrelate`` is biased by up to 0.35 px at half-pixel shifts, because the side lobes of a sampled peak
-  enter it; on real val frames shifted by known amounts the 3x3 one is about 4x closer
+- the correlation surface is ``IDFT(U_prev conj(U_cur))``, its peak at minus the shift; the sub-pixel shift is the
+  centroid of the positive part of the 3x3 neighbourhood of the peak. The 5x5 centroid of ``cv2.phaseCorrelate`` is
+  biased by up to 0.35 px at half-pixel shifts, because the side lobes of a sampled peak enter it; on real val frames
+  shifted by known amounts the 3x3 one is about 4x closer
   (``tests/test_detectors_thermal.py::test_phase_correlation_subpixel``);
+- whitened, every frequency counts alike, and above the scene's own detail (the optics pass little finer than a few
+  pixels: smooth clouds, a hazy horizon) the frames hold only temporal noise and the sensor's fixed pattern, which
+  votes for no motion. So the shift is also taken from ``IDFT(U_prev conj(U_cur) G)``, ``G`` a Gaussian low-pass
+  ``exp(-f^2 / (2 lowpass^2))`` (``f`` in cycles per pixel of the small frame) that makes the peak a sampled Gaussian,
+  located by the 3-point Gaussian fit along each axis; where the two estimates differ by more than ``agree`` (0.15
+  px) the low-passed one is taken (:attr:`lowpassed`). A static or textured scene keeps the
+  full-band estimate (precise to a few hundredths of a pixel on a static camera); a pan over smooth clouds with
+  fixed-pattern noise, which the full band reads as about 0, gets the low-passed one
+  (``tests/test_thermal_formations.py``);
 - a shift above 0.25 px is refined once on the previous frame re-aligned by it, where the residual is small.
 
 Targets cannot drag the estimate. A formation of bright drones over clear sky is, to a plain phase correlation, the
@@ -45,26 +54,32 @@ import numpy as np
 
 from .normalize import block_levels
 
-__all__ = ("PhaseCorrelationMotion", "mask_targets", "translate", "unit_spectrum")
+__all__ = ("PhaseCorrelationMotion", "mask_targets", "packed_lowpass", "translate", "unit_spectrum")
 
 AUTO_SIDE = 256  # automatic downscale: the short side of the frame the correlation runs on stays at least this
+AGREE = 0.15  # px: the low-passed estimate replaces the full-band one that far off or further
 
 
 class PhaseCorrelationMotion:
     """``motion(frame) -> (dx, dy)``: the shift (px) that maps the previous frame onto this one (0 on the first)."""
 
     def __init__(self, downscale: int = 0, min_response: float = 0.05, max_shift: float = 40.0,
-                 taper: float = 0.1, mask_targets: bool = True, min_significance: float = 8.0,
-                 target_side: int = 48, target_sigma: float = 4.0, target_grow: int = 16) -> None:
+                 taper: float = 0.1, mask_targets: bool = True, min_significance: float = 8.0, target_side: int = 48,
+                 target_sigma: float = 4.0, target_grow: int = 16, lowpass: float = 0.07) -> None:
         if downscale < 0:
             raise ValueError(f"downscale must be >= 1, or 0 for automatic, got {downscale}")
         if not 0 < taper <= 0.5:
             raise ValueError(f"taper must be in (0, 0.5], got {taper}")
+        if not 0 < lowpass <= 1:
+            raise ValueError(f"lowpass must be in (0, 1] cycles per pixel, got {lowpass}")
         if target_side < 3 or target_sigma <= 0 or target_grow < 0 or min_significance < 0:
             raise ValueError(f"need target_side >= 3, target_sigma > 0, target_grow >= 0 and min_significance >= 0; "
                              f"got {target_side}, {target_sigma}, {target_grow}, {min_significance}")
         self.downscale, self.min_response, self.max_shift, self.taper = downscale, min_response, max_shift, taper
-        self.mask_targets, self.min_significance = mask_targets, min_significance
+        self.mask_targets, self.min_significance, self.lowpass = mask_targets, min_significance, lowpass
+        self.agree = AGREE
+        self.lowpassed = False  # whether the last estimate is the low-passed one
+        self._weight: np.ndarray | None = None  # G in the packed layout of the small frame's spectrum
         self.target_side, self.target_sigma, self.target_grow = target_side, target_sigma, target_grow
         self._prev: tuple[np.ndarray, np.ndarray] | None = None  # the previous (small) frame and its unit spectrum
         self._window: np.ndarray | None = None
@@ -85,6 +100,7 @@ class PhaseCorrelationMotion:
         if self._window is None or self._window.shape != small.shape:
             self._window = np.outer(_tukey(small.shape[0], self.taper), _tukey(small.shape[1], self.taper))
             self._window = self._window.astype(np.float32)
+            self._weight = packed_lowpass(*small.shape, self.lowpass)
         if self.mask_targets:
             side = max(3, round(self.target_side / d) | 1)
             small, self.masked = mask_targets(small, side, self.target_sigma, math.ceil(self.target_grow / d))
@@ -96,10 +112,14 @@ class PhaseCorrelationMotion:
         if prev is None or prev[0].shape != small.shape:
             self.reliable, self.response, self.significance = True, 1.0, math.inf
             return 0.0, 0.0
-        (dx, dy), self.response, self.significance = _correlation_peak(prev[1], spectrum, significance=True)
+        (dx, dy), self.response, self.significance = _correlation_peak(prev[1], spectrum, None, True)
+        (wx, wy), w_response, w_significance = _correlation_peak(prev[1], spectrum, self._weight, True)
+        self.lowpassed = max(abs(wx - dx), abs(wy - dy)) * d > self.agree
+        if self.lowpassed:  # the full band disagrees: the sensor's fixed pattern or noise held it, the scene moved
+            (dx, dy), self.response, self.significance = (wx, wy), w_response, w_significance
         if max(abs(dx), abs(dy)) > 0.25:
             aligned = unit_spectrum(translate(prev[0], dx, dy) * self._window)
-            (rx, ry), _ = _correlation_peak(aligned, spectrum)
+            (rx, ry), _ = _correlation_peak(aligned, spectrum, self._weight if self.lowpassed else None)
             dx, dy = dx + rx, dy + ry
         dx, dy = dx * d, dy * d
         self.reliable = (self.response >= self.min_response and self.significance >= self.min_significance
@@ -152,21 +172,47 @@ def unit_spectrum(image: np.ndarray) -> np.ndarray:
     return cv2.divide(spec, mod)
 
 
-def _correlation_peak(prev: np.ndarray, cur: np.ndarray, significance: bool = False):
+def packed_lowpass(h: int, w: int, f0: float) -> np.ndarray:
+    """(h, w) float32 ``exp(-f^2 / (2 f0^2))`` per entry of the packed (CCS) real-DFT layout (:func:`unit_spectrum`).
+
+    Both slots of a complex entry hold its frequency's weight, so multiplying a packed spectrum by it weights each
+    frequency ``f = sqrt(fx^2 + fy^2)`` (cycles per pixel).
+    """
+    fy = np.fft.fftfreq(h)[:, None]
+    fx = np.arange(w // 2 + 1)[None, :] / w
+    g = np.exp(-0.5 * (fx**2 + fy**2) / f0**2)  # (h, w // 2 + 1): the complex DFT's columns u = 0 .. w // 2
+    out = np.empty((h, w), np.float32)
+    end = w - 1 if w % 2 == 0 else w
+    k = np.arange(1, (end + 1) // 2)
+    out[:, 2 * k - 1] = out[:, 2 * k] = g[:, k]
+    for c, u in [(0, 0)] + ([(w - 1, w // 2)] if w % 2 == 0 and w > 1 else []):
+        col = g[:, u]  # this column's DFT, packed down the rows like the row DFTs along a row
+        out[0, c] = col[0]
+        j = np.arange(1, (h + 1) // 2)
+        out[2 * j - 1, c] = out[2 * j, c] = col[j]
+        if h % 2 == 0 and h > 1:
+            out[h - 1, c] = col[h // 2]
+    return out
+
+
+def _correlation_peak(prev: np.ndarray, cur: np.ndarray, weight: np.ndarray | None = None,
+                      significance: bool = False):
     """``((dx, dy), response)`` of the current frame against the previous one from their unit spectra.
 
-    With ``significance``, ``((dx, dy), response, significance)``: also the peak's height above the surface's mean in
-    units of its standard deviation (0 for a flat surface).
+    ``weight``: the packed low-pass :func:`packed_lowpass` (None: unweighted). With ``significance``, ``((dx, dy),
+    response, significance)``: also the peak's height above the surface's mean in units of its standard deviation
+    (0 for a flat surface).
     """
-    corr = cv2.idft(cv2.mulSpectrums(prev, cur, 0, conjB=True), flags=cv2.DFT_REAL_OUTPUT)
-    h, w = corr.shape
+    product = cv2.mulSpectrums(prev, cur, 0, conjB=True)
+    if weight is not None:
+        product = cv2.multiply(product, weight)
+    corr = cv2.idft(product, flags=cv2.DFT_REAL_OUTPUT)
     _, top, _, (px, py) = cv2.minMaxLoc(corr)
-    if significance:
-        mean, std = (float(v[0][0]) for v in cv2.meanStdDev(corr))
-        sig = (top - mean) / std if std > 0 else 0.0
-        shift, response = _correlation_peak_at(corr, px, py)
-        return shift, response, sig
-    return _correlation_peak_at(corr, px, py)
+    shift, response = _correlation_peak_at(corr, px, py)
+    if not significance:
+        return shift, response
+    mean, std = (float(v[0][0]) for v in cv2.meanStdDev(corr))
+    return shift, response, (top - mean) / std if std > 0 else 0.0
 
 
 def _correlation_peak_at(corr: np.ndarray, px: int, py: int) -> tuple[tuple[float, float], float]:
@@ -179,8 +225,19 @@ def _correlation_peak_at(corr: np.ndarray, px: int, py: int) -> tuple[tuple[floa
     if not mass > 0:  # a flat frame: no peak
         return (0.0, 0.0), 0.0
     cx, cy = (core.sum(0) @ xs[1:4]) / mass, (core.sum(1) @ ys[1:4]) / mass
+    fx, fy = _gaussian_offset(around[2, 1:4]), _gaussian_offset(around[1:4, 2])
+    cx, cy = px + fx if fx is not None else cx, py + fy if fy is not None else cy
     shift = ((-cx + w / 2) % w - w / 2, (-cy + h / 2) % h - h / 2)  # the peak sits at minus the shift (mod size)
     return shift, float(around.sum()) / (h * w)
+
+
+def _gaussian_offset(v: np.ndarray) -> float | None:
+    """Sub-pixel offset of the peak of a sampled Gaussian through ``v = (left, peak, right)``; None unless all > 0."""
+    if not (v > 0).all():
+        return None
+    a, b, c = np.log(v)
+    den = a - 2 * b + c
+    return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den < 0 else None
 
 
 def translate(image: np.ndarray, dx: float, dy: float) -> np.ndarray:
