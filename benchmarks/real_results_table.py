@@ -23,6 +23,7 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 
 from _report import provenance, write_block  # noqa: E402
 
+from akkf_plugin.detectors.thermal.presets import detector_config  # noqa: E402
 from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
 from akkf_plugin.eval.video import prepare_detections  # noqa: E402
@@ -32,7 +33,9 @@ REPO = Path(__file__).resolve().parents[1]
 # fitted with it (run with today's code, which takes the box core on the contrast)
 PREVIOUS_HOTSPOT = {"fine_tile": 32, "c0": -7.1627, "c_s": 2.8563, "c_m": 0.1769, "c_d": -4.1434, "a_w": 1.0373,
                     "b_w": 8.9606, "a_h": 0.8815, "b_h": 7.4538, "d_x": 1.0066, "d_y": 0.8681}
-DETECTORS = {"hotspot": ("hotspot", {}), "previous hotspot": ("hotspot", PREVIOUS_HOTSPOT), "tophat": ("tophat", {})}
+# the svanstrom_ir labels are loose: the hotspot detector with the box calibration fitted to them (its preset)
+DETECTORS = {"hotspot": ("hotspot", detector_config("svanstrom_ir")), "previous hotspot": ("hotspot", PREVIOUS_HOTSPOT),
+             "tophat": ("tophat", {})}
 # (detector, tracker, tracker key overrides, label); the first row is the baseline of the HOTA differences
 PIPELINES = (
     ("hotspot", "akkf.yaml", {}, "default `akkf track`: hotspot + akkf.yaml"),

@@ -91,7 +91,7 @@ def test_akkf_calibrate_recovers_a_known_box_scale(tmp_path, capsys):
     det = ThermalDetector.from_config(cal)
     assert {k: getattr(det.params, k) for k in args} == args
     assert detector_config(str(cal)) == args == detector_config(saved)
-    for t, frame in enumerate(read_frames(tmp_path / "data" / "seq0"), 1):
+    for t, frame in enumerate(read_frames(tmp_path / "data" / "seq0"), 1):  # noqa: B007 (t: the last frame)
         out = det(frame, conf=0.5)
     g = layout(25)[layout(25)[:, 0] == t]
     wide = out[:, 2] - out[:, 0]

@@ -48,13 +48,15 @@ def test_read_gt_class_filter(tmp_path):
 
 def test_eval_labelled_video_and_results_dir(tmp_path):
     make_labelled_video(tmp_path / "data")
+    # this clip labels its 8x6 target with a 2 px margin each side: the box calibration of that labelling
     r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(tmp_path / "data"), "--trackers",
                         "akkf.yaml", "--workers", "1", "--no-progress", "--per-sequence", "--out",
-                        str(tmp_path / "ev")], capture_output=True, text=True, timeout=300, env=ENV)
+                        str(tmp_path / "ev"), "--detector-args", '{"b_w": 4, "b_h": 4}'], capture_output=True,
+                       text=True, timeout=300, env=ENV)
     assert r.returncode == 0, r.stderr
     assert "| akkf.yaml | clip01 |" in r.stdout  # the per-sequence table
     res = json.loads((tmp_path / "ev" / "results.json").read_text())["akkf.yaml"]
-    assert res["HOTA"] > 0.3  # the target is tracked (its calibrated box fits real labels, not this clip)
+    assert res["HOTA"] > 0.3  # the target is tracked
     assert (tmp_path / "ev" / "detections" / "clip01" / "det" / "det.txt").stat().st_size > 0
 
     # the same pipeline through akkf track, then scored with --results
@@ -134,9 +136,10 @@ def test_eval_on_real_val_video(tmp_path):
     data = tmp_path / "data"
     data.mkdir()
     (data / "IR_DRONE_004").symlink_to(SHARED_VAL / "IR_DRONE_004", target_is_directory=True)  # read in place
+    # the svanstrom_ir labels are loose: the preset calibration fitted on its train split
     r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(data), "--trackers", "akkf.yaml",
-                        "--workers", "1", "--no-progress", "--out", str(tmp_path / "ev")], capture_output=True,
-                       text=True, timeout=300, env=ENV)
+                        "--workers", "1", "--no-progress", "--out", str(tmp_path / "ev"),
+                        "--detector-args", "svanstrom_ir"], capture_output=True, text=True, timeout=300, env=ENV)
     assert r.returncode == 0, r.stderr
     res = json.loads((tmp_path / "ev" / "results.json").read_text())["akkf.yaml"]
     assert res["HOTA"] > 0.4 and res["MOTA"] > 0.5

@@ -80,11 +80,14 @@ def run_real_demo(trackers: list[str], clips: Path = REAL_CLIPS) -> dict[str, di
     """The shipped real clip(s): hot-spot detector once, every tracker on its detections; ``{tracker: metrics}``."""
     import tempfile
 
+    from ..detectors.thermal.presets import detector_config
     from ..eval.evaluate import TrackerSetting, evaluate
     from ..eval.video import prepare_detections
 
     with tempfile.TemporaryDirectory(prefix="akkf_demo_") as tmp:
-        det_dir = prepare_detections(clips, Path(tmp), "hotspot", workers=1, progress=False)
+        # the clip's labels are svanstrom_ir's own (loose, hand-drawn): the box calibration fitted to them
+        det_dir = prepare_detections(clips, Path(tmp), "hotspot", detector_kwargs=detector_config("svanstrom_ir"),
+                                     workers=1, progress=False)
         return evaluate(det_dir, [TrackerSetting.of(t) for t in trackers], workers=1, progress=False)
 
 

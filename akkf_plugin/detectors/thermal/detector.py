@@ -28,7 +28,8 @@ Per frame (OpenCV and NumPy, no weights):
 6. the blob box: the extent of the component's pixels above ``box_level`` of its peak contrast ``S`` (the
    hysteresis component over clean sky also takes in the faint halo around a drone, which labels leave out; ``S``
    rather than ``snr``, whose noise differs between the blocks a wide target covers), calibrated to the labelled
-   extent (:mod:`.calibration`).
+   extent (:mod:`.calibration`): by default the core's box as it is (tight labels), or the calibration ``akkf
+   calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose labels).
 
 Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
 0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
@@ -81,12 +82,15 @@ class ThermalParams:
     #                    in place (chosen by tracking on train; the frame-level fit gives -2.36, docs/detectors.md)
     dwell_hold: float = 30.0  # frames a blob may stay in place before its dwell lowers its confidence
     dwell_start: float = 60.0  # frames of dwell credited to the blobs of a stream's first frame (0: off)
-    a_w: float = 1.0178  # box calibration w' = a_w * w + b_w (calibration.py; fitted on train)
-    b_w: float = 9.0582
-    a_h: float = 0.85  # h' = a_h * h + b_h
-    b_h: float = 7.5902
-    d_x: float = 1.0019  # centre offset of the calibrated box (px)
-    d_y: float = 0.8748
+    # box calibration w' = a_w * w + b_w, h' = a_h * h + b_h, centre moved by (d_x, d_y) px (calibration.py): by
+    # default none, the box is the blob's core, as tight labels of tiny drones draw it; a dataset's own labelling is
+    # fitted by `akkf calibrate` (the loose svanstrom_ir labels: preset "svanstrom_ir", presets.py)
+    a_w: float = 1.0
+    b_w: float = 0.0
+    a_h: float = 1.0
+    b_h: float = 0.0
+    d_x: float = 0.0
+    d_y: float = 0.0
     max_detections: int = 300  # keep at most this many, highest confidence first
     overlap: bool = True  # camera motion + background on a second thread beside the spatial contrast (same output)
 

@@ -21,8 +21,9 @@ Phase correlation, computed here rather than by ``cv2.phaseCorrelate``:
   pixels: smooth clouds, a hazy horizon) the frames hold only temporal noise and the sensor's fixed pattern, which
   votes for no motion. So the shift is also taken from ``IDFT(U_prev conj(U_cur) G)``, ``G`` a Gaussian low-pass
   ``exp(-f^2 / (2 lowpass^2))`` (``f`` in cycles per pixel of the small frame) that makes the peak a sampled Gaussian,
-  located by the 3-point Gaussian fit along each axis; where the two estimates differ by more than ``agree`` (0.15
-  px) the low-passed one is taken (:attr:`lowpassed`). A static or textured scene keeps the
+  located by the 3-point Gaussian fit along each axis; where the low band reads a shift of 0.3 px or more and the
+  full band at most half of it (a fixed pattern votes for no motion), differing by more than ``agree`` (0.15 px),
+  the low-passed one is taken (:attr:`lowpassed`). A static or textured scene keeps the
   full-band estimate (precise to a few hundredths of a pixel on a static camera); a pan over smooth clouds with
   fixed-pattern noise, which the full band reads as about 0, gets the low-passed one
   (``tests/test_thermal_formations.py``);
@@ -57,7 +58,10 @@ from .normalize import block_levels
 __all__ = ("PhaseCorrelationMotion", "mask_targets", "packed_lowpass", "translate", "unit_spectrum")
 
 AUTO_SIDE = 256  # automatic downscale: the short side of the frame the correlation runs on stays at least this
-AGREE = 0.15  # px: the low-passed estimate replaces the full-band one that far off or further
+# the low-passed estimate replaces the full-band one when it is at least LOW_MIN px, the full-band one at most half
+# of it, and they differ by more than AGREE px (a static camera's low band wanders by a few tenths of a pixel)
+AGREE = 0.15
+LOW_MIN = 0.3
 
 
 class PhaseCorrelationMotion:
@@ -114,8 +118,10 @@ class PhaseCorrelationMotion:
             return 0.0, 0.0
         (dx, dy), self.response, self.significance = _correlation_peak(prev[1], spectrum, None, True)
         (wx, wy), w_response, w_significance = _correlation_peak(prev[1], spectrum, self._weight, True)
-        self.lowpassed = max(abs(wx - dx), abs(wy - dy)) * d > self.agree
-        if self.lowpassed:  # the full band disagrees: the sensor's fixed pattern or noise held it, the scene moved
+        # the low band reads a shift, the full band under half of it: the sensor's fixed pattern held the full band
+        full, low = max(abs(dx), abs(dy)) * d, max(abs(wx), abs(wy)) * d
+        self.lowpassed = low >= LOW_MIN and full <= low / 2 and max(abs(wx - dx), abs(wy - dy)) * d > self.agree
+        if self.lowpassed:
             (dx, dy), self.response, self.significance = (wx, wy), w_response, w_significance
         if max(abs(dx), abs(dy)) > 0.25:
             aligned = unit_spectrum(translate(prev[0], dx, dy) * self._window)
