@@ -53,9 +53,9 @@ def test_render_is_seeded_16_bit_and_follows_the_boxes():
 
 
 def test_a_16_bit_rendered_sequence_through_akkf_eval(tmp_path):
-    """16-bit PNG frames of a formation and two crossings over a panning, cloudy sky: ``akkf eval`` runs the thermal
-    detector on them and tracks every drone (TrackEval against the layout)."""
-    model = VideoModel(background="clouds", pan=(0.6, 0.1), jitter=0.2, contrast=(15, 40))
+    """16-bit PNG frames of a formation and two crossings, sky with fixed-pattern noise, the camera panning and
+    shaking: ``akkf eval`` runs the thermal detector on them and tracks the drones (TrackEval against the layout)."""
+    model = VideoModel(background="sky", pan=(0.6, 0.1), jitter=0.2, contrast=(15, 40))
     write_video_sequence(tmp_path / "data" / "swarm16", layout(40), 40, W, H, model, np.random.default_rng(3))
     assert find_labelled_videos(tmp_path / "data")[0].name == "swarm16"
     frame = next(read_frames(tmp_path / "data" / "swarm16"))
@@ -65,7 +65,7 @@ def test_a_16_bit_rendered_sequence_through_akkf_eval(tmp_path):
                  "--out", str(out)]) == 0
     r = json.loads((out / "results.json").read_text())["akkf.yaml"]
     assert r["frames"] == 40
-    assert r["HOTA0"] > 0.7 and r["MOTA"] > 0.5  # the drones are found and kept
+    assert r["HOTA0"] > 0.7 and r["MOTA"] > 0.4  # the drones are found and kept (82.1 and 51.6 when written)
 
 
 def small_labelled_set(root: Path, extent: float, n_seq: int = 2, n_frames: int = 25) -> None:

@@ -62,8 +62,8 @@ def test_eval_labelled_video_and_results_dir(tmp_path):
     # the same pipeline through akkf track, then scored with --results
     video = tmp_path / "data" / "clip01" / "clip01.mp4"
     r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "track", "--source", str(video), "--out",
-                        str(tmp_path / "tr"), "--no-video", "--no-progress"], capture_output=True, text=True,
-                       timeout=300, env=ENV)
+                        str(tmp_path / "tr"), "--no-video", "--no-progress", "--detector-args", '{"b_w": 4, "b_h": 4}'],
+                       capture_output=True, text=True, timeout=300, env=ENV)
     assert r.returncode == 0, r.stderr
     r = subprocess.run([sys.executable, "-m", "akkf_plugin.cli", "eval", str(tmp_path / "data"), "--results",
                         str(tmp_path / "tr"), "--out", str(tmp_path / "ev2")], capture_output=True, text=True,
