@@ -214,15 +214,20 @@ def _correlation_peak(prev: np.ndarray, cur: np.ndarray, weight: np.ndarray | No
         product = cv2.multiply(product, weight)
     corr = cv2.idft(product, flags=cv2.DFT_REAL_OUTPUT)
     _, top, _, (px, py) = cv2.minMaxLoc(corr)
-    shift, response = _correlation_peak_at(corr, px, py)
+    shift, response = _correlation_peak_at(corr, px, py, gaussian=weight is not None)
     if not significance:
         return shift, response
     mean, std = (float(v[0][0]) for v in cv2.meanStdDev(corr))
     return shift, response, (top - mean) / std if std > 0 else 0.0
 
 
-def _correlation_peak_at(corr: np.ndarray, px: int, py: int) -> tuple[tuple[float, float], float]:
-    """The sub-pixel shift and the response of the correlation surface ``corr`` around its peak ``(px, py)``."""
+def _correlation_peak_at(corr: np.ndarray, px: int, py: int, gaussian: bool = False) -> tuple[tuple[float, float],
+                                                                                              float]:
+    """The sub-pixel shift and the response of the correlation surface ``corr`` around its peak ``(px, py)``.
+
+    The 3x3 centroid of the positive part, or with ``gaussian`` (a low-passed surface, whose peak is a sampled
+    Gaussian) the 3-point Gaussian fit along each axis where the three values are positive.
+    """
     h, w = corr.shape
     ys, xs = np.arange(py - 2, py + 3), np.arange(px - 2, px + 3)
     around = corr[np.ix_(ys % h, xs % w)].astype(np.float64)  # 5x5, wrapping around the edges like the DFT
@@ -231,8 +236,9 @@ def _correlation_peak_at(corr: np.ndarray, px: int, py: int) -> tuple[tuple[floa
     if not mass > 0:  # a flat frame: no peak
         return (0.0, 0.0), 0.0
     cx, cy = (core.sum(0) @ xs[1:4]) / mass, (core.sum(1) @ ys[1:4]) / mass
-    fx, fy = _gaussian_offset(around[2, 1:4]), _gaussian_offset(around[1:4, 2])
-    cx, cy = px + fx if fx is not None else cx, py + fy if fy is not None else cy
+    if gaussian:
+        fx, fy = _gaussian_offset(around[2, 1:4]), _gaussian_offset(around[1:4, 2])
+        cx, cy = px + fx if fx is not None else cx, py + fy if fy is not None else cy
     shift = ((-cx + w / 2) % w - w / 2, (-cy + h / 2) % h - h / 2)  # the peak sits at minus the shift (mod size)
     return shift, float(around.sum()) / (h * w)
 
