@@ -4,8 +4,8 @@ The thermal detector segments a drone's warm core; how far a label reaches beyon
 loose hand-drawn one, a tracker's output taken as ground truth) is the labelling's choice, and the labels are the
 truth a user is scored against. :func:`fit_calibration` runs the detector over labelled videos (``<seq>/gt/gt.txt``
 with ``<seq>/<seq>.mp4`` or ``<seq>/img1/``, :mod:`.video`), pairs each label with the detector's blob inside it, and
-fits :class:`~akkf_plugin.detectors.thermal.BoxCalibration` (``label side = a * blob side + b`` per side, the mean
-centre offset) by least squares, refitted once without the pairs more than 3 robust sigmas off the first fit. A pair
+fits :class:`~akkf_plugin.detectors.thermal.BoxCalibration` (``label side = a * blob side + b`` per side, the
+median centre offset) for the most overlap between boxes and labels (:func:`fit_overlap`). A pair
 counts when exactly one label holds the blob's centre and the blob is the label's strongest one (in a dense swarm a
 blob that could be either of two drones is no size sample), and the side ratio label / blob is in [0.25, 4] (a blob
 merged with clutter is none either).
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ("CALIBRATION_KEYS", "box_pairs", "fit_calibration")
+__all__ = ("CALIBRATION_KEYS", "box_pairs", "fit_calibration", "fit_overlap")
 
 CALIBRATION_KEYS = ("a_w", "b_w", "a_h", "b_h", "d_x", "d_y")
 
@@ -64,6 +64,35 @@ def box_pairs(seq_dir: str | Path, classes: Sequence[int] | None = (1,), params:
     return np.concatenate(out)
 
 
+def fit_overlap(blob_xyxy: np.ndarray, label_xyxy: np.ndarray, slopes: np.ndarray | None = None,
+                offsets: np.ndarray | None = None):
+    """The :class:`BoxCalibration` whose boxes overlap their labels most, side by side, from matched pairs.
+
+    Per side, ``(a, b)`` on a grid (``slopes`` x ``offsets`` px) maximising the mean 1-D overlap ``min(L, P) / max(L,
+    P)`` of label side ``L`` and calibrated side ``P = a * blob side + b`` (the IoU of two centred intervals; the
+    product over the sides is the boxes' IoU); the centre offset is the median. Least squares (:func:`fit_box_
+    calibration`) fits the mean side instead and, with noisy blob sides, flattens the slope (regression dilution).
+    """
+    from ..detectors.thermal import BoxCalibration
+
+    blob, label = np.asarray(blob_xyxy, float), np.asarray(label_xyxy, float)
+    slopes = np.round(np.arange(0.25, 3.0001, 0.025), 4) if slopes is None else slopes
+    offsets = np.round(np.arange(-4.0, 12.0001, 0.25), 4) if offsets is None else offsets
+    coef = []
+    for i in range(2):
+        b_side = blob[:, 2 + i] - blob[:, i]
+        l_side = label[:, 2 + i] - label[:, i]
+        overlap = np.empty((len(slopes), len(offsets)))
+        for j, a in enumerate(slopes):  # (one slope at a time: offsets x pairs)
+            pred = np.maximum(a * b_side + offsets[:, None], 1.0)
+            overlap[j] = (np.minimum(pred, l_side) / np.maximum(pred, l_side)).mean(-1)
+        a, b = np.unravel_index(np.argmax(overlap), overlap.shape)
+        coef += [float(slopes[a]), float(offsets[b])]
+    centre = (label[:, :2] + label[:, 2:] - blob[:, :2] - blob[:, 2:]) / 2
+    d_x, d_y = np.median(centre, 0)
+    return BoxCalibration(*coef, float(d_x), float(d_y))
+
+
 def _pairs_job(job: tuple) -> np.ndarray:
     return box_pairs(*job)
 
@@ -86,7 +115,7 @@ def fit_calibration(data_dir: str | Path, classes: Sequence[int] | None = (1,), 
     Raises:
         ValueError: Fewer than 10 usable pairs (too few labels, or the detector finds no blob inside them).
     """
-    from ..detectors.thermal import BoxCalibration, fit_box_calibration
+    from ..detectors.thermal import BoxCalibration
     from .video import find_labelled_videos
 
     params = {k: v for k, v in dict(params or {}).items() if k not in CALIBRATION_KEYS}
@@ -104,14 +133,8 @@ def fit_calibration(data_dir: str | Path, classes: Sequence[int] | None = (1,), 
     if ok.sum() < 10:
         raise ValueError(f"only {int(ok.sum())} blob-label pairs in {data_dir} (need 10): too few labels, or the "
                          "detector finds no blob inside them")
-    cal = fit_box_calibration(blob[ok], label[ok])
-    residual = np.abs(cal(blob) - label).max(1)
-    keep = ok & (residual <= np.median(residual[ok]) + 3 * 1.4826 * np.median(np.abs(residual[ok] - np.median(
-        residual[ok]))) + 0.5)
-    if keep.sum() >= 10:
-        cal = fit_box_calibration(blob[keep], label[keep])
-    else:
-        keep = ok
+    cal = fit_overlap(blob[ok], label[ok])
+    keep = ok
     fitted = {k: round(float(getattr(cal, k)), 4) for k in CALIBRATION_KEYS}
     BoxCalibration(**fitted)  # validates (a_w, a_h > 0)
     boxes = cal(blob[keep])
