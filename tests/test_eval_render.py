@@ -136,3 +136,27 @@ def test_akkf_scenes_video_renders_real_dense_layouts(tmp_path, capsys):
     meta = json.loads((seq / "scene.json").read_text())
     assert meta["source"] == "multiuav_layouts" and meta["render"]["bit_depth"] == 16
     assert "wrote 1 thermal video sequences" in capsys.readouterr().out
+
+
+def test_fit_overlap_recovers_a_known_scale_and_overlaps_more_than_least_squares():
+    """Labels twice the blob: the overlap fit finds a = 2, b = 0. With a tenth of the blobs merged with a neighbour
+    (three times too wide) it still does, and overlaps the labels more than least squares on the same pairs."""
+    from akkf_plugin.detectors.thermal import fit_box_calibration
+    from akkf_plugin.eval.calibrate import fit_overlap
+
+    rng = np.random.default_rng(0)
+    true = rng.uniform(3, 12, (2000, 2))
+    centre = rng.uniform(50, 200, (2000, 2))
+    label = np.column_stack([centre - true, centre + true])  # sides 2 * true
+    exact = fit_overlap(np.column_stack([centre - true / 2, centre + true / 2]), label)
+    assert (exact.a_w, exact.b_w, exact.a_h, exact.b_h) == pytest.approx((2.0, 0.0, 2.0, 0.0), abs=0.03)
+    blob_wh = true * np.where(rng.random((2000, 1)) < 0.1, 3.0, 1.0)
+    blob = np.column_stack([centre - blob_wh / 2, centre + blob_wh / 2])
+    robust = fit_overlap(blob, label)
+    assert (robust.a_w, robust.b_w) == pytest.approx((2.0, 0.0), abs=0.1)
+
+    def overlap(cal):
+        side = cal(blob)[:, 2:] - cal(blob)[:, :2]
+        return np.mean(np.minimum(side, 2 * true) / np.maximum(side, 2 * true))
+
+    assert overlap(robust) > overlap(fit_box_calibration(blob, label)) + 0.05
