@@ -56,3 +56,18 @@ def test_demo_unknown_tracker_is_a_one_line_error(capsys):
 
     assert main(["demo", "--trackers", "akkf.yaml", "sorted.yaml", "--frames", "5"]) == 2
     assert "unknown tracker config 'sorted.yaml'" in capsys.readouterr().err
+
+
+def test_demo_swarm_clip_is_scored():
+    """The shipped swarm clip (rendered from the real MultiUAV-054 layout, 34 drones a frame, 60 frames): the default
+    detector and each tracker are scored against its boxes (akkf.yaml HOTA 52.1, HOTA0 66.7 when written)."""
+    from akkf_plugin.commands.demo import SWARM_CLIPS, run_swarm_demo
+    from akkf_plugin.eval.video import find_labelled_videos, read_gt
+
+    (seq,) = find_labelled_videos(SWARM_CLIPS)
+    gt = read_gt(seq)
+    assert len(gt) / len(set(gt[:, 0])) > 30  # a dense swarm
+    assert (SWARM_CLIPS / "PROVENANCE.md").read_text().count("MultiUAV-054") >= 2
+    res = run_swarm_demo(["akkf.yaml"])["akkf.yaml"]
+    assert res["frames"] == 60
+    assert res["HOTA"] > 0.45 and res["HOTA0"] > 0.6

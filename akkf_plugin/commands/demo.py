@@ -5,7 +5,9 @@ occlusion, clutter, noise, camera jitter), detects with the weight-free hot-spot
 config on those same detections and prints HOTA / MOTA / IDF1 (TrackEval, :func:`akkf_plugin.eval.metrics.score`)
 for the AKKF pipeline next to stock BoT-SORT. Then the same on one real labelled thermal clip shipped in the package
 (``akkf_plugin/data/svanstrom_ir/``, CC0, provenance next to it): the thermal ``hotspot`` detector on its frames, each
-tracker on those detections with the frames for camera-motion compensation, scored against the human labels.
+tracker on those detections with the frames for camera-motion compensation, scored against the human labels. Last,
+a dense swarm: a short thermal clip rendered from a real MultiUAV layout of 34 drones a frame
+(``akkf_plugin/data/swarm_multiuav/``, provenance next to it), the same way.
 """
 
 from __future__ import annotations
@@ -18,9 +20,10 @@ import numpy as np
 
 from . import CommandError
 
-__all__ = ("REAL_CLIPS", "add_parser", "run", "run_demo", "run_real_demo")
+__all__ = ("REAL_CLIPS", "SWARM_CLIPS", "add_parser", "run", "run_demo", "run_real_demo", "run_swarm_demo")
 
 REAL_CLIPS = Path(__file__).resolve().parents[1] / "data" / "svanstrom_ir"
+SWARM_CLIPS = Path(__file__).resolve().parents[1] / "data" / "swarm_multiuav"
 
 COLUMNS = ("HOTA", "HOTA0", "MOTA", "IDF1", "IDSW", "FP", "FN")
 
@@ -76,19 +79,28 @@ def run_demo(trackers: list[str], n_frames: int = 90, n_targets: int = 6, seed: 
     return metrics
 
 
-def run_real_demo(trackers: list[str], clips: Path = REAL_CLIPS) -> dict[str, dict]:
-    """The shipped real clip(s): hot-spot detector once, every tracker on its detections; ``{tracker: metrics}``."""
+def run_real_demo(trackers: list[str], clips: Path = REAL_CLIPS, detector_config: str | dict = "svanstrom_ir",
+                  ) -> dict[str, dict]:
+    """The shipped real clip(s): hot-spot detector once, every tracker on its detections; ``{tracker: metrics}``.
+
+    ``detector_config``: the detector's config (:mod:`akkf_plugin.detectors.thermal.presets`); the real clip's labels
+    are svanstrom_ir's own (loose, hand-drawn), so by default the box calibration fitted to them.
+    """
     import tempfile
 
-    from ..detectors.thermal.presets import detector_config
+    from ..detectors.thermal.presets import detector_config as resolve
     from ..eval.evaluate import TrackerSetting, evaluate
     from ..eval.video import prepare_detections
 
     with tempfile.TemporaryDirectory(prefix="akkf_demo_") as tmp:
-        # the clip's labels are svanstrom_ir's own (loose, hand-drawn): the box calibration fitted to them
-        det_dir = prepare_detections(clips, Path(tmp), "hotspot", detector_kwargs=detector_config("svanstrom_ir"),
+        det_dir = prepare_detections(clips, Path(tmp), "hotspot", detector_kwargs=resolve(detector_config),
                                      workers=1, progress=False)
         return evaluate(det_dir, [TrackerSetting.of(t) for t in trackers], workers=1, progress=False)
+
+
+def run_swarm_demo(trackers: list[str], clips: Path = SWARM_CLIPS) -> dict[str, dict]:
+    """The shipped swarm clip rendered from a real dense layout, tight boxes: the default detector; per tracker."""
+    return run_real_demo(trackers, clips, {})
 
 
 def _save(folder: Path, name: str, clip, res: np.ndarray) -> None:
@@ -134,5 +146,9 @@ def run(args: argparse.Namespace) -> int:
         print(f"\nreal thermal video {', '.join(clips)} (Svanstrom et al., CC0): 320x256, 30 fps, human-labelled "
               "drone; detector: hotspot (no weights)")
         print(format_table(run_real_demo(args.trackers)))
+        print(f"\nswarm clip {', '.join(sorted(p.name for p in SWARM_CLIPS.iterdir() if p.is_dir()))}: 640x512, "
+              "rendered from a real MultiUAV layout of 34 drones a frame (akkf_plugin/data/swarm_multiuav/"
+              "PROVENANCE.md); detector: hotspot (no weights)")
+        print(format_table(run_swarm_demo(args.trackers)))
     print(f"({time.perf_counter() - t0:.1f} s)" + (f"; files in {args.save}" if args.save else ""))
     return 0
