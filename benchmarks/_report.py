@@ -133,9 +133,9 @@ def swarm_summary(page: Path = DOCS / "results.md") -> str:
 
 
 # the pipelines of docs/results_real.md the README shows, by the start of their label
-REAL_ROWS = ("default `akkf track`", "hotspot + Ultralytics BoT-SORT", "hotspot + Ultralytics ByteTrack",
-             "old detector (tophat) + akkf.yaml")
-REAL_COLUMNS = ("HOTA", "HOTA0", "MOTA", "IDF1", "FP/frame", "ΔHOTA vs default [95% CI]")
+REAL_ROWS = ("hotspot (`--detector-args svanstrom_ir`) + akkf.yaml", "hotspot + Ultralytics BoT-SORT",
+             "hotspot + Ultralytics ByteTrack", "default `akkf track`")
+REAL_COLUMNS = ("HOTA", "HOTA0", "MOTA", "IDF1", "FP/frame", "ΔHOTA vs first row [95% CI]")
 
 
 def real_summary(page: Path = DOCS / "results_real.md") -> str:

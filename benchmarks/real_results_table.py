@@ -37,10 +37,11 @@ PREVIOUS_HOTSPOT = {"fine_tile": 32, "c0": -7.1627, "c_s": 2.8563, "c_m": 0.1769
                     "b_w": 8.9606, "a_h": 0.8815, "b_h": 7.4538, "d_x": 1.0066, "d_y": 0.8681}
 # the svanstrom_ir labels are loose: the hotspot detector with the box calibration fitted to them (its preset)
 DETECTORS = {"hotspot": ("hotspot", detector_config("svanstrom_ir")), "previous hotspot": ("hotspot", PREVIOUS_HOTSPOT),
-             "tophat": ("tophat", {})}
+             "tophat": ("tophat", {}), "hotspot, no calibration": ("hotspot", {})}
 # (detector, tracker, tracker key overrides, label); the first row is the baseline of the HOTA differences
 PIPELINES = (
-    ("hotspot", "akkf.yaml", {}, "default `akkf track`: hotspot + akkf.yaml"),
+    ("hotspot", "akkf.yaml", {}, "hotspot (`--detector-args svanstrom_ir`) + akkf.yaml"),
+    ("hotspot, no calibration", "akkf.yaml", {}, "default `akkf track` (hotspot, boxes = blob cores) + akkf.yaml"),
     ("hotspot", "akkf.yaml", {"coast_frames": 2}, "hotspot + akkf.yaml, `coast_frames: 2`"),
     ("hotspot", "botsort.yaml", {}, "hotspot + Ultralytics BoT-SORT"),
     ("hotspot", "bytetrack.yaml", {}, "hotspot + Ultralytics ByteTrack"),
@@ -77,7 +78,7 @@ def main() -> None:
     lines = [f"Real thermal drone videos: {args.data.name} split of svanstrom_ir, {n_videos} videos, "
              f"{n_frames} frames, 320x256; drone labels only ({provenance(time.perf_counter() - t0)}). "
              "`python benchmarks/real_results_table.py`.",
-             "", "| pipeline | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN | FP/frame | ΔHOTA vs default [95% CI] |",
+             "", "| pipeline | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN | FP/frame | ΔHOTA vs first row [95% CI] |",
              "|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
     for i, (label, r) in enumerate(rows):
         diff = str(paired_bootstrap(r, base)) if i else "baseline"
