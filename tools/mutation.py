@@ -1,8 +1,10 @@
 """Mutation testing of the core with mutmut: run it, then print the score per module and every survivor.
 
-    pip install -e ".[dev]"          # mutmut
-    python tools/mutation.py          # mutate and test (about 12 min on 2 cores), then report
-    python tools/mutation.py --report # report the last run only
+    pip install -e ".[dev]"                      # mutmut, pinned: EQUIVALENT below is for its operators
+    python tools/mutation.py                      # full run (all mutants; about 1 h on 2 cores), README table
+    python tools/mutation.py --report             # report the last run only
+    python tools/mutation.py --changed BASE       # quick: only the functions changed since git revision BASE
+    python tools/mutation.py --changed last-full  # quick, since the commit of the last clean full run (CI)
 
 What is mutated and which tests run is configured once, in ``[tool.mutmut]`` of ``pyproject.toml``: the AKKF
 filter (``kalman.py``), the output decision (``pipeline.py``), the association costs (``association.py``), config
@@ -12,12 +14,22 @@ validation (``config.py``) and the two integrations' tracker classes; the fast t
 Score = killed / (all - equivalent), over every mutant mutmut made, "no tests" mutants counted as not killed. An
 equivalent mutant changes the code but not what it computes; each is listed in :data:`EQUIVALENT` with the function,
 the mutated line and a one-line reason, so the list is checked against every run (an entry that no longer matches a
-survivor is reported as stale). Exit status 1 when the score is below ``--target`` (default 90 %).
+survivor is reported as stale). The full run exits 1 when the score is below ``--target`` (default 95 %) or a
+survivor or "no tests" mutant is not listed; it writes the README's table between the ``<!-- mutation -->``
+markers with the commit and date, and, when clean, records that commit in ``tools/mutation_base.txt``.
+
+The quick mode (``--changed BASE``) maps the lines ``git diff BASE`` changes in the mutated modules (working tree
+included) to the functions and methods that hold them, runs mutmut on those functions' mutants only, and exits 1
+when any of them survives or has no test and is not listed in :data:`EQUIVALENT`: new core code cannot land
+without tests that kill its mutants. ``last-full`` reads the base from ``tools/mutation_base.txt``. It writes
+neither the README nor the base file.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
+import datetime
 import os
 import re
 import shutil
@@ -131,12 +143,118 @@ EQUIVALENT: list[tuple[str, str, str]] = [
 
 
 def mutmut(*args: str, capture: bool = True) -> subprocess.CompletedProcess:
-    """Run the mutmut CLI of this interpreter's environment in the repository root."""
+    """Run the mutmut CLI of this interpreter's environment in the repository root.
+
+    With ``capture=False`` the output is shown as it comes and also returned (``stdout``, with stderr merged).
+    """
     exe = shutil.which("mutmut", path=str(Path(sys.executable).parent)) or shutil.which("mutmut")
     if exe is None:
         sys.exit("mutmut is not installed: pip install -e \".[dev]\"")
     env = dict(os.environ, YOLO_OFFLINE="1")
-    return subprocess.run([exe, *args], cwd=REPO, env=env, text=True, capture_output=capture, check=False)
+    if capture:
+        return subprocess.run([exe, *args], cwd=REPO, env=env, text=True, capture_output=True, check=False)
+    with subprocess.Popen([exe, *args], cwd=REPO, env=env, text=True, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT) as proc:
+        out = []
+        for chunk in iter(lambda: proc.stdout.read(256), ""):
+            sys.stdout.write(chunk)
+            sys.stdout.flush()
+            out.append(chunk)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, "".join(out), "")
+
+
+def git(*args: str) -> str:
+    """Stdout of a git command in the repository root; exits with git's message on failure."""
+    run = subprocess.run(["git", *args], cwd=REPO, text=True, capture_output=True, check=False)
+    if run.returncode != 0:
+        sys.exit(f"git {' '.join(args)} failed: {run.stderr.strip()}")
+    return run.stdout
+
+
+def mutmut_config() -> dict:
+    """``[tool.mutmut]`` of the repository's ``pyproject.toml``."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: mutmut depends on toml there
+        import toml as tomllib
+    text = (REPO / "pyproject.toml").read_text()
+    return tomllib.loads(text).get("tool", {}).get("mutmut", {})
+
+
+def mutated_files() -> list[str]:
+    """The files mutmut mutates (``only_mutate``; every ``.py`` under ``source_paths`` when it is not set)."""
+    cfg = mutmut_config()
+    if cfg.get("only_mutate"):
+        return [p for p in cfg["only_mutate"] if (REPO / p).is_file()]
+    return sorted(str(p.relative_to(REPO)) for src in cfg.get("source_paths", []) for p in (REPO / src).rglob("*.py"))
+
+
+def function_spans(source: str) -> list[tuple[int, int, str]]:
+    """``(first line, last line, mutmut name)`` of each module-level function and class method of a module.
+
+    Names are mutmut's: ``x_name`` for a function, ``xǁClassǁname`` for a method (nested functions belong to the
+    function that holds them, as mutmut mutates them there). Decorator lines count as the function's.
+    """
+    spans = []
+
+    def add(node: ast.AST, name: str) -> None:
+        first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+        spans.append((first, node.end_lineno, name))
+
+    for node in ast.parse(source).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            add(node, f"x_{node.name}")
+        elif isinstance(node, ast.ClassDef):
+            for item in node.body:
+                if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    add(item, f"xǁ{node.name}ǁ{item.name}")
+    return spans
+
+
+HUNK = re.compile(r"^@@ -\d+(?:,\d+)? \+(\d+)(?:,(\d+))? @@", re.MULTILINE)
+
+
+def changed_lines(diff: str) -> set[int]:
+    """Line numbers of the new file that a unified ``-U0`` diff adds or changes, and those beside a deletion."""
+    lines: set[int] = set()
+    for m in HUNK.finditer(diff):
+        start, count = int(m.group(1)), int(m.group(2) if m.group(2) is not None else 1)
+        lines.update(range(start, start + count) if count else (start, start + 1))
+    return lines
+
+
+def resolve_base(base: str) -> str:
+    """The commit ``base`` names; ``last-full`` is the one ``tools/mutation_base.txt`` records.
+
+    A recorded commit that is not in this history (the full run's branch was rebased or squashed) falls back to the
+    last commit that changed the file, whose tree is the full run's but for that file and the README.
+    """
+    if base != "last-full":
+        run = subprocess.run(["git", "rev-parse", "--verify", "--quiet", f"{base}^{{commit}}"], cwd=REPO, text=True,
+                             capture_output=True, check=False)
+        return run.stdout.strip()
+    if not BASE_FILE.is_file():
+        sys.exit(f"{BASE_FILE.relative_to(REPO)} is missing: run the full run (python tools/mutation.py) first")
+    recorded = BASE_FILE.read_text().split()[0]
+    found = resolve_base(recorded)
+    if not found:
+        found = git("log", "-1", "--format=%H", "--", str(BASE_FILE.relative_to(REPO))).strip()
+        print(f"recorded full-run commit {recorded[:10]} is not in this history; using {found[:10]}, the last "
+              f"commit that changed {BASE_FILE.relative_to(REPO)}")
+    return found
+
+
+def changed_functions(base: str) -> list[str]:
+    """The mutmut names (``akkf_plugin.association.x_f``) of the mutated functions changed since ``base``."""
+    names = []
+    for path in mutated_files():
+        lines = changed_lines(git("diff", "-U0", "--no-color", base, "--", path))
+        if not lines:
+            continue
+        module = path.removesuffix(".py").replace("/", ".").removesuffix(".__init__")
+        spans = function_spans((REPO / path).read_text())
+        names += [f"{module}.{name}" for first, last, name in spans if any(first <= n <= last for n in lines)]
+    return names
 
 
 def results() -> dict[str, str]:
@@ -184,6 +302,7 @@ def match_equivalents(survivors: list[str]) -> tuple[dict[str, str], set[int]]:
 
 
 README = REPO / "README.md"
+BASE_FILE = REPO / "tools" / "mutation_base.txt"  # commit of the last clean full run: the quick mode's last-full
 BEGIN, END = "<!-- mutation -->", "<!-- /mutation -->"
 
 
@@ -195,15 +314,8 @@ def write_readme(table: str) -> None:
         README.write_text(head + BEGIN + "\n" + table + "\n" + END + rest.split(END, 1)[1])
 
 
-def report(target: float, show: bool, readme: bool = False) -> int:
-    """Print the score per module and in all, the survivors and stale equivalents; return the exit status."""
-    status = results()
-    if not status:
-        print("no mutmut results: run `python tools/mutation.py` first")
-        return 1
-    detected = {"killed", "timeout"}
-    survivors = [n for n, s in status.items() if s not in detected]
-    equivalent, used = match_equivalents(survivors)
+def score_table(status: dict[str, str], equivalent: dict[str, str]) -> tuple[list[str], float]:
+    """The markdown table of the counts per module and in all, and the score in all."""
     per_module: dict[str, Counter] = defaultdict(Counter)
     for name, s in status.items():
         per_module[module_of(name)]["equivalent" if name in equivalent else s] += 1
@@ -215,13 +327,30 @@ def report(target: float, show: bool, readme: bool = False) -> int:
         total.update(c)
         table.append(_row(module, c))
     table.append(_row("all", total))
-    score = _score(total)
+    return table, _score(total)
+
+
+def report(target: float, show: bool, readme: bool = False, functions: list[str] | None = None) -> int:
+    """Print the score per module and in all, the survivors and stale equivalents; return the exit status.
+
+    ``functions``: only the mutants of these functions (mutmut names, the quick mode), stale entries not reported.
+    Exit status 1 when the score is below ``target`` or a survivor / "no tests" mutant is not listed equivalent.
+    """
+    status = results()
+    if functions is not None:
+        status = {n: s for n, s in status.items() if function_of(n) in set(functions)}
+    if not status:
+        print("no mutmut results: run `python tools/mutation.py` first")
+        return 1
+    detected = {"killed", "timeout"}
+    survivors = [n for n, s in status.items() if s not in detected]
+    equivalent, used = match_equivalents(survivors)
+    table, score = score_table(status, equivalent)
     summary = f"mutation score {100 * score:.1f}% = killed / (all - equivalent); target {100 * target:.0f}%"
     print("\n".join(table) + "\n\n" + summary)
-    if readme:
-        write_readme("`python tools/mutation.py` (mutmut " + _mutmut_version() + "):\n\n" + "\n".join(table)
-                     + "\n\n" + summary + ".")
     left = [n for n in survivors if n not in equivalent]
+    if readme:
+        record_full_run(table, summary, clean=not left and score >= target)
     if left:
         print(f"\n{len(left)} surviving mutants (`mutmut show NAME` for the diff):")
         for name in left:
@@ -230,10 +359,26 @@ def report(target: float, show: bool, readme: bool = False) -> int:
         print(f"\n{len(equivalent)} equivalent mutants:")
         for name, reason in equivalent.items():
             print(f"  {name}: {reason}")
-    stale = [EQUIVALENT[i] for i in range(len(EQUIVALENT)) if i not in used]
-    for func, line, _ in stale:
-        print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
-    return 0 if score >= target else 1
+    if functions is None:
+        stale = [EQUIVALENT[i] for i in range(len(EQUIVALENT)) if i not in used]
+        for func, line, _ in stale:
+            print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
+    if left:
+        print(f"\nFAIL: {len(left)} mutants survive or have no test and are not listed equivalent: add tests that "
+              "kill them (or an EQUIVALENT entry with its reason, for a mutant that computes the same)")
+    return 0 if score >= target and not left else 1
+
+
+def record_full_run(table: list[str], summary: str, clean: bool) -> None:
+    """Write the README table with the commit and date; record the commit as the quick mode's base when ``clean``."""
+    head = git("rev-parse", "HEAD").strip()
+    dirty = " (with uncommitted changes)" if git("status", "--porcelain", "--", *mutated_files()).strip() else ""
+    when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    write_readme(f"`python tools/mutation.py` at commit {head[:10]}{dirty}, {when}, mutmut {_mutmut_version()}:"
+                 "\n\n" + "\n".join(table) + "\n\n" + summary + ".")
+    if clean and not dirty:
+        BASE_FILE.write_text(f"{head}\n{when}\nmutmut {_mutmut_version()}\n")
+        print(f"\nrecorded {head[:10]} in {BASE_FILE.relative_to(REPO)} (base of --changed last-full)")
 
 
 def _mutmut_version() -> str:
@@ -253,24 +398,48 @@ def _row(module: str, c: Counter) -> str:
             f"{c['no tests']} | {100 * _score(c):.1f}% |")
 
 
+def quick(base: str, workers: int, target: float, show: bool) -> int:
+    """The quick mode: mutate and test only the functions changed since ``base``; returns the exit status."""
+    commit = resolve_base(base)
+    if not commit:
+        sys.exit(f"--changed {base}: no such commit in this repository's history")
+    functions = changed_functions(commit)
+    if not functions:
+        print(f"no mutated function changed since {commit[:10]}: nothing to test")
+        return 0
+    print(f"{len(functions)} functions changed since {commit[:10]}:\n  " + "\n  ".join(functions))
+    run = mutmut("run", "--max-children", str(workers), *(f"{f}__mutmut_*" for f in functions), capture=False)
+    if run.returncode != 0:
+        if "nothing matches" in run.stdout:
+            print("the changed functions have no mutants: nothing to test")
+            return 0
+        print(f"mutmut run failed with exit status {run.returncode}", file=sys.stderr)
+        return run.returncode or 1
+    return report(target, show, functions=functions)
+
+
 def main() -> int:
     """Run mutmut (unless ``--report``) and print the report; returns the exit status."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--report", action="store_true", help="only report the last run")
+    ap.add_argument("--changed", metavar="BASE", help="only the functions changed since git revision BASE "
+                    "(or last-full: the commit of the last clean full run)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2, help="parallel mutants (default: cores)")
-    ap.add_argument("--target", type=float, default=0.90, help="required score (default: %(default)s)")
+    ap.add_argument("--target", type=float, default=0.95, help="required score (default: %(default)s)")
     ap.add_argument("--lines", action="store_true", help="print each survivor's mutated line")
     ap.add_argument("--fresh", action="store_true", help="delete mutmut's cache (mutants/) first")
     ap.add_argument("--no-readme", action="store_true", help="do not write the score table into README.md")
     args = ap.parse_args()
+    if args.fresh:
+        shutil.rmtree(REPO / "mutants", ignore_errors=True)
+    if args.changed:
+        return quick(args.changed, args.workers, args.target, args.lines)
     if not args.report:
-        if args.fresh:
-            shutil.rmtree(REPO / "mutants", ignore_errors=True)
         run = mutmut("run", "--max-children", str(args.workers), capture=False)
         if run.returncode not in (0, 1):
             print(f"mutmut run failed with exit status {run.returncode}", file=sys.stderr)
             return run.returncode
-    return report(args.target, args.lines, readme=not args.no_readme)
+    return report(args.target, args.lines, readme=not args.no_readme and not args.report)
 
 
 if __name__ == "__main__":
