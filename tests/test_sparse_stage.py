@@ -136,16 +136,17 @@ def test_match_reach_is_where_the_buffered_overlap_ends():
                 assert (c < 1) == below
 
 
-@pytest.mark.parametrize("metric", ["centre", "maha"])
-def test_match_reach_is_where_the_gate_ends(metric):
-    """Beyond the overlap, the gate's own reach: centre ``g sqrt(w h)``; maha ``sqrt(g lambda_max(S))``."""
-    t = np.array([[100.0, 100.0, 4.0, 9.0]])
+@pytest.mark.parametrize(("metric", "wh"), [("centre", (4.0, 9.0)), ("centre", (0.5, 0.5)), ("maha", (4.0, 9.0))])
+def test_match_reach_is_where_the_gate_ends(metric, wh):
+    """Beyond the overlap, the gate's own reach: centre ``g sqrt(w h)`` (sub-pixel boxes too); maha
+    ``sqrt(g lambda_max(S))``."""
+    t = np.array([[100.0, 100.0, *wh]])
     cov = np.zeros((1, 8, 8))
     cov[0, :2, :2] = [[30.0, 0.0], [0.0, 6.0]] if metric == "maha" else np.eye(2)
     gate = 3.0 if metric == "centre" else 5.99
     reach = match_reach(metric, t, np.zeros(1), gate, np.array([1.0, 1.0]), cov)
     if metric == "centre":
-        np.testing.assert_allclose(reach, [[3.0 * 6.0, 3.0 * 6.0]])
+        np.testing.assert_allclose(reach, [[3.0 * np.sqrt(wh[0] * wh[1])] * 2])
     else:
         sxx = 30.0 + (4.0 / 20) ** 2
         np.testing.assert_allclose(reach, [[np.sqrt(5.99 * sxx)] * 2])

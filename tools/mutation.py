@@ -46,6 +46,9 @@ NEG_DIM = "numpy reads any negative reshape dimension as 'the rest', like -1"
 FOUR_COLS = "the array has exactly 4 columns, so the slice 2:5 is 2:4"
 MASK_DTYPE = "a float 0/1 mask selects and multiplies like a bool one"
 COUNT_HINT = "the count of np.fromiter is only a preallocation hint"
+MATCHES_INT = "the matches are an int array already (sparse_assignment's), so the cast changes nothing"
+NEW_ID = "BoxMOT 25's re_activate allocates a new id only `if new_id:`, and its default is False"
+UPDATE_CASTS = "AKKFKalmanFilter.multi_update casts the measurements to float64 before any arithmetic"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -60,6 +63,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_buffered_iou", "t_half = t[:, None, 2:5] * half  # (N, 1, 2)", FOUR_COLS),
     ("x_buffered_iou", "d_half = d[None, :, 2:5] * half  # (N or 1, M, 2)", FOUR_COLS),
     ("x_mahalanobis_gate_cost", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
+    ("x__innovation_xy", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
+    ("x_match_reach", "reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:5] + max_det_wh)", FOUR_COLS),
     ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), None, len(tracks))", MASK_DTYPE),
     ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
     # config.py
@@ -86,6 +91,15 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), None, len(strack_pool)",
      MASK_DTYPE),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), bool, )", COUNT_HINT),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, dtype=None).reshape(-1, 2).tolist()",
+     MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, ).reshape(-1, 2).tolist()", MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, dtype=np.intp).reshape(-2, 2).tolist()",
+     NEG_DIM),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, new_id=None)", NEW_ID),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, )", NEW_ID),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], dtype=None)", UPDATE_CASTS),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], )", UPDATE_CASTS),
     ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, dtype=None)])",
      "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
     ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, )])",
@@ -269,10 +283,15 @@ def results() -> dict[str, str]:
 
 
 def mutated_line(name: str) -> str:
-    """The first added line of the mutant's diff, stripped (what the mutant changed the code to)."""
+    """The first added line of the mutant's diff (what the mutant changed the code to), without its comment."""
     diff = mutmut("show", name).stdout
     added = [ln[1:].strip() for ln in diff.splitlines() if ln.startswith("+") and not ln.startswith("+++")]
-    return added[0] if added else ""
+    return code_of(added[0]) if added else ""
+
+
+def code_of(line: str) -> str:
+    """A line without its trailing ``  # comment``."""
+    return re.sub(r"\s+#.*$", "", line.strip())
 
 
 def function_of(name: str) -> str:
@@ -294,7 +313,7 @@ def match_equivalents(survivors: list[str]) -> tuple[dict[str, str], set[int]]:
     for name in survivors:
         line = mutated_line(name)
         for i, (func, mline, reason) in enumerate(EQUIVALENT):
-            if function_of(name).endswith(func) and line == mline:
+            if function_of(name).endswith(func) and line == code_of(mline):
                 equivalent[name] = reason
                 used.add(i)
                 break
