@@ -60,13 +60,15 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_buffered_iou", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x_buffered_iou", "half = 0.5 + np.reshape(buffer, (-2, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered "
      "side, per unit side", NEG_DIM),
-    ("x_buffered_iou", "t_half = t[:, None, 2:5] * half  # (N, 1, 2)", FOUR_COLS),
-    ("x_buffered_iou", "d_half = d[None, :, 2:5] * half  # (N or 1, M, 2)", FOUR_COLS),
-    ("x_mahalanobis_gate_cost", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
     ("x__innovation_xy", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
     ("x_match_reach", "reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:5] + max_det_wh)", FOUR_COLS),
-    ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), None, len(tracks))", MASK_DTYPE),
-    ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    ("x__biou", "t_half = t[..., 2:5] * half", FOUR_COLS),
+    ("x__biou", "d_half = d[..., 2:5] * half", FOUR_COLS),
+    ("x__pool_terms", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=None):",
+     "rows and cols are the two halves of the same pairs, so they have the same length"),
+    ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), ):",
+     "rows and cols are the two halves of the same pairs, so they have the same length"),
     # config.py
     ("xǁ_Validatedǁfrom_mapping", "close = difflib.get_close_matches(str(key), known, )",
      "only the closest match is shown, whatever the number asked for"),
@@ -100,20 +102,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, )", NEW_ID),
     ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], dtype=None)", UPDATE_CASTS),
     ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], )", UPDATE_CASTS),
-    ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, dtype=None)])",
-     "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
-    ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, )])",
-     "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
     ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
      "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
-    ("xǁAKKFBotSortǁassociation_distance", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=None)",
-     "BoxMOT's boxes (the track mean) are float64 already"),
-    ("xǁAKKFBotSortǁassociation_distance", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], )",
-     "BoxMOT's boxes (the track mean) are float64 already"),
-    ("xǁAKKFBotSortǁassociation_distance", "d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], dtype=None)",
-     "BoxMOT's boxes (the track mean) are float64 already"),
-    ("xǁAKKFBotSortǁassociation_distance", "d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], )",
-     "BoxMOT's boxes (the track mean) are float64 already"),
     # integrations/ultralytics_trackers.py
     ("xǁAKKFǁmulti_predict", "untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, )",
      COUNT_HINT),
@@ -124,13 +114,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "the three sequences have the same length by construction"),
     ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=False):",
      "the three sequences have the same length by construction"),
-    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t "
-     "in tracks], )", "the track states are float64 already"),
-    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t "
-     "in tracks], None)", "the track states are float64 already"),
-    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if (self.xywh_state) and False else "
-     "[t.xywh for t in tracks], float)", "BOTrack.xywh of a predicted track is its mean[:4]; the shortcut only saves "
-     "the property call"),
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
      "len(rows[0]))", NEG_DIM),
     ("xǁPipelineHooksǁ_second_association", "self._apply_matches(matches, remaining, detections_second, activated, "
@@ -338,8 +321,8 @@ def score_table(status: dict[str, str], equivalent: dict[str, str]) -> tuple[lis
     per_module: dict[str, Counter] = defaultdict(Counter)
     for name, s in status.items():
         per_module[module_of(name)]["equivalent" if name in equivalent else s] += 1
-    table = ["| module | mutants | killed | equivalent | survived | no tests | score |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+    table = ["| module | mutants | killed | equivalent | survived | no tests | not checked | score |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     total = Counter()
     for module in sorted(per_module):
         c = per_module[module]
@@ -362,14 +345,32 @@ def report(target: float, show: bool, readme: bool = False, functions: list[str]
         print("no mutmut results: run `python tools/mutation.py` first")
         return 1
     detected = {"killed", "timeout"}
-    survivors = [n for n, s in status.items() if s not in detected]
+    unchecked = [n for n, s in status.items() if s == "not checked"]
+    survivors = [n for n, s in status.items() if s not in detected and s != "not checked"]
     equivalent, used = match_equivalents(survivors)
     table, score = score_table(status, equivalent)
     summary = f"mutation score {100 * score:.1f}% = killed / (all - equivalent); target {100 * target:.0f}%"
     print("\n".join(table) + "\n\n" + summary)
     left = [n for n in survivors if n not in equivalent]
-    if readme:
+    if unchecked:
+        checked = Counter(s for n, s in status.items() if s != "not checked" and n not in equivalent)
+        print(f"\npartial run: {len(unchecked)} of {len(status)} mutants not checked yet (counted as not killed); "
+              f"of the {len(status) - len(unchecked)} checked, {100 * _score(checked):.1f}% of the non-equivalent ones "
+              "are killed; `python tools/mutation.py` goes on where the last run stopped")
+    if readme and unchecked:
+        print("README not written: the run is not complete")
+    elif readme:
         record_full_run(table, summary, clean=not left and score >= target)
+    print_lists(status, left, equivalent, used if functions is None else None, show)
+    if left:
+        print(f"\nFAIL: {len(left)} mutants survive or have no test and are not listed equivalent: add tests that "
+              "kill them (or an EQUIVALENT entry with its reason, for a mutant that computes the same)")
+    return 0 if score >= target and not left and not unchecked else 1
+
+
+def print_lists(status: dict[str, str], left: list[str], equivalent: dict[str, str], used: set[int] | None,
+                show: bool) -> None:
+    """Print the survivors not listed, the equivalent ones with their reasons and (``used`` given) stale entries."""
     if left:
         print(f"\n{len(left)} surviving mutants (`mutmut show NAME` for the diff):")
         for name in left:
@@ -378,14 +379,10 @@ def report(target: float, show: bool, readme: bool = False, functions: list[str]
         print(f"\n{len(equivalent)} equivalent mutants:")
         for name, reason in equivalent.items():
             print(f"  {name}: {reason}")
-    if functions is None:
+    if used is not None:
         stale = [EQUIVALENT[i] for i in range(len(EQUIVALENT)) if i not in used]
         for func, line, _ in stale:
             print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
-    if left:
-        print(f"\nFAIL: {len(left)} mutants survive or have no test and are not listed equivalent: add tests that "
-              "kill them (or an EQUIVALENT entry with its reason, for a mutant that computes the same)")
-    return 0 if score >= target and not left else 1
 
 
 def record_full_run(table: list[str], summary: str, clean: bool) -> None:
@@ -414,7 +411,7 @@ def _score(c: Counter) -> float:
 def _row(module: str, c: Counter) -> str:
     all_ = sum(c.values())
     return (f"| {module} | {all_} | {c['killed'] + c['timeout']} | {c['equivalent']} | {c['survived']} | "
-            f"{c['no tests']} | {100 * _score(c):.1f}% |")
+            f"{c['no tests']} | {c['not checked']} | {100 * _score(c):.1f}% |")
 
 
 def quick(base: str, workers: int, target: float, show: bool) -> int:
