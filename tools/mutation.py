@@ -1,7 +1,7 @@
 """Mutation testing of the core with mutmut: run it, then print the score per module and every survivor.
 
     pip install -e ".[dev]"                      # mutmut, pinned: EQUIVALENT below is for its operators
-    python tools/mutation.py                      # full run (all mutants; about 1 h on 2 cores), README table
+    python tools/mutation.py                      # full run (all ~3,300 mutants: hours on 2 cores), README table
     python tools/mutation.py --report             # report the last run only
     python tools/mutation.py --changed BASE       # quick: only the functions changed since git revision BASE
     python tools/mutation.py --changed last-full  # quick, since the commit of the last clean full run (CI)
