@@ -100,6 +100,14 @@ def test_overlapping_pairs_hold_every_overlapping_pair():
     assert pairs_of(rows, cols) == within(a, (a[:, 2:4] + b[:, 2:4].max(axis=0)) / 2, b)
 
 
+def test_overlapping_pairs_reach_on_x_takes_the_widest_box_and_on_y_the_tallest():
+    a = np.array([[0.0, 0.0, 2.0, 2.0]])
+    b = np.array([[10.0, 0.0, 20.0, 2.0], [0.0, 10.0, 2.0, 20.0], [11.5, 0.0, 20.0, 2.0], [0.0, 11.5, 2.0, 20.0]])
+    # a wide box 10 px off on x and a tall one 10 px off on y overlap a (10 < (2 + 20) / 2); 11.5 px off they do not
+    assert (match_cost("iou", a, b)[0] < 1).tolist() == [True, True, False, False]
+    assert {(0, 0), (0, 1)} <= pairs_of(*overlapping_pairs(a, b))
+
+
 def test_overlapping_pairs_of_an_empty_pool_are_empty_index_arrays():
     a = np.array([[1.0, 1.0, 2, 2]])
     for x, y in ((a, np.empty((0, 4))), (np.empty((0, 4)), a), (np.empty((0, 4)), np.empty((0, 4)))):
@@ -212,6 +220,17 @@ def test_sparse_pool_cost_is_pool_cost(metric, reach):
     rows, cols, cost, lost = sparse_pool_cost(tracks, t, d, *args)
     np.testing.assert_array_equal(lost, [k % 3 == 0 for k in range(8)])
     np.testing.assert_array_equal(to_dense(8, 6, rows, cols, cost), pool_cost(tracks, t, d, *args))
+
+
+def test_sparse_pool_cost_default_reach_is_pool_cost_s_off():
+    rng = np.random.default_rng(21)
+    t, d = boxes(rng, 8, 40.0), boxes(rng, 6, 40.0)
+    tracks = [SimpleNamespace(state="tracked" if k % 2 else "lost", covariance=np.eye(8)) for k in range(8)]
+    rows, cols, cost, _ = sparse_pool_cost(tracks, t, d, "iou", 0.2, 1.8, 1.0, "tracked")
+    np.testing.assert_array_equal(to_dense(8, 6, rows, cols, cost), pool_cost(tracks, t, d, "iou", 0.2, 1.8, 1.0,
+                                                                               "tracked"))
+    bounded = pool_cost(tracks, t, d, "iou", 0.2, 1.8, 1.0, "tracked", 1.0)
+    assert not np.array_equal(bounded, pool_cost(tracks, t, d, "iou", 0.2, 1.8, 1.0, "tracked"))  # the bound bites
 
 
 # ------------------------------------------------------------------------------------------------------------------

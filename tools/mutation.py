@@ -69,6 +69,12 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "rows and cols are the two halves of the same pairs, so they have the same length"),
     ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), ):",
      "rows and cols are the two halves of the same pairs, so they have the same length"),
+    ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=False):",
+     "rows and cols are the two halves of the same pairs, so they have the same length"),
+    ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:5] + b_xywh[:, 2:4].max(axis=0)) / 2, b_xywh)",
+     FOUR_COLS),
+    ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:4] + b_xywh[:, 2:5].max(axis=0)) / 2, b_xywh)",
+     FOUR_COLS),
     # config.py
     ("xǁ_Validatedǁfrom_mapping", "close = difflib.get_close_matches(str(key), known, )",
      "only the closest match is shown, whatever the number asked for"),
