@@ -102,10 +102,11 @@ def test_overlapping_pairs_hold_every_overlapping_pair():
 
 def test_overlapping_pairs_reach_on_x_takes_the_widest_box_and_on_y_the_tallest():
     a = np.array([[0.0, 0.0, 2.0, 2.0]])
-    b = np.array([[10.0, 0.0, 20.0, 2.0], [0.0, 10.0, 2.0, 20.0], [11.5, 0.0, 20.0, 2.0], [0.0, 11.5, 2.0, 20.0]])
-    # a wide box 10 px off on x and a tall one 10 px off on y overlap a (10 < (2 + 20) / 2); 11.5 px off they do not
-    assert (match_cost("iou", a, b)[0] < 1).tolist() == [True, True, False, False]
-    assert {(0, 0), (0, 1)} <= pairs_of(*overlapping_pairs(a, b))
+    wide = np.array([[10.0, 0.0, 20.0, 2.0], [11.5, 0.0, 20.0, 2.0]])  # 10 < (2 + 20) / 2: overlaps; 11.5 does not
+    tall = wide[:, [1, 0, 3, 2]]  # the same, transposed
+    for b in (wide, tall):
+        assert (match_cost("iou", a, b)[0] < 1).tolist() == [True, False]
+        assert (0, 0) in pairs_of(*overlapping_pairs(a, b))
 
 
 def test_overlapping_pairs_of_an_empty_pool_are_empty_index_arrays():
