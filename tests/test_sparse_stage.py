@@ -204,6 +204,21 @@ def test_sparse_match_cost_takes_lists_a_scalar_buffer_and_empty_sides():
         assert rows.shape == cols.shape == cost.shape == (0,) and rows.dtype == cols.dtype == np.intp
 
 
+@pytest.mark.parametrize("metric", ["centre", "maha"])
+def test_sparse_match_cost_scores_float32_boxes_in_float64_with_match_cost_s_default_gate(metric):
+    rng = np.random.default_rng(12)
+    t, d = boxes(rng, 9, 50.0), boxes(rng, 7, 50.0)
+    buffer, cov = rng.choice([0.0, 0.4], 9), covariances(rng, 9)
+    t32, d32, b32 = t.astype(np.float32), d.astype(np.float32), buffer.astype(np.float32)
+    got = sparse_match_cost(metric, t32, d32, b32, tracks_cov=cov)  # gate: the default, 1 as match_cost's
+    b64 = b32.astype(np.float64)
+    want = sparse_match_cost(metric, t32.astype(np.float64), d32.astype(np.float64), b64, 1.0, cov)
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+    dense = match_cost(metric, t32.astype(np.float64), d32.astype(np.float64), b64, tracks_cov=cov)
+    np.testing.assert_array_equal(to_dense(9, 7, *got), dense)
+
+
 def test_sparse_match_cost_refuses_what_match_cost_refuses():
     t = np.array([[10.0, 10.0, 8, 8]])
     with pytest.raises(ValueError, match="unknown match_metric 'giou'"):

@@ -64,6 +64,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_match_reach", "reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:5] + max_det_wh)", FOUR_COLS),
     ("x__biou", "t_half = t[..., 2:5] * half", FOUR_COLS),
     ("x__biou", "d_half = d[..., 2:5] * half", FOUR_COLS),
+    ("x_sparse_match_cost", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_sparse_match_cost", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x__pool_terms", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
     ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=None):",
      "rows and cols are the two halves of the same pairs, so they have the same length"),
