@@ -83,6 +83,17 @@ def test_candidate_pairs_include_the_pairs_exactly_at_reach_and_the_cell_edges()
     assert pairs_of(rows, cols) == {(0, j) for j in range(9)}
 
 
+def test_candidate_pairs_at_reach_from_a_track_near_a_cell_edge():
+    """The cells are a hair larger than the reach, so a detection exactly at reach is at most one cell away, wherever
+    the track sits: here at positions within a few 1e-9 of the reach (a cell edge, give or take the margin)."""
+    reach = 10.0
+    for x in reach * np.linspace(1 - 3e-9, 1 + 1e-9, 81):
+        for sign in (1.0, -1.0):
+            t = np.array([[sign * x, 0.0, 1, 1]])
+            rows, cols = candidate_pairs(t, np.full((1, 2), reach), np.array([[sign * (x + reach), 0.0, 1, 1]]))
+            assert pairs_of(rows, cols) == {(0, 0)}, (sign, x)
+
+
 def test_candidate_pairs_of_an_empty_side_are_empty_index_arrays():
     t = np.array([[1.0, 1.0, 2, 2]])
     for a, b in ((t, np.empty((0, 4))), (np.empty((0, 4)), t)):
@@ -217,6 +228,15 @@ def test_sparse_match_cost_scores_float32_boxes_in_float64_with_match_cost_s_def
         np.testing.assert_array_equal(g, w)
     dense = match_cost(metric, t32.astype(np.float64), d32.astype(np.float64), b64, tracks_cov=cov)
     np.testing.assert_array_equal(to_dense(9, 7, *got), dense)
+
+
+def test_sparse_match_cost_reaches_a_wide_detection_on_x_and_a_tall_one_on_y():
+    t = np.array([[0.0, 0.0, 2.0, 2.0]])
+    wide = np.array([[10.0, 0.0, 20.0, 2.0], [100.0, 100.0, 2.0, 2.0]])  # 10 < (2 + 20) / 2: overlaps
+    for d in (wide, wide[:, [1, 0, 3, 2]]):
+        rows, cols, cost = sparse_match_cost("iou", t, d, np.zeros(1))
+        np.testing.assert_array_equal(to_dense(1, 2, rows, cols, cost), match_cost("iou", t, d))
+        assert pairs_of(rows, cols) == {(0, 0)}
 
 
 def test_sparse_match_cost_refuses_what_match_cost_refuses():

@@ -49,6 +49,9 @@ COUNT_HINT = "the count of np.fromiter is only a preallocation hint"
 MATCHES_INT = "the matches are an int array already (sparse_assignment's), so the cast changes nothing"
 NEW_ID = "BoxMOT 25's re_activate allocates a new id only `if new_id:`, and its default is False"
 UPDATE_CASTS = "AKKFKalmanFilter.multi_update casts the measurements to float64 before any arithmetic"
+COARSER = ("a larger grid cell only coarsens the grid: every candidate is then filtered by its reach, and neither caller "
+           "depends on the pairs' order (sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
+DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so every sort algorithm gives the same order"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -64,6 +67,17 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_match_reach", "reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:5] + max_det_wh)", FOUR_COLS),
     ("x__biou", "t_half = t[..., 2:5] * half", FOUR_COLS),
     ("x__biou", "d_half = d[..., 2:5] * half", FOUR_COLS),
+    ("x_candidate_pairs", "cell = max(float(reach.max()), 1.000001) * (1 + 1e-9)", COARSER),
+    ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (2 + 1e-9)", COARSER),
+    ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (1 + 1.000000001)", COARSER),
+    ("x_sparse_match_cost", "reach = match_reach(metric, t, buffer, gate, d[:, 2:4].max(axis=None), tracks_cov)",
+     "the larger of the widest and the tallest detection on both axes only widens the reach: the extra candidates "
+     "cost 1 and are dropped"),
+    ("x_sparse_match_cost", "reach = match_reach(metric, t, buffer, gate, d[:, 2:5].max(axis=0), tracks_cov)",
+     FOUR_COLS),
+    ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind=None)]', DISTINCT_KEYS),
+    ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], )]', DISTINCT_KEYS),
+    ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind="STABLE")]', DISTINCT_KEYS),
     ("x_sparse_match_cost", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x_sparse_match_cost", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x__pool_terms", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
