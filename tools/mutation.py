@@ -49,8 +49,8 @@ COUNT_HINT = "the count of np.fromiter is only a preallocation hint"
 MATCHES_INT = "the matches are an int array already (sparse_assignment's), so the cast changes nothing"
 NEW_ID = "BoxMOT 25's re_activate allocates a new id only `if new_id:`, and its default is False"
 UPDATE_CASTS = "AKKFKalmanFilter.multi_update casts the measurements to float64 before any arithmetic"
-COARSER = ("a larger grid cell only coarsens the grid: every candidate is then filtered by its reach, and neither caller "
-           "depends on the pairs' order (sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
+COARSER = ("a larger grid cell only coarsens the grid: every candidate is then filtered by its reach, and neither "
+           "caller depends on the pairs' order (sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
 DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so every sort algorithm gives the same order"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 EQUIVALENT: list[tuple[str, str, str]] = [
