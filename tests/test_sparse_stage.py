@@ -73,6 +73,16 @@ def test_candidate_pairs_are_exactly_the_pairs_within_reach_on_a_small_pool(seed
     assert len(pairs_of(rows, cols)) == len(rows)  # each pair once
 
 
+def test_candidate_pairs_of_one_track_among_many_spread_detections():
+    """Far more detections than tracks (a first frame, clutter), spread so widely that the cells grow."""
+    rng = np.random.default_rng(7)
+    d = np.c_[rng.uniform(0, 1e6, (300, 2)), np.ones((300, 2))]
+    d[:3, :2] = [[500.0, 500.0], [505.0, 497.0], [520.0, 500.0]]
+    t = np.array([[502.0, 499.0, 1, 1]])
+    rows, cols = candidate_pairs(t, np.full((1, 2), 8.0), d)
+    assert pairs_of(rows, cols) == within(t, np.full((1, 2), 8.0), d) == {(0, 0), (0, 1)}
+
+
 def test_candidate_pairs_include_the_pairs_exactly_at_reach_and_the_cell_edges():
     """Offsets equal to the reach count (the cost decides there); detections in the 3 x 3 cells around a track."""
     t = np.array([[10.0, 10.0, 1, 1]])

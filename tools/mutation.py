@@ -53,6 +53,8 @@ COARSER = ("a larger grid cell only coarsens the grid: every candidate is then f
            "caller depends on the pairs' order (sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
 LARGER_TABLE = ("a larger span only adds empty cells to the table (the keys stay distinct, the runs of the occupied "
                 "cells the same) and may coarsen the cells, which the reach filter absorbs")
+CELL_BUDGET = ("the cell budget only decides how far the cells grow, never below the reach: the pairs are the same "
+               "(while it stays positive)")
 DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so every sort algorithm gives the same order"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 EQUIVALENT: list[tuple[str, str, str]] = [
@@ -70,6 +72,9 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x__biou", "t_half = t[..., 2:5] * half", FOUR_COLS),
     ("x__biou", "d_half = d[..., 2:5] * half", FOUR_COLS),
     ("x_candidate_pairs", "cell = max(float(reach.max()), 1.000001) * (1 + 1e-9)", COARSER),
+    ("x_candidate_pairs", "max_cells = 4 / (n + m) + 1024", CELL_BUDGET),
+    ("x_candidate_pairs", "max_cells = 5 * (n + m) + 1024", CELL_BUDGET),
+    ("x_candidate_pairs", "max_cells = 4 * (n + m) + 1025", CELL_BUDGET),
     ("x_candidate_pairs", "span = d_cell.max(axis=None) - lo + 1", LARGER_TABLE),
     ("x_candidate_pairs", "span = d_cell.max(axis=0) - lo + 2", LARGER_TABLE),
     ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (2 + 1e-9)", COARSER),
