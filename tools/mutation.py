@@ -75,6 +75,7 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_candidate_pairs", "max_cells = 4 / (n + m) + 1024", CELL_BUDGET),
     ("x_candidate_pairs", "max_cells = 5 * (n + m) + 1024", CELL_BUDGET),
     ("x_candidate_pairs", "max_cells = 4 * (n + m) + 1025", CELL_BUDGET),
+    ("x_candidate_pairs", "while float(span[0]) * float(span[1]) >= max_cells:", COARSER),
     ("x_candidate_pairs", "span = d_cell.max(axis=None) - lo + 1", LARGER_TABLE),
     ("x_candidate_pairs", "span = d_cell.max(axis=0) - lo + 2", LARGER_TABLE),
     ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (2 + 1e-9)", COARSER),
