@@ -298,7 +298,8 @@ def test_linear_assignment_is_lap_with_the_cost_limit():
     assert u_rows.tolist() == [1] and u_cols.tolist() == [2]
     for shape in ((0, 3), (2, 0)):
         m, r, c = linear_assignment(np.ones(shape), 0.8)
-        assert m.shape == (0, 2) and r.tolist() == list(range(shape[0])) and c.tolist() == list(range(shape[1]))
+        assert m.shape == (0, 2) and m.dtype.kind == "i"
+        assert r.tolist() == list(range(shape[0])) and c.tolist() == list(range(shape[1]))
 
 
 @pytest.mark.parametrize("seed", range(4))

@@ -52,3 +52,21 @@ def test_boxmot_display_draws_the_output_tracks_with_boxmot_s_labels():
     with_preds = [(t.id, s, style) for t, s, style in tracker.iter_tracks_for_display(show_kf_preds=True)]
     own_preds = [(t.id, s, style) for t, s, style in BotSort.iter_tracks_for_display(tracker, show_kf_preds=True)]
     assert with_preds == own_preds and (1, "predicted", "dashed") in with_preds
+
+
+def test_hit_rate_adds_every_earlier_run_of_associations():
+    """Three runs of associations (frames 1-3, 6-7, 10), each counted once: 3 + 2 + 1 hits in 12 frames."""
+    from types import SimpleNamespace
+
+    from akkf_plugin.pipeline import hit_rate
+
+    t = SimpleNamespace(start_frame=1, end_frame=-1, tracklet_len=0)
+    rates = {}
+    for frame in range(1, 13):
+        if frame in (1, 2, 3, 6, 7, 10):
+            t.tracklet_len = 0 if t.end_frame != frame - 1 else t.tracklet_len + 1  # (re-)activation: 0
+            t.end_frame = frame
+        else:
+            rates[frame] = hit_rate(t, frame)
+    assert rates[4] == 3 / 4 and rates[8] == 5 / 8 and rates[12] == 6 / 12
+    assert (t.akkf_hits_before, t.akkf_run) == (5, 1)

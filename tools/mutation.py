@@ -55,6 +55,15 @@ LARGER_TABLE = ("a larger span only adds empty cells to the table (the keys stay
                 "cells the same) and may coarsen the cells, which the reach filter absorbs")
 CELL_BUDGET = ("the cell budget only decides how far the cells grow, never below the reach: the pairs are the same "
                "(while it stays positive)")
+GROWTH = ("the growth factor is above 1 whatever the formula, so the loop still ends with cells at least the reach "
+          "and within the budget: a coarser or finer grid, the same pairs")
+CELL_ORDER = ("only the order of the detections within a cell changes; neither caller depends on the pairs' order "
+              "(sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
+WIDER_BLOCK = "a wider block of cells only adds candidates, which the reach filter drops"
+AT_LIMIT = ("a pair exactly at the margin-widened limit lies beyond the reach, where the cost is 1 (no buffered "
+            "overlap, gate at least 1), so it is dropped either way")
+MINLENGTH = "minlength only pads the counts of indices above the largest one, which are never read"
+ROWS_DISTINCT = "each row is matched at most once, so the sort keys are distinct and every sort algorithm agrees"
 DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so every sort algorithm gives the same order"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 EQUIVALENT: list[tuple[str, str, str]] = [
@@ -76,6 +85,20 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_candidate_pairs", "max_cells = 5 * (n + m) + 1024", CELL_BUDGET),
     ("x_candidate_pairs", "max_cells = 4 * (n + m) + 1025", CELL_BUDGET),
     ("x_candidate_pairs", "while float(span[0]) * float(span[1]) >= max_cells:", COARSER),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[0]) * float(span[1]) * max_cells)) + 1.0", GROWTH),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[0]) / float(span[1]) / max_cells)) + 1.0", GROWTH),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[1]) * float(span[1]) / max_cells)) + 1.0", GROWTH),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[0]) * float(span[1]) / max_cells)) + 2.0", GROWTH),
+    ("x_candidate_pairs", "order = np.argsort(d_key, kind=None)", CELL_ORDER),
+    ("x_candidate_pairs", "order = np.argsort(d_key, )", CELL_ORDER),
+    ("x_candidate_pairs", 'order = np.argsort(d_key, kind="STABLE")', CELL_ORDER),
+    ("x_candidate_pairs", "cy_lo, cy_hi = np.maximum(t_cell[:, 1] - 2, 0), np.minimum(t_cell[:, 1] + 1, span[1] - 1)",
+     WIDER_BLOCK),
+    ("x_candidate_pairs", "cy_lo, cy_hi = np.maximum(t_cell[:, 1] - 1, 0), np.minimum(t_cell[:, 1] + 2, span[1] - 1)",
+     WIDER_BLOCK),
+    ("x_candidate_pairs", "cx = t_cell[:, 0] - dx", "dx runs over -1, 0, 1, so the same three columns are visited"),
+    ("x_candidate_pairs", "near = (offset[:, 0] < limit[:, 0]) & (offset[:, 1] <= limit[:, 1])", AT_LIMIT),
+    ("x_candidate_pairs", "near = (offset[:, 0] <= limit[:, 0]) & (offset[:, 1] < limit[:, 1])", AT_LIMIT),
     ("x_candidate_pairs", "span = d_cell.max(axis=None) - lo + 1", LARGER_TABLE),
     ("x_candidate_pairs", "span = d_cell.max(axis=0) - lo + 2", LARGER_TABLE),
     ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (2 + 1e-9)", COARSER),
@@ -90,6 +113,18 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind="STABLE")]', DISTINCT_KEYS),
     ("x_sparse_match_cost", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x_sparse_match_cost", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_linear_assignment", "if n == 0 and m == 0:", "lap.lapjv of an empty side returns no match, so the same "
+     "(0, 2) int matches and every row and column unmatched"),
+    ("x_sparse_assignment", "alone = (np.bincount(rows, )[rows] == 1) & (np.bincount(cols, minlength=m)[cols] == 1)",
+     MINLENGTH),
+    ("x_sparse_assignment", "alone = (np.bincount(rows, minlength=n)[rows] == 1) & (np.bincount(cols, )[cols] == 1)",
+     MINLENGTH),
+    ("x_sparse_assignment", "block = np.full((len(r), len(c)), thresh + 2.0)",
+     "the filler only has to exceed thresh: lapjv never matches a pair above cost_limit"),
+    ("x__with_unmatched", "matches = matches[np.argsort(matches[:, 0], kind=None)]", ROWS_DISTINCT),
+    ("x__with_unmatched", "matches = matches[np.argsort(matches[:, 0], )]", ROWS_DISTINCT),
+    ("x__with_unmatched", 'matches = matches[np.argsort(matches[:, 0], kind="STABLE")]', ROWS_DISTINCT),
+    ("x_first_stage_assignment", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
     ("x__pool_terms", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
     ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=None):",
      "rows and cols are the two halves of the same pairs, so they have the same length"),
@@ -101,6 +136,9 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      FOUR_COLS),
     ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:4] + b_xywh[:, 2:5].max(axis=0)) / 2, b_xywh)",
      FOUR_COLS),
+    # pipeline.py
+    ("x_hit_rate", "return (track.akkf_hits_before + track.akkf_run) / max(2, frame_id - track.start_frame + 1)",
+     "a lost track was born at least one frame before, so frame_id - start_frame + 1 is at least 2"),
     # config.py
     ("xǁ_Validatedǁfrom_mapping", "close = difflib.get_close_matches(str(key), known, )",
      "only the closest match is shown, whatever the number asked for"),
@@ -393,7 +431,7 @@ def report(target: float, show: bool, readme: bool = False, functions: list[str]
         print("README not written: the run is not complete")
     elif readme:
         record_full_run(table, summary, clean=not left and score >= target)
-    print_lists(status, left, equivalent, used if functions is None else None, show)
+    print_lists(status, left, equivalent, used if functions is None and not unchecked else None, show)
     if left:
         print(f"\nFAIL: {len(left)} mutants survive or have no test and are not listed equivalent: add tests that "
               "kill them (or an EQUIVALENT entry with its reason, for a mutant that computes the same)")
