@@ -104,6 +104,13 @@ def test_candidate_pairs_at_reach_from_a_track_near_a_cell_edge():
             assert pairs_of(rows, cols) == {(0, 0)}, (sign, x)
 
 
+def test_candidate_pairs_keep_a_pair_a_hair_within_a_sub_pixel_reach():
+    t = np.array([[0.0, 0.0, 0.4, 0.4]])
+    for dx in (0.5 - 1e-10, -(0.5 - 1e-10)):
+        rows, cols = candidate_pairs(t, np.full((1, 2), 0.5), np.array([[dx, 0.0, 0.4, 0.4]]))
+        assert pairs_of(rows, cols) == {(0, 0)}
+
+
 def test_candidate_pairs_of_an_empty_side_are_empty_index_arrays():
     t = np.array([[1.0, 1.0, 2, 2]])
     for a, b in ((t, np.empty((0, 4))), (np.empty((0, 4)), t)):
