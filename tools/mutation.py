@@ -1,8 +1,10 @@
 """Mutation testing of the core with mutmut: run it, then print the score per module and every survivor.
 
-    pip install -e ".[dev]"          # mutmut
-    python tools/mutation.py          # mutate and test (about 12 min on 2 cores), then report
-    python tools/mutation.py --report # report the last run only
+    pip install -e ".[dev]"                      # mutmut, pinned: EQUIVALENT below is for its operators
+    python tools/mutation.py                      # full run (all ~3,300 mutants: hours on 2 cores), README table
+    python tools/mutation.py --report             # report the last run only
+    python tools/mutation.py --changed BASE       # quick: only the functions changed since git revision BASE
+    python tools/mutation.py --changed last-full  # quick, since the commit of the last clean full run (CI)
 
 What is mutated and which tests run is configured once, in ``[tool.mutmut]`` of ``pyproject.toml``: the AKKF
 filter (``kalman.py``), the output decision (``pipeline.py``), the association costs (``association.py``), config
@@ -12,12 +14,22 @@ validation (``config.py``) and the two integrations' tracker classes; the fast t
 Score = killed / (all - equivalent), over every mutant mutmut made, "no tests" mutants counted as not killed. An
 equivalent mutant changes the code but not what it computes; each is listed in :data:`EQUIVALENT` with the function,
 the mutated line and a one-line reason, so the list is checked against every run (an entry that no longer matches a
-survivor is reported as stale). Exit status 1 when the score is below ``--target`` (default 90 %).
+survivor is reported as stale). The full run exits 1 when the score is below ``--target`` (default 95 %) or a
+survivor or "no tests" mutant is not listed; it writes the README's table between the ``<!-- mutation -->``
+markers with the commit and date, and, when clean, records that commit in ``tools/mutation_base.txt``.
+
+The quick mode (``--changed BASE``) maps the lines ``git diff BASE`` changes in the mutated modules (working tree
+included) to the functions and methods that hold them, runs mutmut on those functions' mutants only, and exits 1
+when any of them survives or has no test and is not listed in :data:`EQUIVALENT`: new core code cannot land
+without tests that kill its mutants. ``last-full`` reads the base from ``tools/mutation_base.txt``. It writes
+neither the README nor the base file.
 """
 
 from __future__ import annotations
 
 import argparse
+import ast
+import datetime
 import os
 import re
 import shutil
@@ -34,6 +46,25 @@ NEG_DIM = "numpy reads any negative reshape dimension as 'the rest', like -1"
 FOUR_COLS = "the array has exactly 4 columns, so the slice 2:5 is 2:4"
 MASK_DTYPE = "a float 0/1 mask selects and multiplies like a bool one"
 COUNT_HINT = "the count of np.fromiter is only a preallocation hint"
+MATCHES_INT = "the matches are an int array already (sparse_assignment's), so the cast changes nothing"
+NEW_ID = "BoxMOT 25's re_activate allocates a new id only `if new_id:`, and its default is False"
+UPDATE_CASTS = "AKKFKalmanFilter.multi_update casts the measurements to float64 before any arithmetic"
+COARSER = ("a larger grid cell only coarsens the grid: every candidate is then filtered by its reach, and neither "
+           "caller depends on the pairs' order (sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
+LARGER_TABLE = ("a larger span only adds empty cells to the table (the keys stay distinct, the runs of the occupied "
+                "cells the same) and may coarsen the cells, which the reach filter absorbs")
+CELL_BUDGET = ("the cell budget only decides how far the cells grow, never below the reach: the pairs are the same "
+               "(while it stays positive)")
+GROWTH = ("the growth factor is above 1 whatever the formula, so the loop still ends with cells at least the reach "
+          "and within the budget: a coarser or finer grid, the same pairs")
+CELL_ORDER = ("only the order of the detections within a cell changes; neither caller depends on the pairs' order "
+              "(sparse_match_cost sorts them row-major, drop_duplicates collects sets)")
+WIDER_BLOCK = "a wider block of cells only adds candidates, which the reach filter drops"
+AT_LIMIT = ("a pair exactly at the margin-widened limit lies beyond the reach, where the cost is 1 (no buffered "
+            "overlap, gate at least 1), so it is dropped either way")
+MINLENGTH = "minlength only pads the counts of indices above the largest one, which are never read"
+ROWS_DISTINCT = "each row is matched at most once, so the sort keys are distinct and every sort algorithm agrees"
+DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so every sort algorithm gives the same order"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -45,11 +76,69 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_buffered_iou", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x_buffered_iou", "half = 0.5 + np.reshape(buffer, (-2, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered "
      "side, per unit side", NEG_DIM),
-    ("x_buffered_iou", "t_half = t[:, None, 2:5] * half  # (N, 1, 2)", FOUR_COLS),
-    ("x_buffered_iou", "d_half = d[None, :, 2:5] * half  # (N or 1, M, 2)", FOUR_COLS),
-    ("x_mahalanobis_gate_cost", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
-    ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), None, len(tracks))", MASK_DTYPE),
-    ("x_pool_cost", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    ("x__innovation_xy", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
+    ("x_match_reach", "reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:5] + max_det_wh)", FOUR_COLS),
+    ("x__biou", "t_half = t[..., 2:5] * half", FOUR_COLS),
+    ("x__biou", "d_half = d[..., 2:5] * half", FOUR_COLS),
+    ("x_candidate_pairs", "cell = max(float(reach.max()), 1.000001) * (1 + 1e-9)", COARSER),
+    ("x_candidate_pairs", "max_cells = 4 / (n + m) + 1024", CELL_BUDGET),
+    ("x_candidate_pairs", "max_cells = 5 * (n + m) + 1024", CELL_BUDGET),
+    ("x_candidate_pairs", "max_cells = 4 * (n + m) + 1025", CELL_BUDGET),
+    ("x_candidate_pairs", "while float(span[0]) * float(span[1]) >= max_cells:", COARSER),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[0]) * float(span[1]) * max_cells)) + 1.0", GROWTH),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[0]) / float(span[1]) / max_cells)) + 1.0", GROWTH),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[1]) * float(span[1]) / max_cells)) + 1.0", GROWTH),
+    ("x_candidate_pairs", "cell *= float(np.sqrt(float(span[0]) * float(span[1]) / max_cells)) + 2.0", GROWTH),
+    ("x_candidate_pairs", "order = np.argsort(d_key, kind=None)", CELL_ORDER),
+    ("x_candidate_pairs", "order = np.argsort(d_key, )", CELL_ORDER),
+    ("x_candidate_pairs", 'order = np.argsort(d_key, kind="STABLE")', CELL_ORDER),
+    ("x_candidate_pairs", "cy_lo, cy_hi = np.maximum(t_cell[:, 1] - 2, 0), np.minimum(t_cell[:, 1] + 1, span[1] - 1)",
+     WIDER_BLOCK),
+    ("x_candidate_pairs", "cy_lo, cy_hi = np.maximum(t_cell[:, 1] - 1, 0), np.minimum(t_cell[:, 1] + 2, span[1] - 1)",
+     WIDER_BLOCK),
+    ("x_candidate_pairs", "cx = t_cell[:, 0] - dx", "dx runs over -1, 0, 1, so the same three columns are visited"),
+    ("x_candidate_pairs", "near = (offset[:, 0] < limit[:, 0]) & (offset[:, 1] <= limit[:, 1])", AT_LIMIT),
+    ("x_candidate_pairs", "near = (offset[:, 0] <= limit[:, 0]) & (offset[:, 1] < limit[:, 1])", AT_LIMIT),
+    ("x_candidate_pairs", "span = d_cell.max(axis=None) - lo + 1", LARGER_TABLE),
+    ("x_candidate_pairs", "span = d_cell.max(axis=0) - lo + 2", LARGER_TABLE),
+    ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (2 + 1e-9)", COARSER),
+    ("x_candidate_pairs", "cell = max(float(reach.max()), 1e-6) * (1 + 1.000000001)", COARSER),
+    ("x_sparse_match_cost", "reach = match_reach(metric, t, buffer, gate, d[:, 2:4].max(axis=None), tracks_cov)",
+     "the larger of the widest and the tallest detection on both axes only widens the reach: the extra candidates "
+     "cost 1 and are dropped"),
+    ("x_sparse_match_cost", "reach = match_reach(metric, t, buffer, gate, d[:, 2:5].max(axis=0), tracks_cov)",
+     FOUR_COLS),
+    ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind=None)]', DISTINCT_KEYS),
+    ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], )]', DISTINCT_KEYS),
+    ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind="STABLE")]', DISTINCT_KEYS),
+    ("x_sparse_match_cost", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_sparse_match_cost", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_linear_assignment", "if n == 0 and m == 0:", "lap.lapjv of an empty side returns no match, so the same "
+     "(0, 2) int matches and every row and column unmatched"),
+    ("x_sparse_assignment", "alone = (np.bincount(rows, )[rows] == 1) & (np.bincount(cols, minlength=m)[cols] == 1)",
+     MINLENGTH),
+    ("x_sparse_assignment", "alone = (np.bincount(rows, minlength=n)[rows] == 1) & (np.bincount(cols, )[cols] == 1)",
+     MINLENGTH),
+    ("x_sparse_assignment", "block = np.full((len(r), len(c)), thresh + 2.0)",
+     "the filler only has to exceed thresh: lapjv never matches a pair above cost_limit"),
+    ("x__with_unmatched", "matches = matches[np.argsort(matches[:, 0], kind=None)]", ROWS_DISTINCT),
+    ("x__with_unmatched", "matches = matches[np.argsort(matches[:, 0], )]", ROWS_DISTINCT),
+    ("x__with_unmatched", 'matches = matches[np.argsort(matches[:, 0], kind="STABLE")]', ROWS_DISTINCT),
+    ("x_first_stage_assignment", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    ("x__pool_terms", "lost = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=None):",
+     "rows and cols are the two halves of the same pairs, so they have the same length"),
+    ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), ):",
+     "rows and cols are the two halves of the same pairs, so they have the same length"),
+    ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=False):",
+     "rows and cols are the two halves of the same pairs, so they have the same length"),
+    ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:5] + b_xywh[:, 2:4].max(axis=0)) / 2, b_xywh)",
+     FOUR_COLS),
+    ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:4] + b_xywh[:, 2:5].max(axis=0)) / 2, b_xywh)",
+     FOUR_COLS),
+    # pipeline.py
+    ("x_hit_rate", "return (track.akkf_hits_before + track.akkf_run) / max(2, frame_id - track.start_frame + 1)",
+     "a lost track was born at least one frame before, so frame_id - start_frame + 1 is at least 2"),
     # config.py
     ("xǁ_Validatedǁfrom_mapping", "close = difflib.get_close_matches(str(key), known, )",
      "only the closest match is shown, whatever the number asked for"),
@@ -74,20 +163,17 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), None, len(strack_pool)",
      MASK_DTYPE),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), bool, )", COUNT_HINT),
-    ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, dtype=None)])",
-     "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
-    ("xǁAKKFBotSortǁ_prepare_output", "return np.vstack([confirmed, np.asarray(rows, )])",
-     "the coasted rows hold float32 values already (their box is cast before), so the stacked values are the same"),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, dtype=None).reshape(-1, 2).tolist()",
+     MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, ).reshape(-1, 2).tolist()", MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, dtype=np.intp).reshape(-2, 2).tolist()",
+     NEG_DIM),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, new_id=None)", NEW_ID),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, )", NEW_ID),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], dtype=None)", UPDATE_CASTS),
+    ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], )", UPDATE_CASTS),
     ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
      "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
-    ("xǁAKKFBotSortǁassociation_distance", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=None)",
-     "BoxMOT's boxes (the track mean) are float64 already"),
-    ("xǁAKKFBotSortǁassociation_distance", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], )",
-     "BoxMOT's boxes (the track mean) are float64 already"),
-    ("xǁAKKFBotSortǁassociation_distance", "d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], dtype=None)",
-     "BoxMOT's boxes (the track mean) are float64 already"),
-    ("xǁAKKFBotSortǁassociation_distance", "d_xywh = np.asarray([d._current_aabb_xywh() for d in dets], )",
-     "BoxMOT's boxes (the track mean) are float64 already"),
     # integrations/ultralytics_trackers.py
     ("xǁAKKFǁmulti_predict", "untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, )",
      COUNT_HINT),
@@ -98,13 +184,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "the three sequences have the same length by construction"),
     ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=False):",
      "the three sequences have the same length by construction"),
-    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t "
-     "in tracks], )", "the track states are float64 already"),
-    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if self.xywh_state else [t.xywh for t "
-     "in tracks], None)", "the track states are float64 already"),
-    ("xǁPipelineHooksǁ_cost", "t_xywh = np.asarray([t.mean[:4] for t in tracks] if (self.xywh_state) and False else "
-     "[t.xywh for t in tracks], float)", "BOTrack.xywh of a predicted track is its mean[:4]; the shortcut only saves "
-     "the property call"),
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
      "len(rows[0]))", NEG_DIM),
     ("xǁPipelineHooksǁ_second_association", "self._apply_matches(matches, remaining, detections_second, activated, "
@@ -131,12 +210,118 @@ EQUIVALENT: list[tuple[str, str, str]] = [
 
 
 def mutmut(*args: str, capture: bool = True) -> subprocess.CompletedProcess:
-    """Run the mutmut CLI of this interpreter's environment in the repository root."""
+    """Run the mutmut CLI of this interpreter's environment in the repository root.
+
+    With ``capture=False`` the output is shown as it comes and also returned (``stdout``, with stderr merged).
+    """
     exe = shutil.which("mutmut", path=str(Path(sys.executable).parent)) or shutil.which("mutmut")
     if exe is None:
         sys.exit("mutmut is not installed: pip install -e \".[dev]\"")
     env = dict(os.environ, YOLO_OFFLINE="1")
-    return subprocess.run([exe, *args], cwd=REPO, env=env, text=True, capture_output=capture, check=False)
+    if capture:
+        return subprocess.run([exe, *args], cwd=REPO, env=env, text=True, capture_output=True, check=False)
+    with subprocess.Popen([exe, *args], cwd=REPO, env=env, text=True, stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT) as proc:
+        out = []
+        for chunk in iter(lambda: proc.stdout.read(256), ""):
+            sys.stdout.write(chunk)
+            sys.stdout.flush()
+            out.append(chunk)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, "".join(out), "")
+
+
+def git(*args: str) -> str:
+    """Stdout of a git command in the repository root; exits with git's message on failure."""
+    run = subprocess.run(["git", *args], cwd=REPO, text=True, capture_output=True, check=False)
+    if run.returncode != 0:
+        sys.exit(f"git {' '.join(args)} failed: {run.stderr.strip()}")
+    return run.stdout
+
+
+def mutmut_config() -> dict:
+    """``[tool.mutmut]`` of the repository's ``pyproject.toml``."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10: mutmut depends on toml there
+        import toml as tomllib
+    text = (REPO / "pyproject.toml").read_text()
+    return tomllib.loads(text).get("tool", {}).get("mutmut", {})
+
+
+def mutated_files() -> list[str]:
+    """The files mutmut mutates (``only_mutate``; every ``.py`` under ``source_paths`` when it is not set)."""
+    cfg = mutmut_config()
+    if cfg.get("only_mutate"):
+        return [p for p in cfg["only_mutate"] if (REPO / p).is_file()]
+    return sorted(str(p.relative_to(REPO)) for src in cfg.get("source_paths", []) for p in (REPO / src).rglob("*.py"))
+
+
+def function_spans(source: str) -> list[tuple[int, int, str]]:
+    """``(first line, last line, mutmut name)`` of each module-level function and class method of a module.
+
+    Names are mutmut's: ``x_name`` for a function, ``xǁClassǁname`` for a method (nested functions belong to the
+    function that holds them, as mutmut mutates them there). Decorator lines count as the function's.
+    """
+    spans = []
+
+    def add(node: ast.AST, name: str) -> None:
+        first = min([node.lineno, *(d.lineno for d in node.decorator_list)])
+        spans.append((first, node.end_lineno, name))
+
+    for node in ast.parse(source).body:
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            add(node, f"x_{node.name}")
+        elif isinstance(node, ast.ClassDef):
+            for item in node.body:
+                if isinstance(item, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    add(item, f"xǁ{node.name}ǁ{item.name}")
+    return spans
+
+
+HUNK = re.compile(r"^@@ -\d+(?:,\d+)? \+(\d+)(?:,(\d+))? @@", re.MULTILINE)
+
+
+def changed_lines(diff: str) -> set[int]:
+    """Line numbers of the new file that a unified ``-U0`` diff adds or changes, and those beside a deletion."""
+    lines: set[int] = set()
+    for m in HUNK.finditer(diff):
+        start, count = int(m.group(1)), int(m.group(2) if m.group(2) is not None else 1)
+        lines.update(range(start, start + count) if count else (start, start + 1))
+    return lines
+
+
+def resolve_base(base: str) -> str:
+    """The commit ``base`` names; ``last-full`` is the one ``tools/mutation_base.txt`` records.
+
+    A recorded commit that is not in this history (the full run's branch was rebased or squashed) falls back to the
+    last commit that changed the file, whose tree is the full run's but for that file and the README.
+    """
+    if base != "last-full":
+        run = subprocess.run(["git", "rev-parse", "--verify", "--quiet", f"{base}^{{commit}}"], cwd=REPO, text=True,
+                             capture_output=True, check=False)
+        return run.stdout.strip()
+    if not BASE_FILE.is_file():
+        sys.exit(f"{BASE_FILE.relative_to(REPO)} is missing: run the full run (python tools/mutation.py) first")
+    recorded = BASE_FILE.read_text().split()[0]
+    found = resolve_base(recorded)
+    if not found:
+        found = git("log", "-1", "--format=%H", "--", str(BASE_FILE.relative_to(REPO))).strip()
+        print(f"recorded full-run commit {recorded[:10]} is not in this history; using {found[:10]}, the last "
+              f"commit that changed {BASE_FILE.relative_to(REPO)}")
+    return found
+
+
+def changed_functions(base: str) -> list[str]:
+    """The mutmut names (``akkf_plugin.association.x_f``) of the mutated functions changed since ``base``."""
+    names = []
+    for path in mutated_files():
+        lines = changed_lines(git("diff", "-U0", "--no-color", base, "--", path))
+        if not lines:
+            continue
+        module = path.removesuffix(".py").replace("/", ".").removesuffix(".__init__")
+        spans = function_spans((REPO / path).read_text())
+        names += [f"{module}.{name}" for first, last, name in spans if any(first <= n <= last for n in lines)]
+    return names
 
 
 def results() -> dict[str, str]:
@@ -151,10 +336,15 @@ def results() -> dict[str, str]:
 
 
 def mutated_line(name: str) -> str:
-    """The first added line of the mutant's diff, stripped (what the mutant changed the code to)."""
+    """The first added line of the mutant's diff (what the mutant changed the code to), without its comment."""
     diff = mutmut("show", name).stdout
     added = [ln[1:].strip() for ln in diff.splitlines() if ln.startswith("+") and not ln.startswith("+++")]
-    return added[0] if added else ""
+    return code_of(added[0]) if added else ""
+
+
+def code_of(line: str) -> str:
+    """A line without its trailing ``  # comment``."""
+    return re.sub(r"\s+#.*$", "", line.strip())
 
 
 def function_of(name: str) -> str:
@@ -176,14 +366,15 @@ def match_equivalents(survivors: list[str]) -> tuple[dict[str, str], set[int]]:
     for name in survivors:
         line = mutated_line(name)
         for i, (func, mline, reason) in enumerate(EQUIVALENT):
-            if function_of(name).endswith(func) and line == mline:
+            if function_of(name).endswith(func) and line == code_of(mline):
                 equivalent[name] = reason
                 used.add(i)
                 break
     return equivalent, used
 
 
-README = REPO / "docs" / "testing.md"
+README = REPO / "docs" / "testing.md"  # the page holding the score table (docs/testing.md, linked from the README)
+BASE_FILE = REPO / "tools" / "mutation_base.txt"  # commit of the last clean full run: the quick mode's last-full
 BEGIN, END = "<!-- mutation -->", "<!-- /mutation -->"
 
 
@@ -195,33 +386,61 @@ def write_readme(table: str) -> None:
         README.write_text(head + BEGIN + "\n" + table + "\n" + END + rest.split(END, 1)[1])
 
 
-def report(target: float, show: bool, readme: bool = False) -> int:
-    """Print the score per module and in all, the survivors and stale equivalents; return the exit status."""
-    status = results()
-    if not status:
-        print("no mutmut results: run `python tools/mutation.py` first")
-        return 1
-    detected = {"killed", "timeout"}
-    survivors = [n for n, s in status.items() if s not in detected]
-    equivalent, used = match_equivalents(survivors)
+def score_table(status: dict[str, str], equivalent: dict[str, str]) -> tuple[list[str], float]:
+    """The markdown table of the counts per module and in all, and the score in all."""
     per_module: dict[str, Counter] = defaultdict(Counter)
     for name, s in status.items():
         per_module[module_of(name)]["equivalent" if name in equivalent else s] += 1
-    table = ["| module | mutants | killed | equivalent | survived | no tests | score |",
-             "|---|---:|---:|---:|---:|---:|---:|"]
+    table = ["| module | mutants | killed | equivalent | survived | no tests | not checked | score |",
+             "|---|---:|---:|---:|---:|---:|---:|---:|"]
     total = Counter()
     for module in sorted(per_module):
         c = per_module[module]
         total.update(c)
         table.append(_row(module, c))
     table.append(_row("all", total))
-    score = _score(total)
+    return table, _score(total)
+
+
+def report(target: float, show: bool, readme: bool = False, functions: list[str] | None = None) -> int:
+    """Print the score per module and in all, the survivors and stale equivalents; return the exit status.
+
+    ``functions``: only the mutants of these functions (mutmut names, the quick mode), stale entries not reported.
+    Exit status 1 when the score is below ``target`` or a survivor / "no tests" mutant is not listed equivalent.
+    """
+    status = results()
+    if functions is not None:
+        status = {n: s for n, s in status.items() if function_of(n) in set(functions)}
+    if not status:
+        print("no mutmut results: run `python tools/mutation.py` first")
+        return 1
+    detected = {"killed", "timeout"}
+    unchecked = [n for n, s in status.items() if s == "not checked"]
+    survivors = [n for n, s in status.items() if s not in detected and s != "not checked"]
+    equivalent, used = match_equivalents(survivors)
+    table, score = score_table(status, equivalent)
     summary = f"mutation score {100 * score:.1f}% = killed / (all - equivalent); target {100 * target:.0f}%"
     print("\n".join(table) + "\n\n" + summary)
-    if readme:
-        write_readme("`python tools/mutation.py` (mutmut " + _mutmut_version() + "):\n\n" + "\n".join(table)
-                     + "\n\n" + summary + ".")
     left = [n for n in survivors if n not in equivalent]
+    if unchecked:
+        checked = Counter(s for n, s in status.items() if s != "not checked" and n not in equivalent)
+        print(f"\npartial run: {len(unchecked)} of {len(status)} mutants not checked yet (counted as not killed); "
+              f"of the {len(status) - len(unchecked)} checked, {100 * _score(checked):.1f}% of the non-equivalent ones "
+              "are killed; `python tools/mutation.py` goes on where the last run stopped")
+    if readme and unchecked:
+        print("README not written: the run is not complete")
+    elif readme:
+        record_full_run(table, summary, clean=not left and score >= target)
+    print_lists(status, left, equivalent, used if functions is None and not unchecked else None, show)
+    if left:
+        print(f"\nFAIL: {len(left)} mutants survive or have no test and are not listed equivalent: add tests that "
+              "kill them (or an EQUIVALENT entry with its reason, for a mutant that computes the same)")
+    return 0 if score >= target and not left and not unchecked else 1
+
+
+def print_lists(status: dict[str, str], left: list[str], equivalent: dict[str, str], used: set[int] | None,
+                show: bool) -> None:
+    """Print the survivors not listed, the equivalent ones with their reasons and (``used`` given) stale entries."""
     if left:
         print(f"\n{len(left)} surviving mutants (`mutmut show NAME` for the diff):")
         for name in left:
@@ -230,10 +449,22 @@ def report(target: float, show: bool, readme: bool = False) -> int:
         print(f"\n{len(equivalent)} equivalent mutants:")
         for name, reason in equivalent.items():
             print(f"  {name}: {reason}")
-    stale = [EQUIVALENT[i] for i in range(len(EQUIVALENT)) if i not in used]
-    for func, line, _ in stale:
-        print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
-    return 0 if score >= target else 1
+    if used is not None:
+        stale = [EQUIVALENT[i] for i in range(len(EQUIVALENT)) if i not in used]
+        for func, line, _ in stale:
+            print(f"stale EQUIVALENT entry (no such survivor now): {func}: {line}")
+
+
+def record_full_run(table: list[str], summary: str, clean: bool) -> None:
+    """Write the README table with the commit and date; record the commit as the quick mode's base when ``clean``."""
+    head = git("rev-parse", "HEAD").strip()
+    dirty = " (with uncommitted changes)" if git("status", "--porcelain", "--", *mutated_files()).strip() else ""
+    when = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    write_readme(f"`python tools/mutation.py` at commit {head[:10]}{dirty}, {when}, mutmut {_mutmut_version()}:"
+                 "\n\n" + "\n".join(table) + "\n\n" + summary + ".")
+    if clean and not dirty:
+        BASE_FILE.write_text(f"{head}\n{when}\nmutmut {_mutmut_version()}\n")
+        print(f"\nrecorded {head[:10]} in {BASE_FILE.relative_to(REPO)} (base of --changed last-full)")
 
 
 def _mutmut_version() -> str:
@@ -250,27 +481,51 @@ def _score(c: Counter) -> float:
 def _row(module: str, c: Counter) -> str:
     all_ = sum(c.values())
     return (f"| {module} | {all_} | {c['killed'] + c['timeout']} | {c['equivalent']} | {c['survived']} | "
-            f"{c['no tests']} | {100 * _score(c):.1f}% |")
+            f"{c['no tests']} | {c['not checked']} | {100 * _score(c):.1f}% |")
+
+
+def quick(base: str, workers: int, target: float, show: bool) -> int:
+    """The quick mode: mutate and test only the functions changed since ``base``; returns the exit status."""
+    commit = resolve_base(base)
+    if not commit:
+        sys.exit(f"--changed {base}: no such commit in this repository's history")
+    functions = changed_functions(commit)
+    if not functions:
+        print(f"no mutated function changed since {commit[:10]}: nothing to test")
+        return 0
+    print(f"{len(functions)} functions changed since {commit[:10]}:\n  " + "\n  ".join(functions))
+    run = mutmut("run", "--max-children", str(workers), *(f"{f}__mutmut_*" for f in functions), capture=False)
+    if run.returncode != 0:
+        if "nothing matches" in run.stdout:
+            print("the changed functions have no mutants: nothing to test")
+            return 0
+        print(f"mutmut run failed with exit status {run.returncode}", file=sys.stderr)
+        return run.returncode or 1
+    return report(target, show, functions=functions)
 
 
 def main() -> int:
     """Run mutmut (unless ``--report``) and print the report; returns the exit status."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--report", action="store_true", help="only report the last run")
+    ap.add_argument("--changed", metavar="BASE", help="only the functions changed since git revision BASE "
+                    "(or last-full: the commit of the last clean full run)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 2, help="parallel mutants (default: cores)")
-    ap.add_argument("--target", type=float, default=0.90, help="required score (default: %(default)s)")
+    ap.add_argument("--target", type=float, default=0.95, help="required score (default: %(default)s)")
     ap.add_argument("--lines", action="store_true", help="print each survivor's mutated line")
     ap.add_argument("--fresh", action="store_true", help="delete mutmut's cache (mutants/) first")
     ap.add_argument("--no-readme", action="store_true", help="do not write the score table into README.md")
     args = ap.parse_args()
+    if args.fresh:
+        shutil.rmtree(REPO / "mutants", ignore_errors=True)
+    if args.changed:
+        return quick(args.changed, args.workers, args.target, args.lines)
     if not args.report:
-        if args.fresh:
-            shutil.rmtree(REPO / "mutants", ignore_errors=True)
         run = mutmut("run", "--max-children", str(args.workers), capture=False)
         if run.returncode not in (0, 1):
             print(f"mutmut run failed with exit status {run.returncode}", file=sys.stderr)
             return run.returncode
-    return report(args.target, args.lines, readme=not args.no_readme)
+    return report(args.target, args.lines, readme=not args.no_readme and not args.report)
 
 
 if __name__ == "__main__":
