@@ -87,13 +87,13 @@ def test_a_changed_docs_table_changes_the_readme_table(tmp_path):
     """Each small table follows its page: a new number on the page shows in the README block after the sync."""
     report = report_module()
     page = tmp_path / "results_real.md"
-    page.write_text((DOCS / "results_real.md").read_text().replace("| 65.7 | 93.9 |", "| 12.3 | 93.9 |", 1))
+    page.write_text((DOCS / "results_real.md").read_text().replace("| 65.7 | 94.0 |", "| 12.3 | 94.0 |", 1))
     readme = tmp_path / "README.md"
     shutil.copy(README, readme)
     report.README_TABLES = {**report.README_TABLES, "real": lambda: report.real_summary(page)}
     report.sync_readme("real", readme=readme)
     block = report.read_block("real", readme)
-    assert "| default `akkf track`: hotspot + akkf.yaml | 12.3 | 93.9 |" in block
+    assert "| hotspot (`--detector-args svanstrom_ir`) + akkf.yaml | 12.3 | 94.0 |" in block
     assert report.read_block("swarm", readme) == report.read_block("swarm", README)  # the others untouched
 
 
