@@ -110,24 +110,24 @@ def main() -> None:
     args = ap.parse_args()
     start = time.time()
     cols, notes = makers()
-    times = {n: {c: [] for c in cols} for n in args.sizes}
-    scenes = {n: swarm_scene(n, args.frames + WARMUP, seed=n) for n in args.sizes}
-    for p in range(args.passes):
-        for n, (frames, shape) in scenes.items():
-            names = list(cols)
-            names = names[p % len(names):] + names[: p % len(names)]
-            for c in names:
-                times[n][c] += run_one(*cols[c], frames, shape)
+    scenes = {}
     print(f"ms per update(), median of {args.passes} x {args.frames} frames; swarm detections (6-16 px, 10 % misses), "
           "GMC and ReID off")
     print("| targets | " + " | ".join(COLUMNS) + " | UL akkf / C++ botsort | BoxMOT akkf / UL akkf |")
-    print("|---:|" + "---:|" * (len(COLUMNS) + 2))
-    for n in args.sizes:
-        med = {c: 1e3 * float(np.median(t)) for c, t in times[n].items()}
+    print("|---:|" + "---:|" * (len(COLUMNS) + 2), flush=True)
+    for n in args.sizes:  # a row as soon as its size is done; the tracker order rotates pass by pass
+        scenes[n] = frames, shape = swarm_scene(n, args.frames + WARMUP, seed=n)
+        times = {c: [] for c in cols}
+        for p in range(args.passes):
+            names = list(cols)
+            for c in names[p % len(names):] + names[: p % len(names)]:
+                times[c] += run_one(*cols[c], frames, shape)
+        med = {c: 1e3 * float(np.median(t)) for c, t in times.items()}
         cells = [f"{med[c]:.2f}" if c in med else "-" for c in COLUMNS]
         cpp = med.get("BoxMOT C++ botsort")
         ratio_cpp = f"{med['UL akkf.yaml'] / cpp:.2f}x" if cpp else "-"
-        print(f"| {n} | " + " | ".join(cells) + f" | {ratio_cpp} | {med['BoxMOT akkf'] / med['UL akkf.yaml']:.2f}x |")
+        print(f"| {n} | " + " | ".join(cells) + f" | {ratio_cpp} | {med['BoxMOT akkf'] / med['UL akkf.yaml']:.2f}x |",
+              flush=True)
     for note in notes:
         print(f"note: {note}")
     print(provenance(time.time() - start))
