@@ -11,12 +11,14 @@ scenes, real thermal video, speed) are cut from those pages by :data:`README_TAB
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime
 import os
 import platform
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -91,6 +93,21 @@ class Tee:
 def output_block(command: str, seconds: float, output: str) -> str:
     """A script's printed output as a docs block: the command and its provenance line, then the output verbatim."""
     return f"`{command}` ({provenance(seconds)}):\n\n```\n{output.rstrip()}\n```"
+
+
+def record_run(block: str, script: str, measure, args: argparse.Namespace, page: Path = DOCS / "speed.md") -> bool:
+    """Run ``measure(args)``, its output shown and kept; unless ``args.no_docs``, write it as ``block`` of ``page``.
+
+    The block holds ``script`` with this run's arguments, the provenance line and the output. Returns whether written.
+    """
+    t0, tee = time.perf_counter(), Tee(sys.stdout)
+    with contextlib.redirect_stdout(tee):
+        measure(args)
+    if args.no_docs:
+        return False
+    command = " ".join([f"python benchmarks/{script}", *sys.argv[1:]])
+    write_block(block, output_block(command, time.perf_counter() - t0, tee.text()), page)
+    return True
 
 
 def table_rows(text: str) -> list[list[str]]:

@@ -17,14 +17,12 @@ Run: ``python benchmarks/bench_boxmot.py [--frames 60] [--repeats 15] [--scale-s
 from __future__ import annotations
 
 import argparse
-import contextlib
 import logging
 import platform
-import sys
 import time
 
 import numpy as np
-from _report import DOCS, Tee, output_block, write_block
+from _report import record_run
 from boxmot.trackers import TrackerSpec, create_tracker
 from boxmot.trackers.config import load_tracker_defaults
 
@@ -95,12 +93,7 @@ def main() -> None:
     parser.add_argument("--scale-frames", type=int, default=40)
     parser.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md as it is")
     args = parser.parse_args()
-    t0, tee = time.perf_counter(), Tee(sys.stdout)
-    with contextlib.redirect_stdout(tee):
-        measure(args)
-    if not args.no_docs:
-        command = " ".join(["python benchmarks/bench_boxmot.py", *sys.argv[1:]])
-        write_block("boxmot", output_block(command, time.perf_counter() - t0, tee.text()), DOCS / "speed.md")
+    record_run("boxmot", "bench_boxmot.py", measure, args)
 
 
 def measure(args: argparse.Namespace) -> None:

@@ -26,17 +26,15 @@ Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--confi
 from __future__ import annotations
 
 import argparse
-import contextlib
 import gc
 import os
 import platform
-import sys
 import time
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
 import numpy as np
-from _report import DOCS, Tee, output_block, sync_readme, write_block
+from _report import record_run, sync_readme
 
 from akkf_plugin.runner import build_tracker, to_boxes
 
@@ -137,12 +135,7 @@ def main() -> None:
     if args.sync_readme:
         sync_readme("speed")
         return
-    t0, tee = time.perf_counter(), Tee(sys.stdout)
-    with contextlib.redirect_stdout(tee):
-        measure(args)
-    if not args.no_docs:
-        command = " ".join(["python benchmarks/bench_tracker.py", *sys.argv[1:]])
-        write_block("tracker", output_block(command, time.perf_counter() - t0, tee.text()), DOCS / "speed.md")
+    if record_run("tracker", "bench_tracker.py", measure, args):
         sync_readme("speed")
 
 
