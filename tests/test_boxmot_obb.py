@@ -179,6 +179,30 @@ def test_obb_filter_box_block_is_the_akkf_filter_and_the_angle_is_boxmot_s():
     assert not np.allclose(bm, am[:, OBB_BOX])  # the AKKF terms did act on the box
 
 
+def test_obb_update_aligns_float32_boxes_in_float64_and_scales_r_by_confidence():
+    """A float32 box in another equivalent form (``h, w, angle + pi/2``) is aligned to the state in float64 (the
+    posterior of its float64 twin, bit for bit); a detection confidence scales the box block's ``R`` as the AKKF
+    filter's NSA term does (the angle block is BoxMOT's, untouched)."""
+    params = {"dmne": True, "kappa": 4.0}
+    ours, box = BoxMOTAKKFOBBFilter(**params), AKKFKalmanFilter(**params)
+    mean, cov = ours.initiate(np.array([100.0, 80.0, 24.0, 10.0, 0.3]))
+    mean, cov = ours.multi_predict(mean[None], cov[None])
+    swapped = np.array([[101.3, 80.6, 10.2, 23.7, 0.3 + np.pi / 2 + 0.01]])
+    want = ours.multi_update(mean, cov, swapped.astype(np.float32).astype(np.float64))
+    got = ours.multi_update(mean, cov, swapped.astype(np.float32))
+    assert got[0].dtype == np.float64 and np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+    assert abs(got[0][0, 2] - 24.0) < 1 and abs(got[0][0, 3] - 10.0) < 1  # matched as w, h: the form was aligned
+    plain = np.array([[101.3, 80.6, 23.7, 10.2, 0.31]])
+    bm, bc = mean[:, OBB_BOX], cov[:, OBB_BOX][:, :, OBB_BOX]
+    for conf in (None, np.array([0.9])):
+        m, c = ours.multi_update(mean, cov, plain, conf)
+        em, ec = box.multi_update(bm, bc, plain[:, :4], conf)
+        np.testing.assert_allclose(m[:, OBB_BOX], em, rtol=1e-12, atol=1e-9)
+        np.testing.assert_allclose(c[:, OBB_BOX][:, :, OBB_BOX], ec, rtol=1e-12, atol=1e-9)
+    assert not np.allclose(ours.multi_update(mean, cov, plain, np.array([0.9]))[1], ours.multi_update(mean, cov,
+                                                                                                      plain)[1])
+
+
 # ----------------------------------------------------------------------------------------------------------------
 # 2. akkf with its terms off is botsort, on OBB
 # ----------------------------------------------------------------------------------------------------------------

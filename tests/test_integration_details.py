@@ -89,12 +89,14 @@ def test_detection_boxes_enter_the_cost_in_float64():
 
 
 def test_bytetrack_hooks_use_the_xywh_box_not_the_xyah_state():
-    """ByteTrack's state is (x, y, aspect, h): the buffered cost must use the box, so a 25 px jump is followed."""
+    """ByteTrack's state is (x, y, aspect, h): the buffered cost must use the box, so a 25 px jump of each of two
+    targets is followed."""
     tracker = build_tracker("bytetrack_tfps_coast.yaml", match_metric="iou", iou_buffer=0.3, iou_buffer_lost=0.3,
                             coast_frames=1)
-    frames = frames_from([[box(200, 200, 30, 24)]] * 4 + [[box(225, 200, 30, 24)]])
+    frames = frames_from([[box(200, 200, 30, 24), box(400, 300, 20, 16)]] * 4
+                         + [[box(225, 200, 30, 24), box(383, 300, 20, 16)]])
     outs = list(run_tracker(tracker, frames))
-    assert outs[4][:, [4, 7]].tolist() == [[1, 0]]  # matched by the buffered IoU, not coasted
+    assert sorted(outs[4][:, [4, 7]].tolist()) == [[1, 0], [2, 1]]  # matched by the buffered IoU, not coasted
 
 
 def test_config_errors_name_the_tracker_class():

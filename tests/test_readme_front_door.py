@@ -69,7 +69,7 @@ def test_the_docs_index_links_every_page():
 
 def test_the_readme_set_up_and_test_commands_are_what_ci_runs():
     install = 'python3 -m venv .venv && . .venv/bin/activate && pip install -e ".[all,test]"'
-    test = ". .venv/bin/activate && YOLO_OFFLINE=1 python -m pytest"
+    test = ". .venv/bin/activate && YOLO_OFFLINE=1 python -m pytest -n 2"
     blocks = re.findall(r"```bash\n(.*?)```", README.read_text(), flags=re.S)
     assert blocks[:2] == [install + "\n", test + "\n"], blocks[:2]
     ci = (REPO / ".ci" / "run").read_text().splitlines()

@@ -16,7 +16,7 @@ from akkf_plugin.association import (
     to_dense,
 )
 from akkf_plugin.kalman import AKKFKalmanFilter
-from akkf_plugin.runner import run_tracker
+from akkf_plugin.runner import run_tracker, to_boxes
 
 DENSE = 10**12  # gating_min_pairs that no frame reaches: the dense path
 
@@ -246,6 +246,124 @@ def test_akkf_bookkeeping_equals_ultralytics_own(make_tracker, monkeypatch, n, f
     assert dropped[0] >= n // 3  # the duplicate test had work to do
     assert all(type(t) is AKKFTrack for t in fast.tracked_stracks + fast.lost_stracks)
     assert not any(type(t) is AKKFTrack for t in stock.tracked_stracks + stock.lost_stracks)
+
+
+def panning(shape: tuple[int, int], frames: int, seed: int, pan: bool = True) -> list[np.ndarray]:
+    """Frames of a coarse random texture, the camera panning by (-2, -1) px a frame (or still)."""
+    rng = np.random.default_rng(seed)
+    texture = (rng.random(((shape[0] + frames) // 2 + 40, (shape[1] + 2 * frames) // 2 + 40)) * 255).astype(np.uint8)
+    texture = np.ascontiguousarray(np.repeat(np.repeat(texture, 2, 0), 2, 1))
+    return [np.dstack([texture[k * pan:k * pan + shape[0], 2 * k * pan:2 * k * pan + shape[1]]] * 3)
+            for k in range(frames)]
+
+
+class PixelReID:
+    """An external ReID model (``model`` a file, not ``auto``): a feature per box from the frame's pixels."""
+
+    def __call__(self, img, bboxes):
+        gray = img[..., 0].astype(np.float64)
+        out = []
+        for xc, yc, w, h, *_ in np.asarray(bboxes, dtype=np.float64):
+            x0, y0 = int(max(0, xc - w / 2)), int(max(0, yc - h / 2))
+            patch = gray[y0:y0 + max(1, int(h)), x0:x0 + max(1, int(w))]
+            out.append(np.array([patch.mean() + 1, patch.std() + 1, xc % 17 + 1, yc % 13 + 1]))
+        return out
+
+
+def full_state(tracker) -> tuple:
+    """The pools, the tracks' appearance features and the removed tracks (all of them and this frame's)."""
+    feats = [None if getattr(t, "smooth_feat", None) is None else t.smooth_feat.tolist()
+             for t in tracker.tracked_stracks + tracker.lost_stracks]
+    return (pool_state(tracker), feats, [t.track_id for t in tracker.removed_stracks],
+            [t.track_id for t in tracker.removed_stracks_frame])
+
+
+@pytest.mark.parametrize("case", ["reid-low-scores", "auto-reid-low-scores", "gmc-pan", "removed-buffer"])
+def test_akkf_update_equals_ultralytics_update_with_reid_gmc_and_many_removals(make_tracker, case):
+    """AKKF.update against ``BYTETracker.update`` where its inputs matter: an external ReID model reading the frame
+    and the detector's own features (``model: auto``), for high- and low-score detections alike; camera-motion
+    compensation of a panning camera (tracked, lost and unconfirmed tracks); more than 1,000 removed tracks
+    (Ultralytics keeps the last 1,000) and two classes."""
+    from types import MethodType
+
+    from ultralytics.trackers.bot_sort import BOTSORT
+    from ultralytics.trackers.byte_tracker import BYTETracker
+
+    from akkf_plugin.integrations.ultralytics_trackers import AKKFTrack
+
+    n, frames = (300, 20) if case == "removed-buffer" else (40, 16)
+    dets, shape = doubled(n, frames, seed=5)
+    rng = np.random.default_rng(5)
+    for d in dets:  # a fifth of the detections below track_high_thresh: the low-score stage gets work
+        d[rng.random(len(d)) < 0.2, 4] = 0.15
+        d[:, 5] = rng.integers(0, 2, len(d)) if case == "removed-buffer" else 0
+    settings = {"gating_min_pairs": 0, "track_buffer": 1, "coast_frames": 1} if case == "removed-buffer" else {}
+    if case == "gmc-pan":
+        settings["gmc_method"] = "sparseOptFlow"
+    reid = "reid" in case
+    images = panning(shape, frames, seed=5, pan=case == "gmc-pan")
+    feats = [rng.random((len(d), 8)) + np.round(d[:, :1] / 40) for d in dets] if case.startswith("auto") else None
+    fast, stock = (make_tracker("akkf.yaml", with_reid=reid, **settings) for _ in range(2))
+    if case == "reid-low-scores":
+        for t in (fast, stock):
+            t.args.model, t.encoder = "pixel_reid.pt", PixelReID()
+    stock.update, stock.init_track = MethodType(BYTETracker.update, stock), MethodType(BOTSORT.init_track, stock)
+    for k, (d, img) in enumerate(zip(dets, images, strict=True)):
+        f = None if feats is None else feats[k]
+        a, b = (t.update(to_boxes(d, shape), img, feats=f) for t in (fast, stock))
+        assert a.shape == b.shape and np.array_equal(a, b), f"frame {k + 1}"
+        assert full_state(fast) == full_state(stock), f"frame {k + 1}"
+    if reid:
+        assert all(t.smooth_feat is not None for t in fast.tracked_stracks)
+    else:  # without ReID the tracks are AKKF's own bulk-built ones
+        assert all(type(t) is AKKFTrack for t in fast.tracked_stracks + fast.lost_stracks)
+    if case == "removed-buffer":
+        assert len(fast.removed_stracks) == 1000 and fast.removed_stracks_frame  # the buffer was trimmed
+        assert {t.cls for t in fast.tracked_stracks} == {0.0, 1.0}
+
+
+def test_predicted_batch_is_the_pool_just_predicted_and_is_dropped_when_states_change(make_tracker):
+    """The pool's states are read from the prediction's arrays (not stacked again) only while they are the states:
+    the same pool object, non-empty, neither warped by camera motion nor updated."""
+    from akkf_plugin.integrations.ultralytics_trackers import AKKFTrack, PipelineHooks
+
+    dets, shape = swarm(30, 3, seed=2)
+    tracker = make_tracker("akkf.yaml")
+    list(run_tracker(tracker, dets, shape))
+    pool = list(tracker.tracked_stracks)
+    assert tracker._predicted_batch(pool) is None  # updated since the last prediction
+    tracker.multi_predict(pool)
+    mean, cov = tracker._predicted_batch(pool)
+    assert mean is tracker._predicted[1] and cov is tracker._predicted[2]
+    assert np.array_equal(mean, [t.mean for t in pool]) and np.array_equal(cov, [t.covariance for t in pool])
+    assert tracker._predicted_batch(list(pool)) is None  # another list of the same tracks
+    tracker.multi_predict([])
+    assert tracker._predicted_batch([]) is None
+    for k in (0, -1):  # a replaced state at either end of the pool
+        tracker.multi_predict(pool)
+        for attr in ("mean", "covariance"):
+            tracker.multi_predict(pool)
+            keep = getattr(pool[k], attr)
+            setattr(pool[k], attr, keep.copy())
+            assert tracker._predicted_batch(pool) is None, (k, attr)
+            setattr(pool[k], attr, keep)
+    tracker.multi_predict(pool)
+    with pytest.MonkeyPatch.context() as mp:  # the pool's boxes come from the batch, not from its tracks
+        mp.setattr(PipelineHooks, "_track_boxes", lambda self, tracks: pytest.fail("stacked the states again"))
+        np.testing.assert_array_equal(tracker._track_boxes(pool), tracker._predicted[1][:, :4])
+    tracker._pre_first_associate(pool, [], np.zeros((*shape, 3), np.uint8), None)  # GMC off: the batch stands
+    assert tracker._predicted_batch(pool) is not None
+    tracker.gmc.method = "sparseOptFlow"
+    tracker._pre_first_associate(pool, [], None, None)  # no frame, no warp: the batch stands
+    assert tracker._predicted_batch(pool) is not None
+    tracker._pre_first_associate(pool, [], np.zeros((*shape, 3), np.uint8), None)  # warped: dropped
+    assert tracker._predicted_batch(pool) is None
+    plain = [AKKFTrack(np.array([10.0, 10.0, 4.0, 4.0, 0.0]), 0.9, 0.0)]
+    assert tracker._plain_detections(plain)
+    plain[0].angle = 0.3
+    assert not tracker._plain_detections(plain)
+    assert not make_tracker("akkf.yaml", with_reid=True)._plain_detections([AKKFTrack(np.array([10.0, 10.0, 4.0, 4.0,
+                                                                                               0.0]), 0.9, 0.0)])
 
 
 def test_akkf_track_boxes_equal_botrack_boxes():

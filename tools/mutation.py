@@ -66,6 +66,16 @@ MINLENGTH = "minlength only pads the counts of indices above the largest one, wh
 ROWS_DISTINCT = "each row is matched at most once, so the sort keys are distinct and every sort algorithm agrees"
 DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so every sort algorithm gives the same order"
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
+SPEED = ("selects the faster of two paths that give the same tracks bit for bit (the twin tests run both): only the "
+         "speed changes")
+CACHE = "a cache of this frame's boxes: on a miss they are computed again from the tracks, the same values"
+SAME_LENGTH = "the sequences are built from the same rows, so they have the same length and zip never truncates"
+STATES_F64 = "the trackers' Kalman states are float64 (their filters' initiate makes them so), so the cast is a no-op"
+F32_IOU = ("the IoU of the same boxes in float64 instead of Ultralytics' float32 differs in the last bits only; no "
+           "duplicate decision lies that close to 1 - dup_thresh")
+HAS_KEY = "the tracker's args always carry this key (a validated config key), so the default is never read"
+NO_OP_HOOK = ("Ultralytics 8.4's BYTETracker._post_first_association returns u_track and u_detection unchanged; "
+              "neither BOT-SORT nor these trackers override it")
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
     ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
@@ -112,6 +122,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], )]', DISTINCT_KEYS),
     ("x_sparse_match_cost", 'keep = keep[np.argsort(rows[keep] * len(d) + cols[keep], kind="STABLE")]', DISTINCT_KEYS),
     ("x_sparse_match_cost", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
+    ("x_sparse_match_cost", "d = np.asarray(dets_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
+    ("x_sparse_match_cost", "d = np.asarray(dets_xywh, ).reshape(-1, 4)", PROMOTED),
     ("x_sparse_match_cost", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x_linear_assignment", "if n == 0 and m == 0:", "lap.lapjv of an empty side returns no match, so the same "
      "(0, 2) int matches and every row and column unmatched"),
@@ -163,15 +175,45 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), None, len(strack_pool)",
      MASK_DTYPE),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), bool, )", COUNT_HINT),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, dtype=None).reshape(-1, 2).tolist()",
+    ("xǁAKKFBotSortǁ_apply_matches", "pairs = np.asarray(matches, dtype=None).reshape(-1, 2).tolist()",
      MATCHES_INT),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, ).reshape(-1, 2).tolist()", MATCHES_INT),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "pairs = np.asarray(matches, dtype=np.intp).reshape(-2, 2).tolist()",
-     NEG_DIM),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, new_id=None)", NEW_ID),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "track.re_activate(det, self.frame_count, )", NEW_ID),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], dtype=None)", UPDATE_CASTS),
-    ("xǁAKKFBotSortǁ_apply_first_matches", "z = np.asarray([d.xywh for d in dets], )", UPDATE_CASTS),
+    ("xǁAKKFBotSortǁ_apply_matches", "pairs = np.asarray(matches, ).reshape(-1, 2).tolist()", MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_matches", "pairs = np.asarray(matches, dtype=np.intp).reshape(-2, 2).tolist()", NEG_DIM),
+    ("xǁAKKFBotSortǁ_apply_matches", "track.re_activate(det, self.frame_count, new_id=None)", NEW_ID),
+    ("xǁAKKFBotSortǁ_apply_matches", "track.re_activate(det, self.frame_count, )", NEW_ID),
+    ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
+     "strict=True)], dtype=None)", UPDATE_CASTS),
+    ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
+     "strict=True)], )", UPDATE_CASTS),
+    ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
+     "strict=None)], dtype=np.float64)", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
+     ")], dtype=np.float64)", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
+     "strict=False)], dtype=np.float64)", SAME_LENGTH),
+    ("x__xyxy", "half = xywh[:, 2:5] / 2", FOUR_COLS),
+    ("xǁBoxMOTAKKFOBBFilterǁinitiate", "z = np.asarray(measurement, dtype=None)",
+     "AKKFKalmanFilter.initiate casts the box to float64 and the angle is written into a float64 array"),
+    ("xǁBoxMOTAKKFOBBFilterǁinitiate", "z = np.asarray(measurement, )",
+     "AKKFKalmanFilter.initiate casts the box to float64 and the angle is written into a float64 array"),
+    ("xǁBoxMOTAKKFOBBFilterǁmulti_update", "mean = np.asarray(mean, dtype=None)", STATES_F64),
+    ("xǁBoxMOTAKKFOBBFilterǁmulti_update", "mean = np.asarray(mean, )", STATES_F64),
+    ("xǁAKKFBotSortǁ_boxes", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=None).reshape(-1, "
+     "4)", STATES_F64),
+    ("xǁAKKFBotSortǁ_boxes", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], ).reshape(-1, 4)",
+     STATES_F64),
+    ("xǁAKKFBotSortǁ_boxes", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64)"
+     ".reshape(-2, 4)", NEG_DIM),
+    ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=None)"
+     ".reshape(-1, 4)", PROMOTED),
+    ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], ).reshape(-1, 4)",
+     PROMOTED),
+    ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64)"
+     ".reshape(-2, 4)", NEG_DIM),
+    ("xǁAKKFBotSortǁ_plain_boxes", "return not self.is_obb and _STRACK_BOX_OVERRIDES and all(", SPEED),
+    ("xǁAKKFBotSortǁ_plain_boxes", "type(None) is STrack and t.mean is not None for t in tracks)", SPEED),
+    ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is not STrack and t.mean is not None for t in tracks)", SPEED),
+    ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is STrack and t.mean is None for t in tracks)", SPEED),
     ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
      "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
     # integrations/ultralytics_trackers.py
@@ -184,6 +226,94 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "the three sequences have the same length by construction"),
     ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=False):",
      "the three sequences have the same length by construction"),
+    ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(None, "_built", ()):', CACHE),
+    ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(self, "XX_builtXX", ()):', CACHE),
+    ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(self, "_BUILT", ()):', CACHE),
+    ("xǁPipelineHooksǁ_detection_boxes", "d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64)"
+     ".reshape(-2, 4)", NEG_DIM),
+    ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], dtype=None).reshape(-1, 8)[:, "
+     ":4].copy()", STATES_F64),
+    ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], ).reshape(-1, 8)[:, :4].copy()",
+     STATES_F64),
+    ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], dtype=np.float64).reshape(-2, 8)"
+     "[:, :4].copy()", NEG_DIM),
+    ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.xywh for t in tracks], dtype=None).reshape(-1, 4)",
+     "STrack.xywh is computed from the float64 state"),
+    ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.xywh for t in tracks], ).reshape(-1, 4)",
+     "STrack.xywh is computed from the float64 state"),
+    ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.xywh for t in tracks], dtype=np.float64).reshape(-2, 4)",
+     NEG_DIM),
+    ("xǁPipelineHooksǁ_cost", "if not tracks and not detections:",
+     "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
+    ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=None):", SAME_LENGTH),
+    ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), ):", SAME_LENGTH),
+    ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=False):", SAME_LENGTH),
+    ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(None, detections, u_track, u_detection, "
+     "activated, refind)", NO_OP_HOOK),
+    ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(pool, None, u_track, u_detection, "
+     "activated, refind)", NO_OP_HOOK),
+    ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(pool, detections, u_track, u_detection, "
+     "None, refind)", NO_OP_HOOK),
+    ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(pool, detections, u_track, u_detection, "
+     "activated, None)", NO_OP_HOOK),
+    ("xǁAKKFǁupdate", "self._second_association(pool, u_track, detections_second, activated, None, lost)",
+     "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+    ("xǁAKKFǁupdate", "self._init_new_tracks(u_detection, detections, activated, None)",
+     "Ultralytics' _init_new_tracks does not read refind (its default is None)"),
+    ("xǁAKKFǁupdate", "self._init_new_tracks(u_detection, detections, activated, )",
+     "Ultralytics' _init_new_tracks does not read refind (its default is None)"),
+    ("xǁAKKFǁ_merge_pools", "if len(pool) * len(lost_pool) < 4096 or self._oriented:", SPEED),
+    ("xǁAKKFǁ_merge_pools", "if len(pool) * len(lost_pool) <= 4097 or self._oriented:", SPEED),
+    ("xǁAKKFǁ_merge_pools", "pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, )",
+     "Ultralytics' default dup_thresh is 0.15, the value passed"),
+    ("xǁAKKFǁ_merge_pools", "dtype=None))", F32_IOU),
+    ("xǁAKKFǁ_merge_pools", "))", F32_IOU),
+    ("xǁAKKFǁ_merge_pools", "pool, lost_pool = drop_duplicates(pool, lost_pool, rows, cols, (1 - iou[ri, ci]) <= "
+     "dup_thresh,", TIE),
+    ("xǁAKKFǁinit_track", "if bboxes.shape[1] != 5 or (self.args.with_reid or self.encoder is not None and img is "
+     "not None):", "Ultralytics builds an encoder only with with_reid on"),
+    ("xǁAKKFǁinit_track", "if len(bboxes) <= 16:", SPEED),
+    ("xǁAKKFǁinit_track", "if len(bboxes) < 17:", SPEED),
+    ("xǁAKKFǁinit_track", "return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, strict=None)]",
+     SAME_LENGTH),
+    ("xǁAKKFǁinit_track", "return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, )]", SAME_LENGTH),
+    ("xǁAKKFǁinit_track", "return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, strict=False)]",
+     SAME_LENGTH),
+    ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=None):",
+     SAME_LENGTH),
+    ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], ):",
+     SAME_LENGTH),
+    ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=False):",
+     SAME_LENGTH),
+    ("xǁAKKFǁinit_track", "boxes = tlwh.astype(None)", "astype(None) is astype(float64)"),
+    ("xǁAKKFǁinit_track", 'self._built = [*getattr(None, "_built", ())[-1:], (tracks, boxes)]', CACHE),
+    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "XX_builtXX", ())[-1:], (tracks, boxes)]', CACHE),
+    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "_BUILT", ())[-1:], (tracks, boxes)]', CACHE),
+    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "_built", ())[+1:], (tracks, boxes)]', CACHE),
+    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "_built", ())[-2:], (tracks, boxes)]', CACHE),
+    ("xǁAKKFǁ_apply_matches", "batch = None", SPEED),
+    ("xǁAKKFǁ_apply_matches", "batch = self._predicted_batch(None)", SPEED),
+    ("xǁAKKFǁ_apply_matches", "if len(matches) <= 2:", SPEED),
+    ("xǁAKKFǁ_apply_matches", "if len(matches) < 3:", SPEED),
+    ("xǁAKKFǁ_apply_matches", "rows, cols = (np.asarray(matches, dtype=None).reshape(-1, 2)[:, k] for k in (0, 1))",
+     MATCHES_INT),
+    ("xǁAKKFǁ_apply_matches", "rows, cols = (np.asarray(matches, ).reshape(-1, 2)[:, k] for k in (0, 1))",
+     MATCHES_INT),
+    ("xǁAKKFǁ_apply_matches", "rows, cols = (np.asarray(matches, dtype=np.intp).reshape(-2, 2)[:, k] for k in (0, "
+     "1))", NEG_DIM),
+    ("xǁAKKFǁ_plain_detections", 'return not getattr(self.args, "with_reid", None) and type(dets[0]) is AKKFTrack '
+     'and dets[0].angle is None', HAS_KEY),
+    ("xǁAKKFǁ_plain_detections", 'return not getattr(self.args, "with_reid", ) and type(dets[0]) is AKKFTrack and '
+     'dets[0].angle is None', HAS_KEY),
+    ("xǁAKKFǁ_plain_detections", 'return not getattr(self.args, "with_reid", True) and type(dets[0]) is AKKFTrack '
+     'and dets[0].angle is None', HAS_KEY),
+    ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, strict=None):",
+     SAME_LENGTH),
+    ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, ):", SAME_LENGTH),
+    ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, strict=False):",
+     SAME_LENGTH),
+    ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "method", ) is not None and img is not None:',
+     "Ultralytics' GMC always has a method attribute, so the default is never read"),
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
      "len(rows[0]))", NEG_DIM),
     ("xǁPipelineHooksǁ_second_association", "self._apply_matches(matches, remaining, detections_second, activated, "

@@ -27,6 +27,7 @@ from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
+from boxmot.trackers.common.association.stages import AssociationStage, run_association_stage
 from boxmot.trackers.common.tracking.lifecycle import (
     joint_stracks,
     remove_duplicate_stracks,
@@ -64,6 +65,12 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     h = np.maximum(0.0, np.minimum(a[:, 3], b[:, 3]) - np.maximum(a[:, 1], b[:, 1]))
     wh = w * h
     return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
+
+
+def _stage(name: str, cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
+    """One of BotSort's association stages, as BoxMOT runs it: ``(matches, unmatched tracks, unmatched dets)``."""
+    result = run_association_stage(AssociationStage(name=name, cost=cost, threshold=threshold), tracks, detections)
+    return result.matches, result.unmatched_tracks, result.unmatched_dets
 
 
 class BoxMOTAKKFFilter(AKKFKalmanFilter):
@@ -323,33 +330,67 @@ class AKKFBotSort(BotSort):
             )
         n, m = len(strack_pool), len(detections)
         gated = gating_applies(n, m, self.gating_min_pairs, self._plain_iou, self.match_thresh, self.use_embeddings)
-        try:
-            if not (gated or self.lost_cascade):
-                return super()._first_association(
-                    dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
-                    strack_pool,
-                )
-            # BotSort's steps (prediction, camera motion) with the sparse cost and / or the cascade (issues 10, 11)
+        try:  # BotSort's steps (prediction, camera motion), then its dense stage or the sparse one / the cascade
             STrack.multi_predict(strack_pool, dt=self._prediction_dt)
             self._apply_camera_motion_compensation(dets, img, strack_pool, unconfirmed)
-            matches, u_track, u_detection = first_stage_assignment(
-                strack_pool, m, self, TrackState.Tracked, self.match_thresh, gated=gated,
-                boxes=lambda: self._boxes(strack_pool, detections),
-                dense_cost=lambda: self._first_association_cost(strack_pool, detections),
-                scores=(lambda: np.array([d.conf for d in detections])) if self.fuse_first_associate else None,
-            )
-            self._apply_first_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
+            if gated or self.lost_cascade:
+                matches, u_track, u_detection = first_stage_assignment(
+                    strack_pool, m, self, TrackState.Tracked, self.match_thresh, gated=gated,
+                    boxes=lambda: self._boxes(strack_pool, detections),
+                    dense_cost=lambda: self._first_association_cost(strack_pool, detections),
+                    scores=(lambda: np.array([d.conf for d in detections])) if self.fuse_first_associate else None,
+                )
+            else:
+                matches, u_track, u_detection = _stage(
+                    "botsort_high", self._first_association_cost, self.match_thresh, strack_pool, detections)
+            self._apply_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
             return matches, u_track, u_detection
         finally:
             self.kalman_filter.next_unobserved = None
 
-    def _apply_first_matches(self, matches, strack_pool, detections, activated_stracks, refind_stracks) -> None:
-        """BotSort's update / re-activation of the matched tracks, with one stacked filter update."""
+    def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
+                            strack_pool):
+        """BotSort's low-score stage, its matched tracks updated at once (:meth:`_apply_matches`)."""
+        detections_second = [
+            STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb) for det in dets_second
+        ]
+        remaining = [strack_pool[i] for i in u_track_first if strack_pool[i].state == TrackState.Tracked]
+        matches, u_track, u_detection = _stage(
+            "botsort_low", self.association_distance, self.second_match_thresh, remaining, detections_second)
+        self._apply_matches(matches, remaining, detections_second, activated_stracks, refind_stracks)
+        for i in u_track:
+            track = remaining[i]
+            if track.state != TrackState.Lost:
+                track.mark_lost()
+                lost_stracks.append(track)
+        return matches, u_track, u_detection
+
+    def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
+        """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
+        detections = [detections[i] for i in u_detection]
+        matches, u_unconfirmed, u_detection = _stage(
+            "botsort_unconfirmed", self._unconfirmed_association_cost, self.unconfirmed_match_thresh, unconfirmed,
+            detections)
+        self._apply_matches(matches, unconfirmed, detections, activated_stracks, activated_stracks)
+        for i in u_unconfirmed:
+            track = unconfirmed[i]
+            track.mark_removed()
+            removed_stracks.append(track)
+        return matches, u_unconfirmed, u_detection
+
+    def _apply_matches(self, matches, tracks, detections, activated_stracks, refind_stracks) -> None:
+        """BotSort's update (tracked) or re-activation (lost) of the matched tracks, with one stacked filter update.
+
+        The posteriors are those of BoxMOT's per-track ``update`` (each track is matched once, so the order does not
+        matter); the bookkeeping is each track's own, in the order of ``matches``.
+        """
         pairs = np.asarray(matches, dtype=np.intp).reshape(-1, 2).tolist()  # Python ints: NumPy rows index slowly
-        tracks, dets = [strack_pool[i] for i, _ in pairs], [detections[j] for _, j in pairs]
+        if not pairs:
+            return
+        matched, dets = [tracks[i] for i, _ in pairs], [detections[j] for _, j in pairs]
 
         def apply(k: int) -> None:
-            track, det = tracks[k], dets[k]
+            track, det = matched[k], dets[k]
             if track.state == TrackState.Tracked:
                 track.update(det, self.frame_count)
                 activated_stracks.append(track)
@@ -357,9 +398,8 @@ class AKKFBotSort(BotSort):
                 track.re_activate(det, self.frame_count, new_id=False)
                 refind_stracks.append(track)
 
-        if tracks:
-            z = np.asarray([d.xywh for d in dets], dtype=np.float64)  # BotSort's measurement of a detection
-            update_matched(self.kalman_filter, tracks, z, apply)
+        z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, strict=True)], dtype=np.float64)
+        update_matched(self.kalman_filter, matched, z, apply)
 
     @staticmethod
     def _boxes(tracks, dets) -> tuple[np.ndarray, np.ndarray]:
@@ -395,9 +435,9 @@ class AKKFBotSort(BotSort):
     def _merge_pools(self, activated: list, refind: list, lost: list, removed: list, dup_thresh: float = 0.15) -> None:
         """``BotSort._prepare_output``'s pool updates; the tracked-vs-lost duplicate test on overlapping pairs.
 
-        BoxMOT's ``remove_duplicate_stracks`` scores every (tracked, lost) pair with ``iou_batch``; above 4096 pairs
-        only those whose boxes may overlap are scored, with the same float64 IoU of the same ``xyxy`` boxes, and the
-        younger track of a duplicate pair goes (a tie drops the tracked one), as there.
+        BoxMOT's ``remove_duplicate_stracks`` scores every (tracked, lost) pair with ``iou_batch``; here the pairs are
+        scored at once (above 4096 pairs only those whose boxes may overlap), with the same float64 IoU of the same
+        ``xyxy`` boxes, and the younger track of a duplicate pair goes (a tie drops the tracked one), as there.
         """
         tracked = joint_stracks([t for t in self.active_tracks if t.state == TrackState.Tracked], activated)
         tracked = joint_stracks(tracked, refind)
@@ -405,11 +445,14 @@ class AKKFBotSort(BotSort):
         lost_pool.extend(lost)
         lost_pool = sub_stracks(lost_pool, self.removed_stracks)
         self.removed_stracks.extend(removed)
-        if len(tracked) * len(lost_pool) <= 4096 or not self._plain_boxes(tracked + lost_pool):
+        if not tracked or not lost_pool or not self._plain_boxes(tracked + lost_pool):
             self.active_tracks, self.lost_stracks = remove_duplicate_stracks(tracked, lost_pool)
             return
         a, b = (np.asarray([t.mean[:4] for t in ts], dtype=np.float64) for ts in (tracked, lost_pool))
-        rows, cols = overlapping_pairs(a, b)
+        if len(a) * len(b) <= 4096:  # every pair, as BoxMOT scores them
+            rows, cols = np.divmod(np.arange(len(a) * len(b)), len(b))
+        else:
+            rows, cols = overlapping_pairs(a, b)
         xa, xb = (_xyxy(np.take(x, k, axis=0)) for x, k in ((a, rows), (b, cols)))
         cost = 1 - _pair_iou(xa, xb)  # iou_distance's float64 cost of each pair
         self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, cols, cost < dup_thresh,
