@@ -74,10 +74,14 @@ def _inputs(setting: str, n: int) -> tuple[list, tuple[int, int]]:
         import torch
         from boxmot.structures import Boxes, Detections
 
-        return [Detections(geometry=Boxes(torch.as_tensor(np.ascontiguousarray(f[:, :4]))), scores=torch.as_tensor(np.ascontiguousarray(f[:, 4])),
-                           class_ids=torch.as_tensor(np.ascontiguousarray(f[:, 5]), dtype=torch.int64), sample_id=f"s{k}",
-                           embeddings=torch.as_tensor(rng.random((len(f), 8)).astype(np.float32)))
-                for k, f in enumerate(frames)], shape
+        out = []
+        for k, f in enumerate(frames):
+            f = np.ascontiguousarray(f)
+            out.append(Detections(geometry=Boxes(torch.as_tensor(f[:, :4].copy())),
+                                  scores=torch.as_tensor(f[:, 4].copy()), sample_id=f"s{k}",
+                                  class_ids=torch.as_tensor(f[:, 5].copy(), dtype=torch.int64),
+                                  embeddings=torch.as_tensor(rng.random((len(f), 8)).astype(np.float32))))
+        return out, shape
     return frames, shape
 
 
@@ -91,7 +95,10 @@ def _rows(out) -> np.ndarray:
 def _track(t) -> tuple:
     meta = getattr(t, "meta", None)
     hist = tuple((h.dtype.str, h.tobytes()) for h in t.history_observations)
-    arr = (lambda a: None if a is None else (np.asarray(a).dtype.str, np.asarray(a).tobytes()))
+
+    def arr(a):
+        return None if a is None else (np.asarray(a).dtype.str, np.asarray(a).tobytes())
+
     return (type(t).__name__, t.id, t.state, bool(t.is_activated), t.frame_id, t.start_frame, t.tracklet_len,
             arr(t.conf), arr(t.cls), arr(t.det_ind), arr(t.xywh), arr(t.mean), arr(t.covariance), hist,
             repr(getattr(t, "cls_hist", None)), None if meta is None else repr(vars(meta)),

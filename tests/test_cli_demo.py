@@ -21,7 +21,7 @@ def _tables(stdout: str) -> list[dict[str, dict[str, float]]]:
             columns = cells[1:]
             tables.append({})
         elif columns and len(cells) == len(columns) + 1 and cells[0].endswith(".yaml"):
-            tables[-1][cells[0]] = dict(zip(columns, map(float, cells[1:])))
+            tables[-1][cells[0]] = dict(zip(columns, map(float, cells[1:]), strict=True))
     return tables
 
 

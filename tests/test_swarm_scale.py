@@ -181,6 +181,42 @@ def test_the_gated_comparison_would_see_a_wrong_gate(make_tracker, monkeypatch):
     assert any(a.shape != b.shape or not np.allclose(by_id(a), by_id(b)) for a, b in zip(gated, dense, strict=True))
 
 
+@pytest.mark.parametrize(("settings", "sparse", "fused"), [
+    ({}, True, True), ({"fuse_first_associate": False}, True, False),
+    ({"use_embeddings": True}, False, None), ({"iou_buffer": 0.0, "iou_buffer_lost": 0.0}, False, None),
+], ids=["akkf", "no-score-fusion", "embeddings", "plain-iou"])
+def test_boxmot_first_stage_is_sparse_only_where_it_equals_the_dense_one(monkeypatch, settings, sparse, fused):
+    """With the gate always on (``gating_min_pairs=0``) BoxMOT AKKF's first stage scores sparse entries, fused with
+    the detection scores as BoxMOT fuses them; appearance embeddings and plain IoU keep BoxMOT's dense stage."""
+    import akkf_plugin.integrations.boxmot_tracker as module
+
+    calls, stock = [], module.first_stage_assignment
+
+    def spy(*args, gated, scores=None, **kwargs):
+        calls.append((gated, scores))
+        return stock(*args, gated=gated, scores=scores, **kwargs)
+
+    monkeypatch.setattr(module, "first_stage_assignment", spy)
+    tracker = boxmot_tracker(gating_min_pairs=0, **settings)
+    dets, _ = swarm(8, 3, seed=1)
+    for k, frame in enumerate(dets):
+        if settings.get("use_embeddings"):  # BoxMOT takes embeddings with its Detections
+            import torch
+            from boxmot.structures import Boxes, Detections
+
+            f = np.ascontiguousarray(frame, dtype=np.float32)
+            frame = Detections(geometry=Boxes(torch.as_tensor(f[:, :4].copy())), scores=torch.as_tensor(f[:, 4].copy()),
+                               class_ids=torch.as_tensor(f[:, 5].copy(), dtype=torch.int64), sample_id=f"s{k}",
+                               embeddings=torch.as_tensor(np.random.default_rng(k).random((len(f), 8), np.float32)))
+        tracker.update(frame)
+    assert bool(calls) == sparse
+    for gated, scores in calls[1:]:  # from the second frame on there are tracks to match
+        assert gated is True and (scores is not None) == fused
+        if fused:
+            high = [np.float32(d[4]) for d in dets[-1] if d[4] > tracker.track_high_thresh]
+            np.testing.assert_array_equal(scores(), high)
+
+
 # ----------------------------------------------------------------------------------------------------------------------
 # The swarm-scale bookkeeping of Ultralytics AKKF (AKKFTrack, bulk init_track, the stacked matched-track update and
 # the overlap-only duplicate test of AKKF.update) against Ultralytics' own.
@@ -308,6 +344,7 @@ def test_akkf_update_equals_ultralytics_update_with_reid_gmc_and_many_removals(m
         for t in (fast, stock):
             t.args.model, t.encoder = "pixel_reid.pt", PixelReID()
     stock.update, stock.init_track = MethodType(BYTETracker.update, stock), MethodType(BOTSORT.init_track, stock)
+    stock._pre_first_associate = MethodType(BYTETracker._pre_first_associate, stock)
     for k, (d, img) in enumerate(zip(dets, images, strict=True)):
         f = None if feats is None else feats[k]
         a, b = (t.update(to_boxes(d, shape), img, feats=f) for t in (fast, stock))

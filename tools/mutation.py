@@ -74,6 +74,8 @@ STATES_F64 = "the trackers' Kalman states are float64 (their filters' initiate m
 F32_IOU = ("the IoU of the same boxes in float64 instead of Ultralytics' float32 differs in the last bits only; no "
            "duplicate decision lies that close to 1 - dup_thresh")
 HAS_KEY = "the tracker's args always carry this key (a validated config key), so the default is never read"
+WARPED = ("dropping the batch after the warp only saves a check: multi_gmc gives every warped track new state arrays, "
+          "which _predicted_batch's check of the first and last track sees")
 NO_OP_HOOK = ("Ultralytics 8.4's BYTETracker._post_first_association returns u_track and u_detection unchanged; "
               "neither BOT-SORT nor these trackers override it")
 EQUIVALENT: list[tuple[str, str, str]] = [
@@ -214,6 +216,33 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_plain_boxes", "type(None) is STrack and t.mean is not None for t in tracks)", SPEED),
     ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is not STrack and t.mean is not None for t in tracks)", SPEED),
     ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is STrack and t.mean is None for t in tracks)", SPEED),
+    ("x__stage", "result = run_association_stage(AssociationStage(name=None, cost=cost, threshold=threshold), tracks, "
+     "detections)", "the stage name is a label: run_association_stage does not read it"),
+    ("xǁAKKFBotSortǁ_first_association", "gated = None", SPEED),
+    ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, dt=None)",
+     "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"),
+    ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, )",
+     "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"),
+    ("xǁAKKFBotSortǁ_handle_unconfirmed_tracks", "self._apply_matches(matches, unconfirmed, detections, "
+     "activated_stracks, None)", "unconfirmed tracks are in the Tracked state, so nothing is appended to refind"),
+    ("xǁAKKFBotSortǁ_second_association", "self._apply_matches(matches, remaining, detections_second, "
+     "activated_stracks, None)", "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+    ("xǁAKKFBotSortǁ_second_association", "STrack(det, id_allocator=None, max_obs=self.max_obs, is_obb=self.is_obb) "
+     "for det in dets_second", "a low-score detection never starts a track, so its id allocator is never used"),
+    ("xǁAKKFBotSortǁ_second_association", "STrack(det, id_allocator=self.id_allocator, is_obb=self.is_obb) for det in "
+     "dets_second", "a low-score detection never starts a track, so its history length is never used"),
+    ("xǁAKKFBotSortǁ_merge_pools", "if not tracked or not lost_pool or self._plain_boxes(tracked + lost_pool):", SPEED),
+    ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:4] for t in ts], dtype=None) for ts in (tracked, "
+     "lost_pool))", STATES_F64),
+    ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:4] for t in ts], ) for ts in (tracked, lost_pool))",
+     STATES_F64),
+    ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:5] for t in ts], dtype=np.float64) for ts in "
+     "(tracked, lost_pool))", "only the centres and sizes (columns 0-3) are read, so a fifth column changes nothing"),
+    ("xǁAKKFBotSortǁ_merge_pools", "if len(a) / len(b) <= 4096:", SPEED),
+    ("xǁAKKFBotSortǁ_merge_pools", "if len(a) * len(b) < 4096:", SPEED),
+    ("xǁAKKFBotSortǁ_merge_pools", "if len(a) * len(b) <= 4097:", SPEED),
+    ("xǁAKKFBotSortǁ_merge_pools", "self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, "
+     "cols, cost <= dup_thresh,", TIE),
     ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
      "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
     # integrations/ultralytics_trackers.py
@@ -312,6 +341,12 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, ):", SAME_LENGTH),
     ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, strict=False):",
      SAME_LENGTH),
+    ("xǁAKKFǁ_merge_pools", "if len(self.removed_stracks) >= removed_buffer:",
+     "trimming a list of exactly removed_buffer entries to its last removed_buffer entries changes nothing"),
+    ("xǁAKKFǁ_pre_first_associate", 'if getattr(None, "method", None) is not None and img is not None:', WARPED),
+    ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "XXmethodXX", None) is not None and img is not None:',
+     WARPED),
+    ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "METHOD", None) is not None and img is not None:', WARPED),
     ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "method", ) is not None and img is not None:',
      "Ultralytics' GMC always has a method attribute, so the default is never read"),
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "

@@ -67,6 +67,9 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
 
 
+_HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"  # BotSort's stage names (labels)
+
+
 def _stage(name: str, cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
     """One of BotSort's association stages, as BoxMOT runs it: ``(matches, unmatched tracks, unmatched dets)``."""
     result = run_association_stage(AssociationStage(name=name, cost=cost, threshold=threshold), tracks, detections)
@@ -342,7 +345,7 @@ class AKKFBotSort(BotSort):
                 )
             else:
                 matches, u_track, u_detection = _stage(
-                    "botsort_high", self._first_association_cost, self.match_thresh, strack_pool, detections)
+                    _HIGH, self._first_association_cost, self.match_thresh, strack_pool, detections)
             self._apply_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
             return matches, u_track, u_detection
         finally:
@@ -356,7 +359,7 @@ class AKKFBotSort(BotSort):
         ]
         remaining = [strack_pool[i] for i in u_track_first if strack_pool[i].state == TrackState.Tracked]
         matches, u_track, u_detection = _stage(
-            "botsort_low", self.association_distance, self.second_match_thresh, remaining, detections_second)
+            _LOW, self.association_distance, self.second_match_thresh, remaining, detections_second)
         self._apply_matches(matches, remaining, detections_second, activated_stracks, refind_stracks)
         for i in u_track:
             track = remaining[i]
@@ -369,7 +372,7 @@ class AKKFBotSort(BotSort):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
         detections = [detections[i] for i in u_detection]
         matches, u_unconfirmed, u_detection = _stage(
-            "botsort_unconfirmed", self._unconfirmed_association_cost, self.unconfirmed_match_thresh, unconfirmed,
+            _UNCONFIRMED, self._unconfirmed_association_cost, self.unconfirmed_match_thresh, unconfirmed,
             detections)
         self._apply_matches(matches, unconfirmed, detections, activated_stracks, activated_stracks)
         for i in u_unconfirmed:
