@@ -301,6 +301,7 @@ def interrupting_job(k):
     return k
 
 
+@pytest.mark.slow  # worker processes: out of the mutation runs' reach, and 9 s
 def test_interrupt_in_a_job_stops_the_process_pool():
     from akkf_plugin.eval.backends import make_backend
 

@@ -170,6 +170,7 @@ def test_yolo_cli_finds_packaged_config_without_import(tmp_path, image_dir):
     assert run.returncode != 0 and "coast_frames" in run.stderr + run.stdout
 
 
+@pytest.mark.slow  # fresh interpreters: out of the mutation runs' reach
 def test_startup_hook_registers_lazily_and_can_be_switched_off():
     probe = (
         "import sys; assert 'torch' not in sys.modules and 'numpy' not in sys.modules and "
