@@ -97,6 +97,8 @@ def test_bytetrack_hooks_use_the_xywh_box_not_the_xyah_state():
                          + [[box(225, 200, 30, 24), box(383, 300, 20, 16)]])
     outs = list(run_tracker(tracker, frames))
     assert sorted(outs[4][:, [4, 7]].tolist()) == [[1, 0], [2, 1]]  # matched by the buffered IoU, not coasted
+    gated = build_tracker("bytetrack_tfps_coast.yaml", match_metric="centre", gate_thresh=2.0, coast_frames=1)
+    assert sorted(list(run_tracker(gated, frames))[4][:, [4, 7]].tolist()) == [[1, 0], [2, 1]]  # and by the gate
 
 
 def test_config_errors_name_the_tracker_class():

@@ -161,6 +161,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     # kalman.py
     ("xǁAKKFKalmanFilterǁgating_distance", "measurements = np.asarray(measurements, dtype=None)", PROMOTED),
     ("xǁAKKFKalmanFilterǁgating_distance", "measurements = np.asarray(measurements, )", PROMOTED),
+    ("xǁAKKFKalmanFilterǁupdate", "np.asarray(measurement, dtype=None)[None], conf)", UPDATE_CASTS),
+    ("xǁAKKFKalmanFilterǁupdate", "np.asarray(measurement, )[None], conf)", UPDATE_CASTS),
     ("xǁAKKFKalmanFilterǁinitiate", "wh = np.r_[measurement[2:5], measurement[2:4]]", FOUR_COLS),
     ("xǁAKKFKalmanFilterǁinitiate", "wh = np.r_[measurement[2:4], measurement[2:5]]", FOUR_COLS),
     ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), None) if unobserved is None else "
