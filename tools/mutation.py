@@ -76,6 +76,7 @@ F32_IOU = ("the IoU of the same boxes in float64 instead of Ultralytics' float32
 HAS_KEY = "the tracker's args always carry this key (a validated config key), so the default is never read"
 WARPED = ("dropping the batch after the warp only saves a check: multi_gmc gives every warped track new state arrays, "
           "which _predicted_batch's check of the first and last track sees")
+LABEL = "the stage name is a label: run_association_stage does not read it"
 NO_OP_HOOK = ("Ultralytics 8.4's BYTETracker._post_first_association returns u_track and u_detection unchanged; "
               "neither BOT-SORT nor these trackers override it")
 EQUIVALENT: list[tuple[str, str, str]] = [
@@ -219,7 +220,13 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is not STrack and t.mean is not None for t in tracks)", SPEED),
     ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is STrack and t.mean is None for t in tracks)", SPEED),
     ("x__stage", "result = run_association_stage(AssociationStage(name=None, cost=cost, threshold=threshold), tracks, "
-     "detections)", "the stage name is a label: run_association_stage does not read it"),
+     "detections)", LABEL),
+    ("xǁAKKFBotSortǁ_first_association", "None, self._first_association_cost, self.match_thresh, strack_pool, "
+     "detections)", LABEL),
+    ("xǁAKKFBotSortǁ_second_association", "None, self.association_distance, self.second_match_thresh, remaining, "
+     "detections_second)", LABEL),
+    ("xǁAKKFBotSortǁ_handle_unconfirmed_tracks", "None, self._unconfirmed_association_cost, "
+     "self.unconfirmed_match_thresh, unconfirmed,", LABEL),
     ("xǁAKKFBotSortǁ_first_association", "gated = None", SPEED),
     ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, dt=None)",
      "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"),
