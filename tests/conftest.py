@@ -28,6 +28,22 @@ def boxmot_tracker(name: str = "akkf", **options):
     return create_tracker(TrackerSpec(name, options=tuple(sorted({"use_cmc": False, **options}.items()))))
 
 
+def with_embeddings(dets: np.ndarray, k: int):
+    """BoxMOT ``Detections`` of (N, 6) rows with a fixed 16-D embedding per row (seeded by the row's position)."""
+    import torch
+    from boxmot.structures import Boxes, Detections
+
+    rng = np.random.default_rng(np.round(dets[:, 0] / 50).astype(int) % 97 + 1)
+    emb = rng.random((len(dets), 16)).astype(np.float32)
+    return Detections(
+        geometry=Boxes(torch.as_tensor(dets[:, :4], dtype=torch.float32)),
+        scores=torch.as_tensor(dets[:, 4], dtype=torch.float32),
+        class_ids=torch.as_tensor(dets[:, 5], dtype=torch.int64),
+        sample_id=f"s{k}",
+        embeddings=torch.as_tensor(emb),
+    )
+
+
 def make_split(root, n: int = 5, length: int = 80):
     """A tiny fake Anti-UAV410 split of smooth 30x24 px trajectories under ``root/train``; returns its path."""
     split = root / "train"

@@ -21,9 +21,8 @@ pytest.importorskip("ultralytics", reason="the Ultralytics side is compared")
 torch = pytest.importorskip("torch")
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
-from boxmot.structures import Boxes, Detections  # noqa: E402
 from boxmot.trackers.config import load_tracker_defaults  # noqa: E402
-from conftest import boxmot_tracker  # noqa: E402
+from conftest import boxmot_tracker, with_embeddings  # noqa: E402
 
 from akkf_plugin.runner import build_tracker, run_tracker  # noqa: E402
 
@@ -110,19 +109,6 @@ def textured_frames(frames: int, shift=(2, 1)) -> list[np.ndarray]:
     base = (rng.random((560, 700, 3)) * 255).astype(np.uint8)
     base = np.repeat(np.repeat(base[::8, ::8], 8, axis=0), 8, axis=1)[:480, :640]
     return [np.ascontiguousarray(np.roll(base, (f * shift[1], f * shift[0]), axis=(0, 1))) for f in range(frames)]
-
-
-def with_embeddings(dets: np.ndarray, k: int) -> Detections:
-    """BoxMOT ``Detections`` with a fixed 16-D embedding per target row (seeded by the row's position)."""
-    rng = np.random.default_rng(np.round(dets[:, 0] / 50).astype(int) % 97 + 1)
-    emb = rng.random((len(dets), 16)).astype(np.float32)
-    return Detections(
-        geometry=Boxes(torch.as_tensor(dets[:, :4], dtype=torch.float32)),
-        scores=torch.as_tensor(dets[:, 4], dtype=torch.float32),
-        class_ids=torch.as_tensor(dets[:, 5], dtype=torch.int64),
-        sample_id=f"s{k}",
-        embeddings=torch.as_tensor(emb),
-    )
 
 
 @pytest.mark.parametrize(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import boxmot_tracker
+from conftest import boxmot_tracker, with_embeddings
 
 from akkf_plugin.association import (
     MATCH_METRICS,
@@ -199,16 +199,8 @@ def test_boxmot_first_stage_is_sparse_only_where_it_equals_the_dense_one(monkeyp
     monkeypatch.setattr(module, "first_stage_assignment", spy)
     tracker = boxmot_tracker(gating_min_pairs=0, **settings)
     dets, _ = swarm(8, 3, seed=1)
-    for k, frame in enumerate(dets):
-        if settings.get("use_embeddings"):  # BoxMOT takes embeddings with its Detections
-            import torch
-            from boxmot.structures import Boxes, Detections
-
-            f = np.ascontiguousarray(frame, dtype=np.float32)
-            frame = Detections(geometry=Boxes(torch.as_tensor(f[:, :4].copy())), scores=torch.as_tensor(f[:, 4].copy()),
-                               class_ids=torch.as_tensor(f[:, 5].copy(), dtype=torch.int64), sample_id=f"s{k}",
-                               embeddings=torch.as_tensor(np.random.default_rng(k).random((len(f), 8), np.float32)))
-        tracker.update(frame)
+    for k, frame in enumerate(dets):  # BoxMOT takes embeddings with its Detections
+        tracker.update(with_embeddings(frame, k) if settings.get("use_embeddings") else frame)
     assert bool(calls) == sparse
     for gated, scores in calls[1:]:  # from the second frame on there are tracks to match
         assert gated is True and (scores is not None) == fused
@@ -445,14 +437,8 @@ def test_bulk_init_track_equals_botsort_init_track(make_tracker):
 def test_predicted_batch_is_not_reused_after_camera_motion_compensation(make_tracker):
     """The first association reads the pool's states from the prediction's arrays; GMC replaces them, so with a
     panning camera the tracks must equal those of a twin that always re-reads the states from the tracks."""
-    rng = np.random.default_rng(8)
-    texture = (rng.random((600, 760)) * 255).astype(np.uint8)
-    texture = np.ascontiguousarray(np.repeat(np.repeat(texture, 2, 0), 2, 1))  # coarse texture GMC can follow
     dets, shape = swarm(60, 20, seed=8)
-    images = []
-    for k in range(len(dets)):
-        y, x = 40 + k, 60 + 2 * k  # the camera pans: the scene moves by (-2, -1) px a frame
-        images.append(np.dstack([texture[y:y + shape[0], x:x + shape[1]]] * 3))
+    images = panning(shape, len(dets), seed=8)  # a coarse texture GMC can follow, moving by (-2, -1) px a frame
     settings = {"gmc_method": "sparseOptFlow", "gating_min_pairs": 0}
     fast, twin, still = (make_tracker("akkf.yaml", **settings), make_tracker("akkf.yaml", **settings),
                          make_tracker("akkf.yaml", gating_min_pairs=0))

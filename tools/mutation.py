@@ -79,6 +79,12 @@ WARPED = ("dropping the batch after the warp only saves a check: multi_gmc gives
 LABEL = "the stage name is a label: run_association_stage does not read it"
 NO_OP_HOOK = ("Ultralytics 8.4's BYTETracker._post_first_association returns u_track and u_detection unchanged; "
               "neither BOT-SORT nor these trackers override it")
+LOW_STAGE_TRACKED = "only Tracked tracks reach the low-score stage, so nothing is appended to refind"
+ONE_SIDE_EMPTY = "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"
+REFIND_UNREAD = "Ultralytics' _init_new_tracks does not read refind (its default is None)"
+OBB_INITIATE_CASTS = "AKKFKalmanFilter.initiate casts the box to float64 and the angle is written into a float64 array"
+NO_VARIABLE_DT = "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"
+XYWH_F64 = "STrack.xywh is computed from the float64 state"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
     ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
@@ -198,9 +204,9 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "strict=False)], dtype=np.float64)", SAME_LENGTH),
     ("x__xyxy", "half = xywh[:, 2:5] / 2", FOUR_COLS),
     ("xǁBoxMOTAKKFOBBFilterǁinitiate", "z = np.asarray(measurement, dtype=None)",
-     "AKKFKalmanFilter.initiate casts the box to float64 and the angle is written into a float64 array"),
+     OBB_INITIATE_CASTS),
     ("xǁBoxMOTAKKFOBBFilterǁinitiate", "z = np.asarray(measurement, )",
-     "AKKFKalmanFilter.initiate casts the box to float64 and the angle is written into a float64 array"),
+     OBB_INITIATE_CASTS),
     ("xǁBoxMOTAKKFOBBFilterǁmulti_update", "mean = np.asarray(mean, dtype=None)", STATES_F64),
     ("xǁBoxMOTAKKFOBBFilterǁmulti_update", "mean = np.asarray(mean, )", STATES_F64),
     ("xǁAKKFBotSortǁ_boxes", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=None).reshape(-1, "
@@ -229,13 +235,13 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "self.unconfirmed_match_thresh, unconfirmed,", LABEL),
     ("xǁAKKFBotSortǁ_first_association", "gated = None", SPEED),
     ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, dt=None)",
-     "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"),
+     NO_VARIABLE_DT),
     ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, )",
-     "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"),
+     NO_VARIABLE_DT),
     ("xǁAKKFBotSortǁ_handle_unconfirmed_tracks", "self._apply_matches(matches, unconfirmed, detections, "
      "activated_stracks, None)", "unconfirmed tracks are in the Tracked state, so nothing is appended to refind"),
     ("xǁAKKFBotSortǁ_second_association", "self._apply_matches(matches, remaining, detections_second, "
-     "activated_stracks, None)", "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+     "activated_stracks, None)", LOW_STAGE_TRACKED),
     ("xǁAKKFBotSortǁ_second_association", "STrack(det, id_allocator=None, max_obs=self.max_obs, is_obb=self.is_obb) "
      "for det in dets_second", "a low-score detection never starts a track, so its id allocator is never used"),
     ("xǁAKKFBotSortǁ_second_association", "STrack(det, id_allocator=self.id_allocator, is_obb=self.is_obb) for det in "
@@ -253,7 +259,7 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_merge_pools", "self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, "
      "cols, cost <= dup_thresh,", TIE),
     ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
-     "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
+     ONE_SIDE_EMPTY),
     # integrations/ultralytics_trackers.py
     ("xǁAKKFǁmulti_predict", "untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, )",
      COUNT_HINT),
@@ -276,13 +282,13 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], dtype=np.float64).reshape(-2, 8)"
      "[:, :4].copy()", NEG_DIM),
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.xywh for t in tracks], dtype=None).reshape(-1, 4)",
-     "STrack.xywh is computed from the float64 state"),
+     XYWH_F64),
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.xywh for t in tracks], ).reshape(-1, 4)",
-     "STrack.xywh is computed from the float64 state"),
+     XYWH_F64),
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.xywh for t in tracks], dtype=np.float64).reshape(-2, 4)",
      NEG_DIM),
     ("xǁPipelineHooksǁ_cost", "if not tracks and not detections:",
-     "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"),
+     ONE_SIDE_EMPTY),
     ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=None):", SAME_LENGTH),
     ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), ):", SAME_LENGTH),
     ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=False):", SAME_LENGTH),
@@ -295,11 +301,11 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(pool, detections, u_track, u_detection, "
      "activated, None)", NO_OP_HOOK),
     ("xǁAKKFǁupdate", "self._second_association(pool, u_track, detections_second, activated, None, lost)",
-     "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+     LOW_STAGE_TRACKED),
     ("xǁAKKFǁupdate", "self._init_new_tracks(u_detection, detections, activated, None)",
-     "Ultralytics' _init_new_tracks does not read refind (its default is None)"),
+     REFIND_UNREAD),
     ("xǁAKKFǁupdate", "self._init_new_tracks(u_detection, detections, activated, )",
-     "Ultralytics' _init_new_tracks does not read refind (its default is None)"),
+     REFIND_UNREAD),
     ("xǁAKKFǁ_merge_pools", "if len(pool) * len(lost_pool) < 4096 or self._oriented:", SPEED),
     ("xǁAKKFǁ_merge_pools", "if len(pool) * len(lost_pool) <= 4097 or self._oriented:", SPEED),
     ("xǁAKKFǁ_merge_pools", "pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, )",
@@ -361,10 +367,10 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
      "len(rows[0]))", NEG_DIM),
     ("xǁPipelineHooksǁ_second_association", "self._apply_matches(matches, remaining, detections_second, activated, "
-     "None)", "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+     "None)", LOW_STAGE_TRACKED),
     ("xǁPipelineHooksǁ_second_association", "return super()._second_association(strack_pool, u_track, "
      "detections_second, activated, None, lost)",
-     "only Tracked tracks reach the low-score stage, so nothing is appended to refind"),
+     LOW_STAGE_TRACKED),
     ("xǁPipelineHooksǁget_dists", 'far = dists >= (1 - getattr(self, "proximity_thresh", 0.0))', TIE),
     ("xǁPipelineHooksǁget_dists", "emb[emb >= (1 - self.appearance_thresh)] = 1.0", TIE),
     ("xǁPipelineHooksǁget_dists", 'far = dists > (1 - getattr(self, "proximity_thresh", 1.0))',
