@@ -374,6 +374,7 @@ class AKKFBotSort(BotSort):
         matches, u_unconfirmed, u_detection = _stage(
             _UNCONFIRMED, self._unconfirmed_association_cost, self.unconfirmed_match_thresh, unconfirmed,
             detections)
+        # one-frame tracks are in the Tracked state: every match is an update into activated, as in BotSort
         self._apply_matches(matches, unconfirmed, detections, activated_stracks, activated_stracks)
         for i in u_unconfirmed:
             track = unconfirmed[i]
@@ -436,7 +437,7 @@ class AKKFBotSort(BotSort):
         return self._with_births_and_coasted(confirmed)
 
     def _merge_pools(self, activated: list, refind: list, lost: list, removed: list, dup_thresh: float = 0.15) -> None:
-        """``BotSort._prepare_output``'s pool updates; the tracked-vs-lost duplicate test on overlapping pairs.
+        """``BotSort._prepare_output``'s pool updates; the tracked-vs-lost duplicate test on all pairs at once.
 
         BoxMOT's ``remove_duplicate_stracks`` scores every (tracked, lost) pair with ``iou_batch``; here the pairs are
         scored at once (above 4096 pairs only those whose boxes may overlap), with the same float64 IoU of the same
