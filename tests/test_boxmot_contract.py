@@ -177,6 +177,21 @@ def test_coast_frames_0_and_tfps_off():
     assert len(out_off) == 4 and 3 in out_off[:, 7]
 
 
+def test_rows_of_every_kind_are_boxmot_s_float32_values():
+    """Confirmed, born (TFPS off) and coasted rows hold float32 values, as BoxMOT's own trackers' rows do."""
+    tracker = make(tfps=False, coast_frames=1)
+    pair = [boxes(c, size=(10.3, 7.7), conf=0.7) for c in ([[100.1, 100.3], [300.7, 120.9]], [[102.2, 100.8], [299.1, 121.7]])]
+    frames = [*pair, *pair, np.vstack([pair[0][:1], boxes([[500.3, 400.6]], size=(9.1, 6.3), conf=0.7)])]
+    for dets in frames:
+        out = tracker.update(dets)
+        np.testing.assert_array_equal(out, np.float32(out))  # float64 rows of float32 values
+        np.testing.assert_array_equal(out[out[:, 7] >= 0, 5], np.float32(0.7))
+    # the last frame: target 0 matched, target 1 coasted, a birth shown unconfirmed
+    np.testing.assert_array_equal(np.sort(out[:, 7]), [-1, 0, 1])
+    born = [t for t in tracker.active_tracks if not t.is_activated]
+    assert [t.id for t in born] == [int(out[out[:, 7] == 1, 4][0])]
+
+
 @pytest.mark.parametrize("tfps", [True, False])
 def test_plot_results_draws_what_update_output(tfps):
     """BoxMOT draws confirmed tracks only; the coasted ones (and births with TFPS off) are output, so drawn too."""
