@@ -180,7 +180,8 @@ def test_coast_frames_0_and_tfps_off():
 def test_rows_of_every_kind_are_boxmot_s_float32_values():
     """Confirmed, born (TFPS off) and coasted rows hold float32 values, as BoxMOT's own trackers' rows do."""
     tracker = make(tfps=False, coast_frames=1)
-    pair = [boxes(c, size=(10.3, 7.7), conf=0.7) for c in ([[100.1, 100.3], [300.7, 120.9]], [[102.2, 100.8], [299.1, 121.7]])]
+    centres = ([[100.1, 100.3], [300.7, 120.9]], [[102.2, 100.8], [299.1, 121.7]])
+    pair = [boxes(c, size=(10.3, 7.7), conf=0.7) for c in centres]
     frames = [*pair, *pair, np.vstack([pair[0][:1], boxes([[500.3, 400.6]], size=(9.1, 6.3), conf=0.7)])]
     for dets in frames:
         out = tracker.update(dets)

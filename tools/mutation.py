@@ -87,6 +87,8 @@ NO_VARIABLE_DT = "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, 
 XYWH_F64 = "STrack.xywh is computed from the float64 state"
 KERNEL_F32 = "BoxMOT's update casts the tracker's rows to float32 (trackers/base.py) before it builds its output"
 MIXED_F64 = "numpy makes an array of Python ints and floats float64 without being told"
+_PREPARE, _FORMAT, _ROWS = (f"xǁAKKFBotSortǁ{f}" for f in ("_prepare_output", "format_outputs",
+                                                           "_with_births_and_coasted"))
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -180,31 +182,26 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), ) if unobserved is None else "
      "unobserved)", MASK_DTYPE),
     # integrations/boxmot_tracker.py
-    ("xǁAKKFBotSortǁ_prepare_output", "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
+    (_PREPARE, "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
      "dtype=None)", KERNEL_F32),
-    ("xǁAKKFBotSortǁ_prepare_output", "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], )",
-     "format_outputs' default dtype is float32, the one passed"),
-    ("xǁAKKFBotSortǁformat_outputs", "return super().format_outputs(tracks, dtype=None)", KERNEL_F32),
-    ("xǁAKKFBotSortǁformat_outputs", "return super().format_outputs(tracks, )", KERNEL_F32),
-    ("xǁAKKFBotSortǁformat_outputs", "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64)).astype(None)",
-     KERNEL_F32),
-    ("xǁAKKFBotSortǁformat_outputs", "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=None)).astype(dtype)",
-     STATES_F64),
-    ("xǁAKKFBotSortǁformat_outputs", "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], )).astype(dtype)", STATES_F64),
-    ("xǁAKKFBotSortǁformat_outputs", "box = _xyxy(np.asarray([t.mean[:5] for t in tracks], dtype=np.float64)).astype(dtype)",
-     XYXY_4),
-    ("xǁAKKFBotSortǁformat_outputs", "meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in "
-     "tracks], dtype=None)", MIXED_F64),
-    ("xǁAKKFBotSortǁformat_outputs", "meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in "
-     "tracks], )", MIXED_F64),
-    ("xǁAKKFBotSortǁformat_outputs", "return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), "
+    (_PREPARE, "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
+     ")", "format_outputs' default dtype is float32, the one passed"),
+    (_FORMAT, "return super().format_outputs(tracks, dtype=None)", KERNEL_F32),
+    (_FORMAT, "return super().format_outputs(tracks, )", KERNEL_F32),
+    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64)).astype(None)", KERNEL_F32),
+    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=None)).astype(dtype)", STATES_F64),
+    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], )).astype(dtype)", STATES_F64),
+    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:5] for t in tracks], dtype=np.float64)).astype(dtype)", XYXY_4),
+    (_FORMAT, "meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in tracks], "
+     "dtype=None)", MIXED_F64),
+    (_FORMAT, "meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in tracks], )", MIXED_F64),
+    (_FORMAT, "return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), "
      "dtype=None)", KERNEL_F32),
-    ("xǁAKKFBotSortǁformat_outputs", "return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), )",
-     KERNEL_F32),
-    ("xǁAKKFBotSortǁformat_outputs", "return self.format_output_rows(np.concatenate([box, meta.astype(None)], axis=1), "
+    (_FORMAT, "return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), )", KERNEL_F32),
+    (_FORMAT, "return self.format_output_rows(np.concatenate([box, meta.astype(None)], axis=1), "
      "dtype=dtype)", KERNEL_F32),
-    ("xǁAKKFBotSortǁ_with_births_and_coasted", "return np.vstack([confirmed, np.asarray(rows, dtype=None)])", KERNEL_F32),
-    ("xǁAKKFBotSortǁ_with_births_and_coasted", "return np.vstack([confirmed, np.asarray(rows, )])", KERNEL_F32),
+    (_ROWS, "return np.vstack([confirmed, np.asarray(rows, dtype=None)])", KERNEL_F32),
+    (_ROWS, "return np.vstack([confirmed, np.asarray(rows, )])", KERNEL_F32),
     ("xǁAKKFBotSortǁ__init__", 'self._mark_unobserved = self.filter_params.aamd or self.filter_params.aamd_mode == '
      '"unobserved"', "the filter uses the mask only with aamd on and aamd_mode unobserved, and ignores it otherwise"),
     ("xǁAKKFBotSortǁ_first_association", "dets, None, active_tracks, unconfirmed, img, detections, activated_stracks, "
