@@ -10,6 +10,7 @@ fragmenting, ``multiuav_layouts/README.md``; HOTA and MOTA rest mostly on the po
 ``akkf.yaml`` - BoT-SORT in HOTA with its 95 % paired bootstrap interval over the sequences. Nothing is typed by hand.
 
     python benchmarks/swarm_video_table.py [--frames 120] [--train 3] [--workers 2] [--keep DIR]
+        [--detector-args '{"fine_kernel": 9}']   # other detector settings, in both rows and in the fit
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 
 from _report import provenance  # noqa: E402
 
+from akkf_plugin.detectors.thermal.presets import detector_config  # noqa: E402
 from akkf_plugin.eval.calibrate import fit_calibration  # noqa: E402
 from akkf_plugin.eval.compare import paired_bootstrap  # noqa: E402
 from akkf_plugin.eval.evaluate import TrackerSetting, evaluate  # noqa: E402
@@ -46,6 +48,8 @@ def main() -> None:
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--keep", type=Path, default=None, help="keep the rendered videos and detections here")
+    ap.add_argument("--detector-args", default=None,
+                    help="thermal detector settings (a JSON object, preset or file) for both rows and the fit")
     args = ap.parse_args()
     t0 = time.perf_counter()
     root = Path(tempfile.mkdtemp(prefix="akkf_swarm_")) if args.keep is None else args.keep
@@ -55,13 +59,14 @@ def main() -> None:
                                     min_targets=args.min_targets)
         train = generate_video_scenes(root / "train", args.layouts / "train", "multiuav", bgs, args.train,
                                       args.train_frames, args.seed + 1, min_targets=args.min_targets)
-        fitted = fit_calibration(root / "train", workers=args.workers)
+        base = detector_config(args.detector_args) if args.detector_args else {}
+        fitted = fit_calibration(root / "train", params=base, workers=args.workers)
         print(f"rendered {len(val)} val and {len(train)} train sequences; calibration fitted on train: "
               f"{fitted['args']} ({fitted['about']['pairs']} pairs, median label / blob side "
               f"{fitted['about']['median_label_over_blob']})", flush=True)
         settings = [TrackerSetting.of("akkf.yaml"), TrackerSetting.of("botsort.yaml")]
         results = {}
-        for name, kwargs in (("default (none)", {}), ("fitted on train", fitted["args"])):
+        for name, kwargs in (("default (none)", base), ("fitted on train", fitted["args"])):
             det = prepare_detections(root / "val", root / "det" / name.split()[0], "hotspot", detector_kwargs=kwargs,
                                      workers=args.workers, progress=False)
             results[name] = evaluate(det, settings, workers=args.workers, progress=False)
@@ -69,7 +74,8 @@ def main() -> None:
         lines = [f"Dense swarm videos: {len(val)} val sequences ({', '.join(val)}), {frames} frames 640x512, "
                  f"rendered from multiuav_layouts val (>= {args.min_targets:g} drones a frame), backgrounds "
                  f"{', '.join(bgs)}; box calibration fitted on {len(train)} rendered train sequences "
-                 f"({provenance(time.perf_counter() - t0)}). `python benchmarks/swarm_video_table.py`.", "",
+                 f"({provenance(time.perf_counter() - t0)}). `python benchmarks/swarm_video_table.py"
+                 f"{' --detector-args ' + repr(args.detector_args) if args.detector_args else ''}`.", "",
                  "| box calibration | tracker | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN |",
                  "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
         for cal, res in results.items():

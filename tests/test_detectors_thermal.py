@@ -227,6 +227,29 @@ def test_finest_noise_scale_finds_a_drone_26_px_above_clutter():
     assert found == {32: False, 16: True}
 
 
+def test_fine_kernel_finds_a_small_drone_in_front_of_a_cloud():
+    """A 5x4 drone 14 noise sigmas warm, flying over a rendered cloud (the swarm videos' clouds): the 62 px top-hat
+    keeps the cloud's structure, whose spread hides the drone; the 9 px top-hat drops it and finds the drone."""
+    from akkf_plugin.eval.render import _clouds
+
+    cloud = _clouds(np.random.default_rng(3), (H, W))
+    found = {}
+    for fine in (0, 9):
+        det, rng = ThermalDetector(ThermalParams(fine_kernel=fine)), np.random.default_rng(13)
+        for t in range(12):
+            f = rng.normal(60, 1.0, (H, W)).astype(np.float32) + cloud
+            out = det(add_target(f, 100 + 2 * t, 128, 5, 4, heat=14.0).clip(0, 255).astype(np.uint8), conf=0.25)
+        found[fine] = bool(near(out, 100 + 2 * 11, 128, 4))
+    assert cloud[126:131, 95:130].mean() > 2  # the drone's path is in the cloud
+    assert found == {0: False, 9: True}
+
+
+@pytest.mark.parametrize("fine", [1, 4, -3])
+def test_fine_kernel_must_be_odd_and_at_least_3(fine):
+    with pytest.raises(ValueError, match="fine_kernel"):
+        ThermalParams(fine_kernel=fine)
+
+
 def test_uint16_equals_uint8_rescaled():
     rng = np.random.default_rng(3)
     d8, d16 = ThermalDetector(), ThermalDetector()

@@ -7,7 +7,11 @@ Per frame (OpenCV and NumPy, no weights):
    out, so a formation of drones cannot drag it; 0 where the background has no texture to correlate) and register the
    background to it; the motion z-score (:mod:`.background`) is near 0 on static clutter, whatever its temperature;
 3. spatial contrast by a white top-hat ``S = I - open(I, K)`` whose opening runs on a 2x min-pooled frame, so the
-   kernel spans targets up to about 60 px at the cost of a small one;
+   kernel spans targets up to about 60 px at the cost of a small one; with ``fine_kernel`` (off by default) also a
+   full-resolution top-hat with that small square kernel, on which components may seed and grow as well and whose
+   contrast counts when it is the larger: texture wider than the kernel (the structure of a cloud) drops out of it, so
+   a small drone in front of a cloud keeps its contrast. On real footage it also raises compact ground clutter
+   (docs/detectors.md), so it is a setting for swarms against the sky, not the default;
 4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 64 px block and
    its neighbours plus ``noise_floor``, or the same per 16 px block where that is smaller: a blob over flat sky
    scores high, the same blob inside tree-line texture low, and a drone 20-30 px above a cloud bank is judged against
@@ -61,6 +65,7 @@ class ThermalParams:
 
     blur: float = 0.8  # Gaussian pre-smoothing sigma (0: none)
     kernel: int = 31  # top-hat kernel side on the 2x min-pooled frame (covers ~2*kernel px at full resolution)
+    fine_kernel: int = 0  # also a full-resolution top-hat with this square kernel (odd px; 0: off), see candidates()
     k_seed: float = 6.0  # a component needs a pixel of local spatial contrast above k_seed sigmas
     k_grow: float = 3.0  # component pixels: local spatial contrast above k_grow sigmas
     min_area: int = 4  # smallest component (px)
@@ -97,6 +102,8 @@ class ThermalParams:
     def __post_init__(self) -> None:
         if self.kernel < 3 or self.kernel % 2 == 0:
             raise ValueError(f"kernel must be an odd integer >= 3, got {self.kernel}")
+        if self.fine_kernel and (self.fine_kernel < 3 or self.fine_kernel % 2 == 0):
+            raise ValueError(f"fine_kernel must be 0 (off) or an odd integer >= 3, got {self.fine_kernel}")
         if not 0 < self.k_grow <= self.k_seed:
             raise ValueError(f"need 0 < k_grow <= k_seed, got k_grow={self.k_grow}, k_seed={self.k_seed}")
         if self.min_area < 1 or self.max_side < 1:
@@ -143,6 +150,7 @@ class ThermalDetector:
         self.dwell = DwellMap(start=p.dwell_start)
         self.calibration = BoxCalibration(p.a_w, p.b_w, p.a_h, p.b_h, p.d_x, p.d_y)
         self._kernel = cv2.getStructuringElement(cv2.MORPH_RECT, (p.kernel, p.kernel))
+        self._fine_kernel = np.ones((p.fine_kernel, p.fine_kernel), np.uint8) if p.fine_kernel else None
         self.last_shift = (0.0, 0.0)
         self._pool: ThreadPoolExecutor | None = None
         self._pool_pid = 0
@@ -173,6 +181,10 @@ class ThermalDetector:
         opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, self._kernel)
         opened = cv2.resize(opened, (w, h), interpolation=cv2.INTER_LINEAR)
         return gray - np.minimum(opened, gray)
+
+    def fine_contrast(self, gray: np.ndarray) -> np.ndarray:
+        """White top-hat at full resolution with the ``fine_kernel`` square: only structures narrower than it stay."""
+        return gray - np.minimum(cv2.morphologyEx(gray, cv2.MORPH_OPEN, self._fine_kernel), gray)
 
     def local_noise(self, spatial: np.ndarray, tile: int | None = None) -> np.ndarray:
         """Robust noise sigma of ``S`` per ``tile`` x ``tile`` block, (ceil(H / tile), ceil(W / tile)).
@@ -266,6 +278,12 @@ class ThermalDetector:
                 grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma))
             else:
                 snr_map = grow_map = spatial / self.noise_sigma(spatial)
+            if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
+                fine = self.fine_contrast(smooth)
+                fine_level, fine_sigma = self.noise_levels(fine)
+                fine_snr = cv2.divide(fine, fine_sigma)
+                grow_map = np.maximum(grow_map, cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma)))
+                snr_map = np.maximum(snr_map, fine_snr)
             n, labels, stats, _ = cv2.connectedComponentsWithStats((grow_map > p.k_grow).astype(np.uint8),
                                                                    connectivity=8)
         finally:  # the models are never left mid-update, also when this thread raised
