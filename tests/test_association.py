@@ -154,3 +154,19 @@ def test_pool_cost_reads_covariances_only_for_the_mahalanobis_gate():
     d = np.array([[4.0, 0.0, 10.0, 10.0]])
     assert pool_cost(tracks, t, d, "iou", 0.0, 0.0, 1.0, 1)[0, 0] == pytest.approx(1 - 60 / 140)
     assert pool_cost(tracks, t, d, "centre", 0.0, 0.0, 1.0, 1)[0, 0] == pytest.approx(0.4)
+
+
+def test_lost_buffer_bound_hand_computed_for_non_square_and_sub_pixel_boxes():
+    """The bound ``(reach * d / sqrt(w h) - 1) / 2`` per lost track: d the centre distance to the nearest other
+    track (widths ignored), the side of a box under 1 px^2 taken as it is (not floored at 1)."""
+    from akkf_plugin.association import lost_buffers
+
+    xywh = np.array([[0.0, 0.0, 4.0, 16.0], [40.0, 0.0, 30.0, 2.0], [0.0, 3.0, 0.5, 0.5]])
+    lost = np.array([True, False, True])
+    out = lost_buffers(xywh, lost, iou_buffer=0.1, iou_buffer_lost=100.0, reach=1.0)
+    # track 0: nearest is track 2 at d = 3, side sqrt(4 * 16) = 8 -> (3 / 8 - 1) / 2 < 0.1, so the tracked buffer
+    # track 2: nearest is track 0 at d = 3, side 0.5 -> (3 / 0.5 - 1) / 2 = 2.5
+    np.testing.assert_allclose(out, [0.1, 0.1, 2.5])
+    far = lost_buffers(xywh * [1, 1, 1, 1] + [[0, 0, 0, 0], [0, 0, 0, 0], [0, 997, 0, 0]], lost, 0.1, 100.0, 1.0)
+    # track 0 now nearest to track 1 at d = 40: (40 / 8 - 1) / 2 = 2.0; track 2 at d = 1000 from track 0
+    np.testing.assert_allclose(far, [2.0, 0.1, 100.0])

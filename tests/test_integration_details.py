@@ -66,14 +66,15 @@ def test_oriented_boxes_give_9_column_rows_with_coasting():
 
 
 def test_oriented_boxes_are_matched_by_their_rotated_overlap():
-    """A 100x10 box turned 90 degrees moving 12 px a frame along its length: unrotated, it barely overlaps itself."""
+    """A 100x10 box turned 90 degrees moving 20 px a frame along its length: unrotated (even buffered) it does not
+    overlap itself from one frame to the next."""
     from ultralytics.engine.results import OBB
 
     for name in ("akkf.yaml", "botsort.yaml"):  # buffered IoU configured, and the stock stages
         tracker = build_tracker(name, gmc_method="none")
         ids = []
         for k in range(8):
-            rows = np.asarray([[320, 60 + 12 * k, 100, 10, np.pi / 2, 0.9, 0]], np.float32)
+            rows = np.asarray([[320, 60 + 20 * k, 100, 10, np.pi / 2, 0.9, 0]], np.float32)
             ids.append(tracker.update(OBB(rows, (512, 640)))[:, 5].tolist())
         assert ids == [[1.0]] * 8, name  # one identity, output in every frame
 
@@ -201,3 +202,42 @@ def test_boxmot_coasted_rows_have_the_precision_of_its_own_rows_and_never_degene
     track = tall.active_tracks[0]
     track.mean[3], track.mean[7] = 1e-4, 0.0  # degenerate in y only
     assert len(tall.update(np.zeros((0, 6)))) == 0
+
+
+def test_a_partial_yaml_is_completed_with_the_validated_defaults_before_the_stock_init():
+    """Keys a YAML leaves out are set on the host's args from the config defaults: the stock BOTSORT reads them."""
+    from ultralytics.utils import IterableSimpleNamespace
+
+    from akkf_plugin import AKKFConfig
+    from akkf_plugin.integrations.ultralytics_trackers import AKKF
+
+    args = IterableSimpleNamespace(tracker_type="akkf", track_buffer=45, alpha=0.3)
+    tracker = AKKF(args)
+    defaults = AKKFConfig()
+    assert args.track_buffer == 45 and args.alpha == 0.3  # given keys are kept
+    for key in ("track_high_thresh", "match_thresh", "proximity_thresh", "with_reid", "coast_frames", "beta"):
+        assert getattr(args, key) == getattr(defaults, key), key
+    assert tracker.proximity_thresh == defaults.proximity_thresh  # read by the stock BOTSORT.__init__
+    frames = frames_from([[box(100.0 + 2 * k, 100.0, 12.0, 10.0)] for k in range(3)])
+    out = [tracker.update(to_boxes(d)) for d in frames]
+    assert len(out[-1]) == 1
+
+
+@pytest.mark.parametrize("w", [0.0, -1.0, 0.5])
+def test_a_coasted_prediction_is_output_only_with_a_positive_width_and_height(w):
+    """A coasted track whose predicted width is not positive is no box and not output; one under 1 px is."""
+    tracker = build_tracker("akkf.yaml", coast_frames=1)
+    for dets in frames_from([[box(100.0 + 2 * k, 100.0, 12.0, 10.0)] for k in range(4)]):
+        tracker.update(to_boxes(dets))
+    original = tracker.multi_predict
+
+    def predict_then_shrink(tracks):
+        original(tracks)
+        for t in tracks:
+            t.mean[2] = w
+
+    tracker.multi_predict = predict_then_shrink
+    out = tracker.update(to_boxes(np.empty((0, 6))))
+    assert len(out) == (1 if w > 0 else 0)
+    if w > 0:
+        assert out[0, 7] == -1 and out[0, 2] - out[0, 0] == pytest.approx(w)

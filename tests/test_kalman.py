@@ -260,3 +260,30 @@ def test_update_with_confidence_scales_the_measurement_noise():
     expected = mean + gain @ (z - mean[:4])
     np.testing.assert_allclose(kf.update(mean, cov, z, confidence=0.9)[0], expected, rtol=1e-9)
     assert not np.allclose(kf.update(mean, cov, z)[0], expected)
+
+
+def test_dmne_off_noise_scale_is_1_of_the_states_leading_shape():
+    kf = AKKFKalmanFilter(dmne=False)
+    box = np.array([10.0, 20.0, 8.0, 6.0])
+    state = np.r_[box * [1, 1, 1, 2], np.zeros(4)]  # predicted aspect 2/3 of the measured one: rho > 1 with DMNE
+    assert kf.noise_scale(state, box) == 1.0 and np.shape(kf.noise_scale(state, box)) == ()
+    many = np.broadcast_to(state, (2, 3, 8))
+    np.testing.assert_array_equal(kf.noise_scale(many, np.broadcast_to(box, (2, 3, 4))), np.ones((2, 3)))
+    assert AKKFKalmanFilter(dmne=True, kappa=1.0).noise_scale(state, box) > 1.0
+
+
+def test_multi_update_of_float32_inputs_equals_that_of_their_float64_values():
+    """Every input is taken in float64 first: float32 states, boxes and scores give the float64 result bit for bit."""
+    kf = AKKFKalmanFilter()
+    rng = np.random.default_rng(4)
+    boxes = np.column_stack([rng.uniform(0, 600, (5, 2)), rng.uniform(3, 30, (5, 2))]).astype(np.float32)
+    mean, cov = (np.array(x) for x in zip(*(kf.initiate(b) for b in boxes.astype(np.float64)), strict=True))
+    mean, cov = kf.multi_predict(mean, cov)
+    z = (boxes + rng.normal(0, 0.7, boxes.shape)).astype(np.float32)
+    conf = np.array([0.1, 0.2, 0.35, 0.7, 0.9], np.float32)  # 1 - conf is inexact in float32 below 0.5
+    f32 = kf.multi_update(mean.astype(np.float32), cov.astype(np.float32), z, conf)
+    f64 = kf.multi_update(mean.astype(np.float32).astype(np.float64), cov.astype(np.float32).astype(np.float64),
+                          z.astype(np.float64), conf.astype(np.float64))
+    for a, b in zip(f32, f64, strict=True):
+        assert a.dtype == np.float64
+        np.testing.assert_array_equal(a, b)

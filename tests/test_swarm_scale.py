@@ -513,3 +513,33 @@ def test_boxmot_output_rows_equal_boxmot_formatting():
 
     tracks[4].__class__ = Other  # not a plain STrack: BoxMOT's own formatting
     assert tracker.format_outputs(tracks)[4, :4].tolist() == [1.0, 2.0, 3.0, 4.0]
+
+
+def test_reid_keeps_the_dense_first_stage_at_any_pool_size(make_tracker):
+    """With ReID the first stage is the stock dense one (its appearance term is dense), however small
+    ``gating_min_pairs`` is: the same tracks as with gating out of reach, where appearance decides matches."""
+    n, frames = 40, 16
+    dets, shape = doubled(n, frames, seed=5)
+    rng = np.random.default_rng(5)
+    feats = [rng.random((len(d), 8)) + np.round(d[:, :1] / 40) for d in dets]
+    runs = {}
+    for name, kw in (("reid", {}), ("reid, min 1", {"gating_min_pairs": 1}), ("no reid", {"with_reid": False})):
+        tracker = make_tracker("akkf.yaml", **{"with_reid": True, **kw})
+        runs[name] = [tracker.update(to_boxes(d, shape), None, feats=f) for d, f in zip(dets, feats, strict=True)]
+    assert all(np.array_equal(a, b) for a, b in zip(runs["reid"], runs["reid, min 1"], strict=True))
+    assert not all(np.array_equal(a, b) for a, b in zip(runs["reid"], runs["no reid"], strict=True))
+
+
+@pytest.mark.parametrize("fuse_score", [False, True])
+def test_sparse_first_stage_fuses_the_score_only_when_asked(make_tracker, fuse_score):
+    """The grid-gated first stage (``gating_min_pairs: 1``) gives the dense stage's tracks with and without
+    ``fuse_score``, on detections whose scores vary enough to change matches when fused."""
+    dets, shape = doubled(40, 16, seed=6)
+    rng = np.random.default_rng(6)
+    for d in dets:
+        d[:, 4] = rng.uniform(0.55, 1.0, len(d))
+    outs = []
+    for min_pairs in (1, 10**9):
+        tracker = make_tracker("akkf.yaml", fuse_score=fuse_score, gating_min_pairs=min_pairs)
+        outs.append([tracker.update(to_boxes(d, shape)) for d in dets])
+    assert all(np.array_equal(a, b) for a, b in zip(*outs, strict=True))

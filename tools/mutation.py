@@ -181,6 +181,23 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "unobserved)", MASK_DTYPE),
     ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), ) if unobserved is None else "
      "unobserved)", MASK_DTYPE),
+    ("x_lost_buffers", "tracks_xywh: np.ndarray, lost: np.ndarray, iou_buffer: float, iou_buffer_lost: float, "
+     "reach: float = 1.0", "the one caller (_pool_terms) always passes reach, so the default is never read"),
+    ("x_lost_buffers", "if reach <= 0 or len(lost) < 2 and not lost.any():",
+     "the general path gives the same buffers: one lone lost track has no neighbour (distance inf, the full "
+     "iou_buffer_lost) and a pool without lost tracks changes no entry"),
+    ("x_nearest_other", "if len(idx) / len(centres) < NEAREST_TREE_MIN_PAIRS:",
+     "the dense distances and the k-d tree give the same nearest distance: only the speed changes"),
+    ("x_nearest_other", "if len(idx) * len(centres) <= NEAREST_TREE_MIN_PAIRS:",
+     "the dense distances and the k-d tree give the same nearest distance: only the speed changes"),
+    ("x_nearest_other", "dist, nearest = cKDTree(centres).query(centres[idx], k=3)",
+     "the two nearest points come first either way, and only those two columns are read"),
+    ("x_nearest_other", "return np.where(nearest[:, 0] == idx, dist[:, 1], dist[:, 1])",
+     "the nearest point is another one only when it lies at the point itself, so both nearest distances are 0"),
+    ("xǁAKKFKalmanFilterǁnoise_scale", "return np.ones(np.shape(mean)[:-1]) if (np.ndim(mean) > 1) or True else 1.0",
+     "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"),
+    ("xǁAKKFKalmanFilterǁnoise_scale", "return np.ones(np.shape(mean)[:-1]) if np.ndim(mean) >= 1 else 1.0",
+     "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"),
     # integrations/boxmot_tracker.py
     (_PREPARE, "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
      "dtype=None)", KERNEL_F32),
@@ -396,6 +413,17 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁPipelineHooksǁ_second_association", "return super()._second_association(strack_pool, u_track, "
      "detections_second, activated, None, lost)",
      LOW_STAGE_TRACKED),
+    ("xǁPipelineHooksǁ__init__", "self._oriented = None", "None is as false as False, and _split_detections sets "
+     "the flag every frame before it is read"),
+    ("xǁPipelineHooksǁ_first_association", "gated = gating_applies(n, m, c.gating_min_pairs, None, c.match_thresh,",
+     "with plain IoU configured the sparse stage scores the same IoU (score fused as the stock stage does) on the "
+     "pairs that can match, and finds the stock stage's matches: only the speed changes"),
+    ("xǁPipelineHooksǁ_first_association", 'getattr(self.args, "with_reid", None))', "None and False are both false"),
+    ("xǁPipelineHooksǁ_first_association", 'getattr(self.args, "with_reid", True))',
+     "BoT-SORT's args carry with_reid; ByteTrack has no ReID key, and there the default only decides whether the "
+     "sparse stage runs, which finds the same matches as the stock one"),
+    ("xǁPipelineHooksǁ_format_output", "tracks = None", "without the track list the per-track rows are built, the "
+     "same values as the vectorised ones: only the speed changes"),
     ("xǁPipelineHooksǁget_dists", 'far = dists >= (1 - getattr(self, "proximity_thresh", 0.0))', TIE),
     ("xǁPipelineHooksǁget_dists", "emb[emb >= (1 - self.appearance_thresh)] = 1.0", TIE),
     ("xǁPipelineHooksǁget_dists", 'far = dists > (1 - getattr(self, "proximity_thresh", 1.0))',
