@@ -156,3 +156,20 @@ def test_coasting_as_long_as_the_track_lives_is_allowed():
 def test_partial_mapping_takes_the_defaults_for_the_rest():
     cfg = AKKFConfig.from_mapping({"alpha": 0.2})
     assert cfg.alpha == 0.2 and cfg.beta == AKKFConfig().beta and cfg.tracker_type == "akkf"
+
+
+def test_the_paper_config_s_filter_takes_float32_boxes_in_float64():
+    """akkf_paper.yaml turns DMNE on: its aspect-ratio factor of float32 boxes is that of their float64 values."""
+    import numpy as np
+
+    from akkf_plugin import AKKFKalmanFilter
+
+    raw = yaml.safe_load((CONFIG_DIR / "akkf_paper.yaml").read_text())
+    cfg = AKKFConfig.from_mapping(raw, source="akkf_paper.yaml")
+    assert cfg.dmne
+    kf = AKKFKalmanFilter(**vars(cfg.filter_params()))
+    mean, cov = kf.initiate(np.array([100.0, 80.0, 9.0, 7.0]))
+    mean, cov = kf.multi_predict(mean[None], cov[None])
+    z = np.array([[101.3, 80.7, 10.1, 6.3]], np.float32)  # aspect 1.603 against the predicted 1.286
+    for a, b in zip(kf.multi_update(mean, cov, z), kf.multi_update(mean, cov, z.astype(np.float64)), strict=True):
+        np.testing.assert_array_equal(a, b)
