@@ -221,10 +221,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     (_ROWS, "return np.vstack([confirmed, np.asarray(rows, )])", KERNEL_F32),
     ("xǁAKKFBotSortǁ__init__", 'self._mark_unobserved = self.filter_params.aamd or self.filter_params.aamd_mode == '
      '"unobserved"', "the filter uses the mask only with aamd on and aamd_mode unobserved, and ignores it otherwise"),
-    ("xǁAKKFBotSortǁ_first_association", "dets, None, active_tracks, unconfirmed, img, detections, activated_stracks, "
-     "refind_stracks,", "BoxMOT 25's BotSort._first_association does not read dets_first"),
-    ("xǁAKKFBotSortǁ_first_association", "dets, dets_first, None, unconfirmed, img, detections, activated_stracks, "
-     "refind_stracks,", "BoxMOT 25's BotSort._first_association does not read active_tracks"),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), None, len(strack_pool)",
      MASK_DTYPE),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), bool, )", COUNT_HINT),
@@ -275,7 +271,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "detections_second)", LABEL),
     ("xǁAKKFBotSortǁ_handle_unconfirmed_tracks", "None, self._unconfirmed_association_cost, "
      "self.unconfirmed_match_thresh, unconfirmed,", LABEL),
-    ("xǁAKKFBotSortǁ_first_association", "gated = None", SPEED),
     ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, dt=None)",
      NO_VARIABLE_DT),
     ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, )",
