@@ -199,17 +199,18 @@ class ThermalDetector:
         """Per ``tile`` block, the median of ``S`` and its sigma (:meth:`local_noise`), each the 3x3 blocks' largest."""
         return block_levels(spatial, tile or self.params.tile, self.params.noise_floor)
 
-    def noise_sigma(self, spatial: np.ndarray) -> np.ndarray:
+    def noise_sigma(self, spatial: np.ndarray, tile_sigma: np.ndarray | None = None) -> np.ndarray:
         """Per pixel, the smaller of the ``tile`` and ``fine_tile`` block sigmas (:meth:`local_noise`), (H, W).
 
         Each block sigma covers its block's pixels as ``cv2.resize`` with ``INTER_NEAREST`` maps them. Where both
         tiles are powers of two that divide the frame, that mapping is exactly tile membership, so the minimum is
-        taken on the fine block grid and resized once.
+        taken on the fine block grid and resized once. ``tile_sigma``: the ``tile`` block sigmas of ``spatial``
+        when the caller has them already (:meth:`noise_levels`), so they are not computed again.
         """
         p = self.params
         h, w = spatial.shape
         tiles = [t for t in (p.tile, p.fine_tile) if t]
-        maps = [self.local_noise(spatial, t) for t in tiles]
+        maps = [tile_sigma if t == p.tile and tile_sigma is not None else self.local_noise(spatial, t) for t in tiles]
         if len(maps) == 2 and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles):
             (coarse, tc), (fine, tf) = sorted(zip(maps, tiles, strict=True), key=lambda m: -m[1])
             r = tc // tf
@@ -227,8 +228,9 @@ class ThermalDetector:
         fills a block does not lift the level it is measured from.
         """
         h, w = spatial.shape
-        level = cv2.resize(self._block_levels(spatial, self.params.tile)[0], (w, h), interpolation=cv2.INTER_NEAREST)
-        return level, self.noise_sigma(spatial)
+        median, tile_sigma = self._block_levels(spatial, self.params.tile)  # one pass over the tile blocks for both
+        level = cv2.resize(median, (w, h), interpolation=cv2.INTER_NEAREST)
+        return level, self.noise_sigma(spatial, tile_sigma)
 
     def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
         """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
