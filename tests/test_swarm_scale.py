@@ -539,7 +539,8 @@ def test_sparse_first_stage_fuses_the_score_only_when_asked(make_tracker, fuse_s
     for d in dets:
         d[:, 4] = rng.uniform(0.55, 1.0, len(d))
     outs = []
-    for min_pairs in (1, 10**9):
-        tracker = make_tracker("akkf.yaml", fuse_score=fuse_score, gating_min_pairs=min_pairs)
+    for fuse, min_pairs in ((fuse_score, 1), (fuse_score, 10**9), (not fuse_score, 10**9)):
+        tracker = make_tracker("akkf.yaml", fuse_score=fuse, gating_min_pairs=min_pairs)
         outs.append([tracker.update(to_boxes(d, shape)) for d in dets])
-    assert all(np.array_equal(a, b) for a, b in zip(*outs, strict=True))
+    assert all(np.array_equal(a, b) for a, b in zip(outs[0], outs[1], strict=True))
+    assert not all(np.array_equal(a, b) for a, b in zip(outs[1], outs[2], strict=True))  # fusing changes matches
