@@ -89,6 +89,9 @@ KERNEL_F32 = "BoxMOT's update casts the tracker's rows to float32 (trackers/base
 MIXED_F64 = "numpy makes an array of Python ints and floats float64 without being told"
 _PREPARE, _FORMAT, _ROWS = (f"xǁAKKFBotSortǁ{f}" for f in ("_prepare_output", "format_outputs",
                                                            "_with_births_and_coasted"))
+FALSY_NONE = "None and False are both false"
+NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
+ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -187,17 +190,17 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "the general path gives the same buffers: one lone lost track has no neighbour (distance inf, the full "
      "iou_buffer_lost) and a pool without lost tracks changes no entry"),
     ("x_nearest_other", "if len(idx) / len(centres) < NEAREST_TREE_MIN_PAIRS:",
-     "the dense distances and the k-d tree give the same nearest distance: only the speed changes"),
+     NEAREST_PATHS),
     ("x_nearest_other", "if len(idx) * len(centres) <= NEAREST_TREE_MIN_PAIRS:",
-     "the dense distances and the k-d tree give the same nearest distance: only the speed changes"),
+     NEAREST_PATHS),
     ("x_nearest_other", "dist, nearest = cKDTree(centres).query(centres[idx], k=3)",
      "the two nearest points come first either way, and only those two columns are read"),
     ("x_nearest_other", "return np.where(nearest[:, 0] == idx, dist[:, 1], dist[:, 1])",
      "the nearest point is another one only when it lies at the point itself, so both nearest distances are 0"),
     ("xǁAKKFKalmanFilterǁnoise_scale", "return np.ones(np.shape(mean)[:-1]) if (np.ndim(mean) > 1) or True else 1.0",
-     "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"),
+     ONE_STATE_ONES),
     ("xǁAKKFKalmanFilterǁnoise_scale", "return np.ones(np.shape(mean)[:-1]) if np.ndim(mean) >= 1 else 1.0",
-     "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"),
+     ONE_STATE_ONES),
     # integrations/boxmot_tracker.py
     (_PREPARE, "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
      "dtype=None)", KERNEL_F32),
@@ -413,7 +416,7 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁPipelineHooksǁ_first_association", "gated = gating_applies(n, m, c.gating_min_pairs, None, c.match_thresh,",
      "with plain IoU configured the sparse stage scores the same IoU (score fused as the stock stage does) on the "
      "pairs that can match, and finds the stock stage's matches: only the speed changes"),
-    ("xǁPipelineHooksǁ_first_association", 'getattr(self.args, "with_reid", None))', "None and False are both false"),
+    ("xǁPipelineHooksǁ_first_association", 'getattr(self.args, "with_reid", None))', FALSY_NONE),
     ("xǁPipelineHooksǁ_first_association", 'getattr(self.args, "with_reid", True))',
      "BoT-SORT's args carry with_reid; ByteTrack has no ReID key, and there the default only decides whether the "
      "sparse stage runs, which finds the same matches as the stock one"),
@@ -426,7 +429,7 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", False) or getattr(self, "encoder", None) is not '
      'None:', "BoT-SORT builds an encoder only with with_reid on; ByteTrack has none"),
     ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", None) and getattr(self, "encoder", None) is not '
-     'None:', "None and False are both false"),
+     'None:', FALSY_NONE),
     ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", True) and getattr(self, "encoder", None) is not '
      'None:', "the default only applies to ByteTrack, which has no encoder"),
     ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", False) and getattr(self, "encoder", ) is not '
