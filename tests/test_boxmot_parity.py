@@ -157,3 +157,80 @@ def test_documented_difference_invalid_rows():
     assert len(next(run_tracker(ultralytics, [dets]))) == 1
     with pytest.raises(ValueError, match="x2 > x1"):
         boxmot_tracker().update(dets)
+
+
+def _digest(track) -> tuple:
+    """Every attribute of a BoxMOT track that the host or its plotting reads, arrays as (dtype, bytes)."""
+    def arr(a):
+        return None if a is None else (np.asarray(a).dtype.str, np.asarray(a).tobytes())
+
+    meta = getattr(track, "meta", None)
+    return (type(track).__name__, track.id, track.state, track.is_activated, track.frame_id, track.start_frame,
+            track.tracklet_len, arr(track.conf), arr(track.cls), arr(track.det_ind), arr(track.xywh),
+            arr(track.mean), arr(track.covariance), [arr(h) for h in track.history_observations],
+            track.history_observations.maxlen, repr(track.cls_hist), track.features.maxlen, list(track.features),
+            None if meta is None else repr(vars(meta)))
+
+
+def _pools(tracker) -> tuple:
+    return tuple(tuple(_digest(t) for t in pool)
+                 for pool in (tracker.active_tracks, tracker.lost_stracks, tracker.removed_stracks))
+
+
+@pytest.mark.parametrize("options", [{}, {"lost_cascade": True, "tfps": False}, {"gating_min_pairs": 0}],
+                         ids=["defaults", "cascade", "gated"])
+def test_bulk_steps_leave_the_tracks_of_boxmot_s_per_track_steps(monkeypatch, options):
+    """The bulk detection construction, prediction and matched-track bookkeeping (issue 29) leave every track object
+    as BoxMOT's own per-track ``STrack`` construction, ``multi_predict`` and ``update`` / ``re_activate`` do: ids,
+    states, counters, boxes, means and covariances, history, class histogram and ``meta``, bit for bit."""
+    from boxmot.trackers.box.botsort.track import STrack
+    from boxmot.trackers.box.botsort.tracker import BotSort
+
+    from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort
+
+    rng = np.random.default_rng(5)
+    frames = [np.c_[f[:, :5], rng.integers(0, 2, len(f))] for f in scene(11, n=20, frames=30)]  # two classes
+    fast = boxmot_tracker(**options)
+    fast_pools, fast_rows = [], []
+    for dets in frames:
+        fast_rows.append(fast.update(dets))
+        fast_pools.append(_pools(fast))
+    monkeypatch.setattr(AKKFBotSort, "_create_detections", BotSort._create_detections)
+    monkeypatch.setattr(AKKFBotSort, "_predict_pool", lambda self, pool: STrack.multi_predict(pool, dt=None))
+    monkeypatch.setattr(AKKFBotSort, "_bulk_updates", lambda self, tracks, dets: False)
+    stock = boxmot_tracker(**options)
+    bulk_frames = 0
+    for k, dets in enumerate(frames):
+        np.testing.assert_array_equal(stock.update(dets), fast_rows[k], err_msg=f"frame {k + 1}")
+        assert _pools(stock) == fast_pools[k], f"frame {k + 1}"
+        bulk_frames += len(dets) >= 2
+    assert bulk_frames > 20 and any(len(p[0]) > 10 and len(p[1]) for p in fast_pools)  # tracks and lost tracks
+
+
+def test_bulk_detections_equal_boxmot_s(monkeypatch):
+    """The first-stage ``STrack`` objects built in bulk (issue 29) equal BoxMOT's one by one, attribute by attribute;
+    none shares a mutable attribute with another."""
+    from boxmot.trackers.box.botsort.tracker import BotSort
+
+    tracker = boxmot_tracker()
+    dets = scene(2, n=8, frames=1)[0]
+    rows = np.c_[dets[:, :5], np.arange(len(dets)) % 3, np.arange(len(dets))]  # classes 0-2, detection indices
+    ours, theirs = tracker._create_detections(rows, None), BotSort._create_detections(tracker, rows, None)
+    assert len(ours) == len(theirs) == len(rows) >= 4
+
+    def fields(det):
+        out = {}
+        for key, value in vars(det).items():
+            if isinstance(value, np.ndarray | np.generic):
+                value = (value.dtype.str, value.tobytes())
+            elif key in ("history_observations", "features"):
+                value = (type(value).__name__, list(value), value.maxlen)
+            out[key] = value if key != "id_allocator" else id(value)
+        return out
+
+    for a, b in zip(ours, theirs, strict=True):
+        assert type(a) is type(b) and fields(a) == fields(b)
+    for attr in ("cls_hist", "history_observations", "features"):
+        assert len({id(getattr(d, attr)) for d in ours}) == len(ours), attr
+    assert len(tracker._create_detections(rows[:0], None)) == 0
+    assert fields(tracker._create_detections(rows[:1], None)[0]) == fields(theirs[0])

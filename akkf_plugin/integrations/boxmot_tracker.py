@@ -27,15 +27,23 @@ from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
-from boxmot.trackers.common.association.stages import AssociationStage, run_association_stage
 from boxmot.trackers.common.tracking.lifecycle import (
     joint_stracks,
     remove_duplicate_stracks,
     sub_stracks,
     track_duration,
 )
+from boxmot.trackers.common.tracking.track import TrackState as CommonTrackState
+from boxmot.trackers.common.tracking.track import sync_track_meta
 
-from ..association import drop_duplicates, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
+from ..association import (
+    drop_duplicates,
+    first_stage_assignment,
+    gating_applies,
+    linear_assignment,
+    overlapping_pairs,
+    pool_cost,
+)
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
@@ -67,13 +75,35 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
 
 
-_HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"  # BotSort's stage names (labels)
+# the attributes BoxMOT's sync_track_meta copies into a track's meta, where the track has them
+_META_ATTRS = ("id", "age", "hits", "hit_streak", "time_since_update", "start_frame", "frame_id", "conf", "cls",
+               "det_ind", "is_activated", "lost_region")
 
 
-def _stage(name: str, cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
-    """One of BotSort's association stages, as BoxMOT runs it: ``(matches, unmatched tracks, unmatched dets)``."""
-    result = run_association_stage(AssociationStage(name=name, cost=cost, threshold=threshold), tracks, detections)
-    return result.matches, result.unmatched_tracks, result.unmatched_dets
+def _meta_names(track: Any) -> list[str]:
+    """The :data:`_META_ATTRS` that ``track`` has (the same for every activated ``STrack``)."""
+    return [name for name in _META_ATTRS if hasattr(track, name)]
+
+
+def _sync_meta(track: Any, names: list[str]) -> None:
+    """BoxMOT's ``sync_track_meta(track, TRACKED)`` for a tracked ``STrack`` with the attributes ``names``."""
+    meta = getattr(track, "meta", None)
+    if meta is None:
+        sync_track_meta(track, CommonTrackState.TRACKED)
+        return
+    meta.state = CommonTrackState.TRACKED
+    for name in names:
+        setattr(meta, name, getattr(track, name))
+
+
+def _stage(cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
+    """One of BotSort's association stages: ``(matches, unmatched tracks, unmatched dets)`` of its cost matrix.
+
+    BoxMOT's ``run_association_stage`` without its bookkeeping objects (speed, issue 29): the same solver
+    (:func:`akkf_plugin.association.linear_assignment`: ``lap.lapjv`` with ``extend_cost`` and ``cost_limit``), the
+    unmatched indices in increasing order as its ``setdiff1d`` gives them.
+    """
+    return linear_assignment(np.asarray(cost(tracks, detections)), threshold)
 
 
 class BoxMOTAKKFFilter(AKKFKalmanFilter):
@@ -334,7 +364,7 @@ class AKKFBotSort(BotSort):
         n, m = len(strack_pool), len(detections)
         gated = gating_applies(n, m, self.gating_min_pairs, self._plain_iou, self.match_thresh, self.use_embeddings)
         try:  # BotSort's steps (prediction, camera motion), then its dense stage or the sparse one / the cascade
-            STrack.multi_predict(strack_pool, dt=self._prediction_dt)
+            self._predict_pool(strack_pool)
             self._apply_camera_motion_compensation(dets, img, strack_pool, unconfirmed)
             if gated or self.lost_cascade:
                 matches, u_track, u_detection = first_stage_assignment(
@@ -344,12 +374,29 @@ class AKKFBotSort(BotSort):
                     scores=(lambda: np.array([d.conf for d in detections])) if self.fuse_first_associate else None,
                 )
             else:
-                matches, u_track, u_detection = _stage(
-                    _HIGH, self._first_association_cost, self.match_thresh, strack_pool, detections)
+                matches, u_track, u_detection = _stage(self._first_association_cost, self.match_thresh, strack_pool,
+                                                       detections)
             self._apply_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
             return matches, u_track, u_detection
         finally:
             self.kalman_filter.next_unobserved = None
+
+    def _predict_pool(self, pool: list) -> None:
+        """BoxMOT's ``STrack.multi_predict`` of the pool; for plain tracks on this tracker's filter, without its copies.
+
+        As there, the scale velocity of tracks not in the Tracked state is zeroed first and all states are predicted
+        in one call of the filter; plain ``STrack`` pools (:meth:`_plain_boxes`) skip its per-track copies and grouping
+        by filter (speed, issue 29).
+        """
+        if not pool or not self._plain_boxes(pool) or any(t.kalman_filter is not self.kalman_filter for t in pool):
+            STrack.multi_predict(pool, dt=self._prediction_dt)
+            return
+        mean = np.asarray([t.mean for t in pool])
+        cov = np.asarray([t.covariance for t in pool])
+        mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, len(pool)), 6:8] = 0
+        mean, cov = self.kalman_filter.multi_predict(mean, cov, dt=self._prediction_dt)
+        for track, m, c in zip(pool, mean, cov, strict=True):
+            track.mean, track.covariance = m, c
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):
@@ -358,8 +405,8 @@ class AKKFBotSort(BotSort):
             STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb) for det in dets_second
         ]
         remaining = [strack_pool[i] for i in u_track_first if strack_pool[i].state == TrackState.Tracked]
-        matches, u_track, u_detection = _stage(
-            _LOW, self.association_distance, self.second_match_thresh, remaining, detections_second)
+        matches, u_track, u_detection = _stage(self.association_distance, self.second_match_thresh, remaining,
+                                               detections_second)
         self._apply_matches(matches, remaining, detections_second, activated_stracks, refind_stracks)
         for i in u_track:
             track = remaining[i]
@@ -371,9 +418,8 @@ class AKKFBotSort(BotSort):
     def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
         detections = [detections[i] for i in u_detection]
-        matches, u_unconfirmed, u_detection = _stage(
-            _UNCONFIRMED, self._unconfirmed_association_cost, self.unconfirmed_match_thresh, unconfirmed,
-            detections)
+        matches, u_unconfirmed, u_detection = _stage(self._unconfirmed_association_cost, self.unconfirmed_match_thresh,
+                                                     unconfirmed, detections)
         # one-frame tracks are in the Tracked state: every match is an update into activated, as in BotSort
         self._apply_matches(matches, unconfirmed, detections, activated_stracks, activated_stracks)
         for i in u_unconfirmed:
@@ -403,7 +449,69 @@ class AKKFBotSort(BotSort):
                 refind_stracks.append(track)
 
         z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, strict=True)], dtype=np.float64)
+        if self._bulk_updates(matched, dets):
+            return self._apply_plain_matches(matched, dets, z, activated_stracks, refind_stracks)
         update_matched(self.kalman_filter, matched, z, apply)
+
+    def _bulk_updates(self, tracks: list, dets: list) -> bool:
+        """Whether matched ``tracks`` and ``dets`` take :meth:`_apply_plain_matches` (else BoxMOT's per-track steps).
+
+        They do when all are plain ``STrack`` objects and the detections carry no appearance feature.
+        """
+        return self._plain_boxes(tracks) and all(type(d) is STrack and d.curr_feat is None for d in dets)
+
+    def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list) -> None:
+        """``STrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter and boxes stacked.
+
+        For plain ``STrack`` tracks and detections without appearance features (speed, issue 29): one stacked filter
+        update, the history boxes (``xyxy`` of each posterior, float32) for all K at once, then BoxMOT's per-track
+        bookkeeping of those two methods in one loop: counters, state, the detection's score, class and index, the
+        class histogram (``update_cls``), the history and BoxMOT's ``meta`` (:func:`_sync_meta`).
+        """
+        mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks], dtype=np.float64),
+                                                    np.asarray([t.covariance for t in tracks], dtype=np.float64), z)
+        history = _xyxy(mean[:, :4]).astype(np.float32)
+        frame, tracked = self.frame_count, TrackState.Tracked
+        names = _meta_names(tracks[0])
+        for track, det, m, c, box in zip(tracks, dets, mean, cov, history, strict=True):
+            if track.state == tracked:
+                track.tracklet_len += 1
+                activated.append(track)
+            else:
+                track.tracklet_len = 0
+                refind.append(track)
+            track.mean, track.covariance = m, c
+            track.state, track.is_activated, track.frame_id = tracked, True, frame
+            track.conf, track.cls, track.det_ind = det.conf, det.cls, det.det_ind
+            track.update_cls(det.cls, det.conf)
+            track.history_observations.append(box)
+            _sync_meta(track, names)
+
+    def _create_detections(self, dets_first, features_high) -> list:
+        """BotSort's ``STrack`` of each first-stage detection row, built in bulk without embeddings (issue 29).
+
+        The first is built by ``STrack``'s constructor; the others copy its attributes and take their own box
+        (``xyxy2xywh`` of the float32 row, computed for all rows at once), score, class, index, class histogram and
+        empty history and feature deques. Embeddings and oriented boxes take BoxMOT's own path.
+        """
+        if self.use_embeddings or self.is_obb or len(dets_first) < 2 or _STRACK_BOX_OVERRIDES:
+            return super()._create_detections(dets_first, features_high)
+        rows = np.asarray(dets_first, dtype=np.float32)
+        first = STrack(rows[0], id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=False)
+        xywh = rows[:, :4].copy()  # BoxMOT's xyxy2xywh, in float32 as there
+        xywh[:, 0], xywh[:, 1] = (rows[:, 0] + rows[:, 2]) / 2, (rows[:, 1] + rows[:, 3]) / 2
+        xywh[:, 2], xywh[:, 3] = rows[:, 2] - rows[:, 0], rows[:, 3] - rows[:, 1]
+        template, new, deque = vars(first), STrack.__new__, type(first.history_observations)
+        hist_len, feat_len = first.history_observations.maxlen, first.features.maxlen
+        detections = [first]
+        for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], rows[1:, 6], strict=True):
+            det, attrs = new(STrack), template.copy()
+            attrs["xywh"], attrs["conf"], attrs["cls"], attrs["det_ind"] = box, conf, cls, ind
+            attrs["cls_hist"], attrs["history_observations"] = [[cls, conf]], deque([], maxlen=hist_len)
+            attrs["features"] = deque(maxlen=feat_len)
+            det.__dict__ = attrs
+            detections.append(det)
+        return detections
 
     @staticmethod
     def _boxes(tracks, dets) -> tuple[np.ndarray, np.ndarray]:
