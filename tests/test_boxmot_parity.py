@@ -180,10 +180,9 @@ def _pools(tracker) -> tuple:
 @pytest.mark.parametrize("options", [{}, {"lost_cascade": True, "tfps": False}, {"gating_min_pairs": 0}],
                          ids=["defaults", "cascade", "gated"])
 def test_bulk_steps_leave_the_tracks_of_boxmot_s_per_track_steps(monkeypatch, options):
-    """The bulk detection construction, prediction and matched-track bookkeeping (issue 29) leave every track object
-    as BoxMOT's own per-track ``STrack`` construction, ``multi_predict`` and ``update`` / ``re_activate`` do: ids,
+    """The bulk detection construction and matched-track bookkeeping (issue 29) leave every track object
+    as BoxMOT's own per-track ``STrack`` construction and ``update`` / ``re_activate`` do: ids,
     states, counters, boxes, means and covariances, history, class histogram and ``meta``, bit for bit."""
-    from boxmot.trackers.box.botsort.track import STrack
     from boxmot.trackers.box.botsort.tracker import BotSort
 
     from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort
@@ -196,7 +195,6 @@ def test_bulk_steps_leave_the_tracks_of_boxmot_s_per_track_steps(monkeypatch, op
         fast_rows.append(fast.update(dets))
         fast_pools.append(_pools(fast))
     monkeypatch.setattr(AKKFBotSort, "_create_detections", BotSort._create_detections)
-    monkeypatch.setattr(AKKFBotSort, "_predict_pool", lambda self, pool: STrack.multi_predict(pool, dt=None))
     monkeypatch.setattr(AKKFBotSort, "_bulk_updates", lambda self, tracks, dets: False)
     stock = boxmot_tracker(**options)
     bulk_frames = 0

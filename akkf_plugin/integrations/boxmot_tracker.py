@@ -20,6 +20,7 @@ BoxMOT's ``KalmanFilterXYWH(ndim=5)`` carries it (:class:`BoxMOTAKKFOBBFilter`);
 from __future__ import annotations
 
 import sys
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -33,8 +34,8 @@ from boxmot.trackers.common.tracking.lifecycle import (
     sub_stracks,
     track_duration,
 )
+from boxmot.trackers.common.tracking.track import TrackMeta
 from boxmot.trackers.common.tracking.track import TrackState as CommonTrackState
-from boxmot.trackers.common.tracking.track import sync_track_meta
 
 from ..association import (
     drop_duplicates,
@@ -75,33 +76,32 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
 
 
-# the attributes BoxMOT's sync_track_meta copies into a track's meta, where the track has them
-_META_ATTRS = ("id", "age", "hits", "hit_streak", "time_since_update", "start_frame", "frame_id", "conf", "cls",
-               "det_ind", "is_activated", "lost_region")
+# the attributes BoxMOT's sync_track_meta copies into a track's meta where the track has them: TrackMeta's fields
+_META_FIELDS = tuple(field.name for field in fields(TrackMeta) if field.name != "state")
 
 
 def _meta_names(track: Any) -> list[str]:
-    """The :data:`_META_ATTRS` that ``track`` has (the same for every activated ``STrack``)."""
-    return [name for name in _META_ATTRS if hasattr(track, name)]
+    """The :data:`_META_FIELDS` that ``track`` has (the same for every activated ``STrack``)."""
+    return [name for name in _META_FIELDS if hasattr(track, name)]
 
 
 def _sync_meta(track: Any, names: list[str]) -> None:
-    """BoxMOT's ``sync_track_meta(track, TRACKED)`` for a tracked ``STrack`` with the attributes ``names``."""
-    meta = getattr(track, "meta", None)
-    if meta is None:
-        sync_track_meta(track, CommonTrackState.TRACKED)
-        return
+    """BoxMOT's ``sync_track_meta(track, TRACKED)`` of an activated ``STrack`` (it has a ``meta``) with ``names``."""
+    meta = track.meta
     meta.state = CommonTrackState.TRACKED
     for name in names:
         setattr(meta, name, getattr(track, name))
 
 
-def _stage(cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
-    """One of BotSort's association stages: ``(matches, unmatched tracks, unmatched dets)`` of its cost matrix.
+_HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"  # BotSort's stage names (labels)
+
+
+def _stage(name: str, cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
+    """BotSort's association stage ``name``: ``(matches, unmatched tracks, unmatched dets)`` of its cost matrix.
 
     BoxMOT's ``run_association_stage`` without its bookkeeping objects (speed, issue 29): the same solver
     (:func:`akkf_plugin.association.linear_assignment`: ``lap.lapjv`` with ``extend_cost`` and ``cost_limit``), the
-    unmatched indices in increasing order as its ``setdiff1d`` gives them.
+    unmatched indices in increasing order as its ``setdiff1d`` gives them. ``name`` labels the stage for the reader.
     """
     return linear_assignment(np.asarray(cost(tracks, detections)), threshold)
 
@@ -364,7 +364,7 @@ class AKKFBotSort(BotSort):
         n, m = len(strack_pool), len(detections)
         gated = gating_applies(n, m, self.gating_min_pairs, self._plain_iou, self.match_thresh, self.use_embeddings)
         try:  # BotSort's steps (prediction, camera motion), then its dense stage or the sparse one / the cascade
-            self._predict_pool(strack_pool)
+            STrack.multi_predict(strack_pool, dt=self._prediction_dt)
             self._apply_camera_motion_compensation(dets, img, strack_pool, unconfirmed)
             if gated or self.lost_cascade:
                 matches, u_track, u_detection = first_stage_assignment(
@@ -374,29 +374,12 @@ class AKKFBotSort(BotSort):
                     scores=(lambda: np.array([d.conf for d in detections])) if self.fuse_first_associate else None,
                 )
             else:
-                matches, u_track, u_detection = _stage(self._first_association_cost, self.match_thresh, strack_pool,
-                                                       detections)
+                matches, u_track, u_detection = _stage(
+                    _HIGH, self._first_association_cost, self.match_thresh, strack_pool, detections)
             self._apply_matches(matches, strack_pool, detections, activated_stracks, refind_stracks)
             return matches, u_track, u_detection
         finally:
             self.kalman_filter.next_unobserved = None
-
-    def _predict_pool(self, pool: list) -> None:
-        """BoxMOT's ``STrack.multi_predict`` of the pool; for plain tracks on this tracker's filter, without its copies.
-
-        As there, the scale velocity of tracks not in the Tracked state is zeroed first and all states are predicted
-        in one call of the filter; plain ``STrack`` pools (:meth:`_plain_boxes`) skip its per-track copies and grouping
-        by filter (speed, issue 29).
-        """
-        if not pool or not self._plain_boxes(pool) or any(t.kalman_filter is not self.kalman_filter for t in pool):
-            STrack.multi_predict(pool, dt=self._prediction_dt)
-            return
-        mean = np.asarray([t.mean for t in pool])
-        cov = np.asarray([t.covariance for t in pool])
-        mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, len(pool)), 6:8] = 0
-        mean, cov = self.kalman_filter.multi_predict(mean, cov, dt=self._prediction_dt)
-        for track, m, c in zip(pool, mean, cov, strict=True):
-            track.mean, track.covariance = m, c
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):
@@ -405,8 +388,8 @@ class AKKFBotSort(BotSort):
             STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb) for det in dets_second
         ]
         remaining = [strack_pool[i] for i in u_track_first if strack_pool[i].state == TrackState.Tracked]
-        matches, u_track, u_detection = _stage(self.association_distance, self.second_match_thresh, remaining,
-                                               detections_second)
+        matches, u_track, u_detection = _stage(
+            _LOW, self.association_distance, self.second_match_thresh, remaining, detections_second)
         self._apply_matches(matches, remaining, detections_second, activated_stracks, refind_stracks)
         for i in u_track:
             track = remaining[i]
@@ -418,8 +401,9 @@ class AKKFBotSort(BotSort):
     def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
         detections = [detections[i] for i in u_detection]
-        matches, u_unconfirmed, u_detection = _stage(self._unconfirmed_association_cost, self.unconfirmed_match_thresh,
-                                                     unconfirmed, detections)
+        matches, u_unconfirmed, u_detection = _stage(
+            _UNCONFIRMED, self._unconfirmed_association_cost, self.unconfirmed_match_thresh, unconfirmed,
+            detections)
         # one-frame tracks are in the Tracked state: every match is an update into activated, as in BotSort
         self._apply_matches(matches, unconfirmed, detections, activated_stracks, activated_stracks)
         for i in u_unconfirmed:
@@ -468,8 +452,8 @@ class AKKFBotSort(BotSort):
         bookkeeping of those two methods in one loop: counters, state, the detection's score, class and index, the
         class histogram (``update_cls``), the history and BoxMOT's ``meta`` (:func:`_sync_meta`).
         """
-        mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks], dtype=np.float64),
-                                                    np.asarray([t.covariance for t in tracks], dtype=np.float64), z)
+        mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks]),
+                                                    np.asarray([t.covariance for t in tracks]), z)
         history = _xyxy(mean[:, :4]).astype(np.float32)
         frame, tracked = self.frame_count, TrackState.Tracked
         names = _meta_names(tracks[0])
