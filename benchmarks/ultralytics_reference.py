@@ -4,9 +4,10 @@ The Ultralytics counterpart of ``boxmot_reference.py`` (its comparison): ``--rec
 tracker (``build_tracker``, GMC off) over seeded swarm detections (``bench_tracker.swarm_scene``) at 5, 50 and 160
 targets under several settings (the shipped ``akkf.yaml``; ``lost_cascade``; coasting off; TFPS off; the gated stage
 always; plain IoU (``akkf_paper.yaml``); the centre and Mahalanobis gates; DMNE on and AAMD ``always`` without score
-fusion; with GMC on textured frames) and stores, per ``update()``, the output rows and a digest of
-``tracked_stracks``, ``lost_stracks`` and ``removed_stracks`` (ids, states, counters, scores, classes, indices, the
-detection box, state mean and covariance bytes), plus the rows after a ``reset()`` and a second run. ``--check PATH``
+fusion; with GMC on textured frames; with duplicate detections; the stock BoT-SORT and ByteTrack with the hooks,
+one of them with buffered IoU) and stores, per ``update()``, the output rows and a digest of ``tracked_stracks``,
+``lost_stracks`` and ``removed_stracks`` (ids, states, counters, scores, classes, indices, the detection box, state
+mean and covariance bytes), plus the rows after a ``reset()`` and a second run. ``--check PATH``
 recomputes and compares everything bit for bit, naming the first difference; exit status 1 on any.
 
     python benchmarks/ultralytics_reference.py --record /tmp/ul_ref.pkl    # on the unchanged code
@@ -43,6 +44,11 @@ SETTINGS = {
     "maha": ("akkf.yaml", {"match_metric": "maha", "gate_thresh": 6.0}),
     "always_nofuse": ("akkf.yaml", {"aamd_mode": "always", "fuse_score": False, "dmne": True}),
     "gmc": ("akkf.yaml", {"gmc_method": "sparseOptFlow"}),
+    "duplicates": ("akkf.yaml", {}),
+    "duplicates_tfps_off": ("akkf.yaml", {"tfps": False, "lost_cascade": True}),
+    "botsort_hooks": ("botsort_hooks.yaml", {}),
+    "bytetrack_hooks": ("bytetrack_tfps_coast.yaml", {}),
+    "botsort_tfps_coast_buffered": ("botsort_tfps_coast.yaml", {"iou_buffer": 0.3, "iou_buffer_lost": 0.6}),
 }
 SIZES = (5, 50, 160)
 FRAMES = 40
@@ -55,6 +61,19 @@ def _images(shape: tuple[int, int], frames: int) -> list[np.ndarray]:
     base = (rng.random((h // 8 + 8, w // 8 + 8, 3)) * 255).astype(np.uint8)
     base = np.repeat(np.repeat(base, 8, axis=0), 8, axis=1)
     return [np.ascontiguousarray(np.roll(base, (f, 2 * f), axis=(0, 1))[:h, :w]) for f in range(frames)]
+
+
+def _with_duplicates(frames: list[np.ndarray], seed: int) -> list[np.ndarray]:
+    """The frames with a second, shifted detection of about a third of the targets, some frames on and off, so that
+    duplicate tracks are born, lost and found overlapping the original (the end-of-frame duplicate test)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k, f in enumerate(frames):
+        twin = f[(np.arange(len(f)) % 3 == 0) & ((k // 5) % 2 == 0)].copy()
+        twin[:, :4] += rng.normal(0, 0.3, (len(twin), 4))
+        twin[:, 4] = np.clip(twin[:, 4] - 0.1, 0.3, 1.0)
+        out.append(np.concatenate([f, twin]).astype(f.dtype))
+    return out
 
 
 def _track(t) -> tuple:
@@ -73,8 +92,11 @@ def _pools(tracker) -> tuple:
 def run(setting: str, n: int) -> list:
     """The per-frame record of one setting at one size: rows (dtype, shape, bytes) and pools; then reset and rerun."""
     config, options = SETTINGS[setting]
-    tracker = build_tracker(config, **{"gmc_method": "none", **options})
+    gmc = {} if config.startswith("bytetrack") else {"gmc_method": "none"}  # ByteTrack has no GMC key
+    tracker = build_tracker(config, **{**gmc, **options})
     frames, shape = swarm_scene(n, FRAMES, seed=n)
+    if setting.startswith("duplicates"):
+        frames = _with_duplicates(frames, n)
     images = _images(shape, FRAMES) if setting == "gmc" else [None] * FRAMES
     record = []
     for sweep in range(2):

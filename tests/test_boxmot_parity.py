@@ -168,7 +168,8 @@ def _digest(track) -> tuple:
     return (type(track).__name__, track.id, track.state, track.is_activated, track.frame_id, track.start_frame,
             track.tracklet_len, arr(track.conf), arr(track.cls), arr(track.det_ind), arr(track.xywh),
             arr(track.mean), arr(track.covariance), [arr(h) for h in track.history_observations],
-            track.history_observations.maxlen, repr(track.cls_hist), track.features.maxlen, list(track.features),
+            track.history_observations.maxlen, repr(track.cls_hist), track.features.maxlen,
+            [arr(f) for f in track.features], arr(track.smooth_feat), arr(track.curr_feat),
             None if meta is None else repr(vars(meta)))
 
 
@@ -177,32 +178,45 @@ def _pools(tracker) -> tuple:
                  for pool in (tracker.active_tracks, tracker.lost_stracks, tracker.removed_stracks))
 
 
-@pytest.mark.parametrize("options", [{}, {"lost_cascade": True, "tfps": False}, {"gating_min_pairs": 0}],
-                         ids=["defaults", "cascade", "gated"])
+@pytest.mark.parametrize("options", [{}, {"lost_cascade": True, "tfps": False}, {"gating_min_pairs": 0},
+                                     {"use_embeddings": True}],
+                         ids=["defaults", "cascade", "gated", "embeddings"])
 def test_bulk_steps_leave_the_tracks_of_boxmot_s_per_track_steps(monkeypatch, options):
     """The bulk detection construction and matched-track bookkeeping (issue 29) leave every track object
     as BoxMOT's own per-track ``STrack`` construction and ``update`` / ``re_activate`` do: ids,
-    states, counters, boxes, means and covariances, history, class histogram and ``meta``, bit for bit."""
+    states, counters, boxes, means and covariances, history, class histogram, features and ``meta``, bit for bit.
+    The bulk bookkeeping runs for detections without appearance features (all of them, or the low-score ones)."""
     from boxmot.trackers.box.botsort.tracker import BotSort
 
     from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort
 
     rng = np.random.default_rng(5)
     frames = [np.c_[f[:, :5], rng.integers(0, 2, len(f))] for f in scene(11, n=20, frames=30)]  # two classes
+    embeddings = options.get("use_embeddings", False)
+    inputs = [with_embeddings(f, k) if embeddings else f for k, f in enumerate(frames)]
+    bulk = AKKFBotSort._apply_plain_matches
+    calls = []
+    monkeypatch.setattr(AKKFBotSort, "_apply_plain_matches", lambda self, *a: calls.append(len(a[0])) or bulk(self, *a))
     fast = boxmot_tracker(**options)
     fast_pools, fast_rows = [], []
-    for dets in frames:
-        fast_rows.append(fast.update(dets))
+    for x in inputs:
+        fast_rows.append(_rows(fast.update(x)))
         fast_pools.append(_pools(fast))
+    assert sum(calls) > (20 if embeddings else 200)  # with embeddings: the low-score stage's matches (no features)
     monkeypatch.setattr(AKKFBotSort, "_create_detections", BotSort._create_detections)
     monkeypatch.setattr(AKKFBotSort, "_bulk_updates", lambda self, tracks, dets: False)
     stock = boxmot_tracker(**options)
-    bulk_frames = 0
-    for k, dets in enumerate(frames):
-        np.testing.assert_array_equal(stock.update(dets), fast_rows[k], err_msg=f"frame {k + 1}")
+    for k, x in enumerate(inputs):
+        np.testing.assert_array_equal(_rows(stock.update(x)), fast_rows[k], err_msg=f"frame {k + 1}")
         assert _pools(stock) == fast_pools[k], f"frame {k + 1}"
-        bulk_frames += len(dets) >= 2
-    assert bulk_frames > 20 and any(len(p[0]) > 10 and len(p[1]) for p in fast_pools)  # tracks and lost tracks
+    assert any(len(p[0]) > 10 and len(p[1]) for p in fast_pools)  # tracks and lost tracks
+
+
+def _rows(out) -> np.ndarray:
+    """Output rows of ``update``: the array, or a ``Tracks`` object's columns."""
+    if isinstance(out, np.ndarray):
+        return out
+    return np.column_stack([out.geometry.values, out.track_ids, out.scores, out.class_ids, out.detection_indices])
 
 
 def test_bulk_detections_equal_boxmot_s(monkeypatch):

@@ -454,7 +454,7 @@ class AKKFBotSort(BotSort):
         """
         mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks]),
                                                     np.asarray([t.covariance for t in tracks]), z)
-        history = _xyxy(mean[:, :4]).astype(np.float32)
+        history = _xyxy(mean).astype(np.float32)  # _xyxy reads the box columns 0-3 of the states
         frame, tracked = self.frame_count, TrackState.Tracked
         names = _meta_names(tracks[0])
         for track, det, m, c, box in zip(tracks, dets, mean, cov, history, strict=True):

@@ -27,7 +27,14 @@ from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
 from ultralytics.utils.ops import xywh2ltwh
 
-from ..association import drop_duplicates, first_stage_assignment, gating_applies, overlapping_pairs, pool_cost
+from ..association import (
+    drop_duplicates,
+    first_stage_assignment,
+    gating_applies,
+    linear_assignment,
+    overlapping_pairs,
+    pool_cost,
+)
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..console import WarningTally
 from ..kalman import AKKFKalmanFilter, update_matched
@@ -73,6 +80,12 @@ class AKKFTrack(BOTrack):
             return super().xywh
         left, top, w, h = self._corner_box()
         return np.array((left + w / 2, top + h / 2, w, h))
+
+
+def _corners(xywh: np.ndarray) -> np.ndarray:
+    """``BOTrack.xyxy`` of (K, 4) centre boxes, its arithmetic for all rows at once, as float32 (``iou_distance``)."""
+    top_left = xywh[:, :2] - xywh[:, 2:] / 2
+    return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), dtype=np.float32)
 
 
 class PipelineHooks:
@@ -224,14 +237,15 @@ class PipelineHooks:
         n, m = len(strack_pool), len(detections)
         gated = gating_applies(n, m, c.gating_min_pairs, self._plain_iou, c.match_thresh,
                                getattr(self.args, "with_reid", False))
-        if not (gated or c.lost_cascade):
-            return super()._first_association(strack_pool, detections, activated, refind)
-        matches, u_track, u_detection = first_stage_assignment(
-            strack_pool, m, c, TrackState.Tracked, c.match_thresh, gated=gated,
-            boxes=lambda: self._boxes(strack_pool, detections),
-            dense_cost=lambda: self.get_dists(strack_pool, detections),
-            scores=(lambda: np.array([d.score for d in detections])) if self.args.fuse_score else None,
-        )
+        if gated or c.lost_cascade:
+            matches, u_track, u_detection = first_stage_assignment(
+                strack_pool, m, c, TrackState.Tracked, c.match_thresh, gated=gated,
+                boxes=lambda: self._boxes(strack_pool, detections),
+                dense_cost=lambda: self.get_dists(strack_pool, detections),
+                scores=(lambda: np.array([d.score for d in detections])) if self.args.fuse_score else None,
+            )
+        else:  # the stock stage: the same solver as Ultralytics' linear_assignment, its matches as an array
+            matches, u_track, u_detection = linear_assignment(self.get_dists(strack_pool, detections), c.match_thresh)
         self._apply_matches(matches, strack_pool, detections, activated, refind)
         return u_track, u_detection
 
@@ -240,7 +254,7 @@ class PipelineHooks:
         if self._plain_iou:
             return super()._second_association(strack_pool, u_track, detections_second, activated, refind, lost)
         remaining = [strack_pool[i] for i in u_track if strack_pool[i].state == TrackState.Tracked]
-        matches, unmatched, _ = matching.linear_assignment(self._cost(remaining, detections_second), thresh=0.5)
+        matches, unmatched, _ = linear_assignment(self._cost(remaining, detections_second), 0.5)
         self._apply_matches(matches, remaining, detections_second, activated, refind)
         for i in unmatched:
             remaining[i].mark_lost()
@@ -340,29 +354,27 @@ class AKKF(PipelineHooks, BOTSORT):
         The tracked pool gains this frame's activated and re-found tracks, the lost pool its newly lost ones and
         loses those tracked again or removed; a tracked and a lost track whose IoU exceeds ``1 - dup_thresh`` are one
         object, and the younger is dropped (ties drop the tracked one). The stock step scores every (tracked, lost)
-        pair; here only pairs whose boxes overlap are, with the same float32 IoU (``bbox_ioa``) on those.
+        pair with per-track boxes; here every pair of small pools and, from 4,096 pairs on, only pairs whose boxes
+        overlap are scored at once from the states, with the same float32 IoU (``bbox_ioa``).
         """
         tracked_state = TrackState.Tracked
         pool = joint_stracks([t for t in self.tracked_stracks if t.state == tracked_state], activated)
         pool = joint_stracks(pool, refind)
         lost_pool = sub_stracks(sub_stracks(self.lost_stracks, pool) + lost, self.removed_stracks)
-        # Ultralytics' own dense test: as fast for small pools, and its rotated-box IoU for oriented boxes
-        if len(pool) * len(lost_pool) <= 4096 or self._oriented:
+        if self._oriented:  # Ultralytics' own test: its rotated-box IoU for oriented boxes
             pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, dup_thresh)
-        else:
+        elif pool and lost_pool:
             a, b = (np.asarray([t.mean for t in ts])[:, :4] for ts in (pool, lost_pool))
-            rows, cols = overlapping_pairs(a, b)
-            if len(rows):
+            if len(a) * len(b) <= 4096:  # every pair, as Ultralytics scores them
+                rows, cols = np.nonzero((1 - bbox_ioa(_corners(a), _corners(b), iou=True)) < dup_thresh)
+                duplicate = np.ones(len(rows), bool)
+            else:
+                rows, cols = overlapping_pairs(a, b)
                 r, ri = np.unique(rows, return_inverse=True)
                 c, ci = np.unique(cols, return_inverse=True)
-                corners = []
-                for x in (a[r], b[c]):  # BOTrack.xyxy of each
-                    top_left = x[:, :2] - x[:, 2:] / 2
-                    corners.append(np.ascontiguousarray(np.concatenate([top_left, top_left + x[:, 2:]], axis=1),
-                                                        dtype=np.float32))
-                iou = bbox_ioa(*corners, iou=True)
-                pool, lost_pool = drop_duplicates(pool, lost_pool, rows, cols, (1 - iou[ri, ci]) < dup_thresh,
-                                                  lambda t: t.frame_id - t.start_frame)
+                duplicate = (1 - bbox_ioa(_corners(a[r]), _corners(b[c]), iou=True)[ri, ci]) < dup_thresh
+            pool, lost_pool = drop_duplicates(pool, lost_pool, rows, cols, duplicate,
+                                              lambda t: t.frame_id - t.start_frame)
         self.tracked_stracks, self.lost_stracks = pool, lost_pool
         self.removed_stracks_frame = removed
         self.removed_stracks.extend(removed)
@@ -372,8 +384,9 @@ class AKKF(PipelineHooks, BOTSORT):
     def init_track(self, results, img: np.ndarray | None = None) -> list:
         """Detections as :class:`AKKFTrack` objects, built in bulk (swarm scale, issue 11).
 
-        The first one is built by ``BOTrack``'s constructor; the others copy its attributes and take their own box,
-        score, class and index, computed for all rows at once with ``BOTrack``'s arithmetic (the same values).
+        The first one is built by ``BOTrack``'s constructor; the others (from 2 rows on: issue 29) copy its attributes
+        and take their own box, score, class and index, computed for all rows at once with ``BOTrack``'s arithmetic
+        (the same values).
         Appearance features (``with_reid``) and rotated boxes take Ultralytics' own path.
         """
         if len(results) == 0:
@@ -382,9 +395,9 @@ class AKKF(PipelineHooks, BOTSORT):
         if bboxes.shape[1] != 5 or (self.args.with_reid and self.encoder is not None and img is not None):
             return super().init_track(results, img)
         conf, cls = results.conf, results.cls
-        if len(bboxes) < 16:  # few: the constructor of each is as fast
-            return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, strict=True)]
         first = AKKFTrack(bboxes[0], conf[0], cls[0])
+        if len(bboxes) == 1:  # one (often the low-score stage's): its constructor alone
+            return [first]
         tlwh = np.asarray(xywh2ltwh(bboxes[:, :4]), dtype=np.float32)  # STrack's _tlwh of every row
         template, new = vars(first), AKKFTrack.__new__
         tracks = [first]
