@@ -1,11 +1,12 @@
 """Shared by the benchmark scripts: provenance lines, generated blocks in docs/ pages, and the README's small tables.
 
 Each measuring script writes its full table into a page under ``docs/`` (a whole page, or the block between
-``<!-- name -->`` and ``<!-- /name -->`` markers, :func:`write_block`). The README's three small tables (swarm
-scenes, real thermal video, speed) are cut from those pages by :data:`README_TABLES`, without measuring anything:
+``<!-- name -->`` and ``<!-- /name -->`` markers, :func:`write_block`). The README's small tables (swarm
+scenes, real thermal video, speed beside the compiled peers) are cut from those pages by :data:`README_TABLES`, without
+measuring anything:
 
-    python benchmarks/_report.py                 # rewrite all three README tables from the docs pages
-    python benchmarks/_report.py real speed      # only these
+    python benchmarks/_report.py                 # rewrite all the README tables from the docs pages
+    python benchmarks/_report.py real peers      # only these
 """
 
 from __future__ import annotations
@@ -169,27 +170,24 @@ def real_summary(page: Path = DOCS / "results_real.md") -> str:
             f"[docs/results_real.md](docs/results_real.md).\n\n" + _table(["pipeline", *REAL_COLUMNS], picked))
 
 
-def speed_summary(page: Path = DOCS / "speed.md") -> str:
-    """README table: ms per ``update()`` of stock BoT-SORT and ``akkf.yaml``, from ``bench_tracker.py``'s block."""
-    block = read_block("tracker", page)
-    generated, output = block.split("\n", 1)
-    names, rows = None, []
-    for line in output.splitlines():
-        tokens = line.split()
-        if tokens[:1] == ["targets"]:
-            names = tokens[1:tokens.index("ratio")] if "ratio" in tokens else tokens[1:]
-        elif tokens and tokens[0].isdigit() and names:
-            ms = dict(zip(names, tokens[1:], strict=False))
-            ratios = dict(zip(names[1:], tokens[1 + len(names):], strict=False))  # to the first, botsort.yaml
-            rows.append([tokens[0], f"{float(ms['botsort.yaml']):.2f}", f"{float(ms['akkf.yaml']):.2f}",
-                         f"{float(ratios['akkf.yaml']):.2f}"])
-    return (f"{generated.rstrip(':')}. Median ms per `update()` on the same seeded detections, GMC off; "
-            "small swarms on 640x512 frames, then swarm scale (the same density on a frame that grows with the "
-            "swarm). Full output, BoxMOT, detectors and start-up: [docs/speed.md](docs/speed.md).\n\n"
-            + _table(["targets", "Ultralytics BoT-SORT ms", "akkf.yaml ms", "ratio"], rows, right_from=0))
+# the columns of bench_peers.py's table the README shows
+PEERS_COLUMNS = ("targets", "UL botsort", "UL akkf.yaml", "BoxMOT akkf", "BoxMOT C++ botsort", "UL akkf / C++ botsort",
+                 "BoxMOT akkf / UL akkf")
 
 
-README_TABLES = {"swarm": swarm_summary, "real": real_summary, "speed": speed_summary}
+def peers_summary(page: Path = DOCS / "speed.md") -> str:
+    """README table: :data:`PEERS_COLUMNS` of ``bench_peers.py``'s table, from its block in ``page``."""
+    block = read_block("peers", page)
+    generated = block.split("\n", 1)[0]
+    header, *rows = table_rows(block)
+    picked = [[dict(zip(header, row, strict=True))[c] for c in PEERS_COLUMNS] for row in rows]
+    return (f"{generated.rstrip(':')}. Median ms per `update()` on the same seeded swarm detections, GMC and ReID "
+            "off; BoxMOT's C++ BoT-SORT is its native backend (`TrackerSpec(name, backend=\"cpp\")`). Full table "
+            "and profiles: [docs/speed.md](docs/speed.md#against-the-compiled-trackers).\n\n"
+            + _table(list(PEERS_COLUMNS), picked, right_from=0))
+
+
+README_TABLES = {"swarm": swarm_summary, "real": real_summary, "peers": peers_summary}
 
 
 def sync_readme(*names: str, readme: Path = README) -> None:

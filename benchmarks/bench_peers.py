@@ -9,9 +9,14 @@ ReID off. Each tracker runs each scene alone (the order rotating pass by pass); 
 (after 10 untimed ones) is reported.
 
 ``--profile N [N ...]``: for those sizes, where the time of one Ultralytics and one BoxMOT ``akkf`` update goes
-(cProfile, the top functions by own time), to see what per-track Python work remains on the hot path.
+(cProfile, the top functions by own time), to see what per-track Python work remains on the hot path, and how much
+of BoxMOT ``akkf``'s ``update()`` is BoxMOT's own ``BaseTracker.update`` around the tracker's kernel.
 
-Run: ``python benchmarks/bench_peers.py [--sizes 5 20 50 90 300 1000] [--frames 60] [--passes 3] [--profile 5 50]``.
+The run's output is written into docs/speed.md between its ``<!-- peers -->`` markers (not with ``--no-docs``), and
+the README's small table of the compiled peers is cut from it.
+
+Run: ``python benchmarks/bench_peers.py [--sizes 5 20 50 90 300 1000] [--frames 60] [--passes 3] [--profile 5 50]
+[--no-docs]``.
 """
 
 from __future__ import annotations
@@ -31,7 +36,7 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
-from _report import provenance
+from _report import provenance, record_run, sync_readme
 from bench_tracker import swarm_scene
 
 from akkf_plugin.runner import build_tracker, to_boxes
@@ -101,13 +106,28 @@ def profile(factory, kind: str, frames, shape, top: int = 12) -> str:
     return "\n".join(ln for ln in buf.getvalue().splitlines() if ln.strip())
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90, 300, 1000])
-    ap.add_argument("--frames", type=int, default=60, help="timed frames per pass (10 more run first, untimed)")
-    ap.add_argument("--passes", type=int, default=3)
-    ap.add_argument("--profile", type=int, nargs="*", default=[], help="sizes to profile")
-    args = ap.parse_args()
+def boxmot_split(factory, frames, shape) -> tuple[float, float]:
+    """Median ms per frame of a BoxMOT tracker's whole ``update()`` and of its kernel ``_track_detections`` alone.
+
+    The difference is BoxMOT's own ``BaseTracker.update`` around the kernel (input parsing and validation, class-id
+    encoding, output checks and packing), which every Python tracker in BoxMOT pays.
+    """
+    tracker = factory()
+    kernel, inner = tracker._track_detections, []
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        out = kernel(*args, **kwargs)
+        inner.append(time.perf_counter() - t0)
+        return out
+
+    tracker._track_detections = timed
+    outer = run_one(lambda: tracker, "rows", frames, shape)
+    return 1e3 * float(np.median(outer)), 1e3 * float(np.median(inner[WARMUP:]))
+
+
+def measure(args: argparse.Namespace) -> None:
+    """Print the table (a row per size as soon as it is done), the notes, the provenance and the profiles."""
     start = time.time()
     cols, notes = makers()
     scenes = {}
@@ -133,8 +153,23 @@ def main() -> None:
     print(provenance(time.time() - start))
     for n in args.profile:
         frames, shape = scenes.get(n) or swarm_scene(n, args.frames + WARMUP, seed=n)
+        whole, kernel = boxmot_split(cols["BoxMOT akkf"][0], frames, shape)
+        print(f"\nBoxMOT akkf at {n} targets: update() {whole:.3f} ms, of which its kernel _track_detections "
+              f"{kernel:.3f} ms and BoxMOT's BaseTracker.update around it {whole - kernel:.3f} ms")
         for c in ("UL akkf.yaml", "BoxMOT akkf"):
             print(f"\nprofile: {c} at {n} targets ({args.frames} frames)\n" + profile(*cols[c], frames, shape))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90, 300, 1000])
+    ap.add_argument("--frames", type=int, default=60, help="timed frames per pass (10 more run first, untimed)")
+    ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--profile", type=int, nargs="*", default=[], help="sizes to profile")
+    ap.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md and the README")
+    args = ap.parse_args()
+    if record_run("peers", "bench_peers.py", measure, args):
+        sync_readme("peers")
 
 
 if __name__ == "__main__":

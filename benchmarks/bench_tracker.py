@@ -16,11 +16,9 @@ there one tracker's working set (thousands of track objects) evicts the other's 
 the caches between interleaved frames, which no user's single-tracker pipeline does; ``--scale-interleaved``
 measures it interleaved too. Each ratio is of median per-frame times against stock BOTSORT.
 The printed output, with the command and its provenance line, goes into ``docs/speed.md`` between the
-``<!-- tracker -->`` markers (not with ``--no-docs``) and the README's small speed table is cut from it;
-``--sync-readme`` does only that, measuring nothing.
+``<!-- tracker -->`` markers (not with ``--no-docs``); the README's speed table is ``bench_peers.py``'s.
 Usage: ``python benchmarks/bench_tracker.py [--frames 300] [--passes 5] [--configs akkf_paper.yaml akkf.yaml]
-[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 3] [--scale-interleaved] [--no-docs]``,
-``python benchmarks/bench_tracker.py --sync-readme``.
+[--scale-sizes 300 1000 3000] [--scale-frames 40] [--scale-passes 3] [--scale-interleaved] [--no-docs]``.
 """
 
 from __future__ import annotations
@@ -34,7 +32,7 @@ import time
 os.environ.setdefault("YOLO_OFFLINE", "1")
 
 import numpy as np
-from _report import record_run, sync_readme
+from _report import record_run
 
 from akkf_plugin.runner import build_tracker, to_boxes
 
@@ -128,15 +126,9 @@ def main() -> None:
                         help="passes over the swarm-scale sizes (the sizes take turns; tracker order rotating)")
     parser.add_argument("--scale-interleaved", action="store_true",
                         help="swarm scale interleaved frame by frame too (default: each tracker runs the scene alone)")
-    parser.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md and the README")
-    parser.add_argument("--sync-readme", action="store_true",
-                        help="measure nothing: only rewrite the README's small table from docs/speed.md")
+    parser.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md as it is")
     args = parser.parse_args()
-    if args.sync_readme:
-        sync_readme("speed")
-        return
-    if record_run("tracker", "bench_tracker.py", measure, args):
-        sync_readme("speed")
+    record_run("tracker", "bench_tracker.py", measure, args)
 
 
 def measure(args: argparse.Namespace) -> None:

@@ -173,3 +173,20 @@ def test_the_paper_config_s_filter_takes_float32_boxes_in_float64():
     z = np.array([[101.3, 80.7, 10.1, 6.3]], np.float32)  # aspect 1.603 against the predicted 1.286
     for a, b in zip(kf.multi_update(mean, cov, z), kf.multi_update(mean, cov, z.astype(np.float64)), strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_boxmot_max_obs_reaches_every_detection_built_in_bulk():
+    """BoxMOT's ``max_obs`` option bounds the history of every first-stage detection, also of those built in bulk
+    (issue 29), as BoxMOT's own ``STrack`` construction does; with the default the bound is 50."""
+    np = pytest.importorskip("numpy")
+    pytest.importorskip("boxmot", reason="BoxMOT is the optional extra akkf-plugin[boxmot]")
+    from boxmot.trackers import TrackerSpec, create_tracker
+    from boxmot.trackers.box.botsort.tracker import BotSort
+
+    rows = np.array([[10, 10, 20, 22, 0.9, 0, 0], [40, 40, 49, 50, 0.8, 1, 1], [70, 5, 78, 14, 0.7, 0, 2]], np.float32)
+    for max_obs in (64, None):  # BoxMOT raises max_obs to max_age + 5 below that (35 by default)
+        options = {"use_cmc": False} if max_obs is None else {"use_cmc": False, "max_obs": max_obs}
+        tracker = create_tracker(TrackerSpec("akkf", options=tuple(sorted(options.items()))))
+        ours, theirs = tracker._create_detections(rows, None), BotSort._create_detections(tracker, rows, None)
+        assert [d.history_observations.maxlen for d in ours] == [d.history_observations.maxlen for d in theirs]
+        assert {d.history_observations.maxlen for d in ours} == {tracker.max_obs} == {max_obs or 50}

@@ -76,7 +76,7 @@ def test_the_readme_set_up_and_test_commands_are_what_ci_runs():
     assert install in ci and test in ci
 
 
-@pytest.mark.parametrize("name", ["swarm", "real", "speed"])
+@pytest.mark.parametrize("name", ["swarm", "real", "peers"])
 def test_readme_tables_are_cut_from_their_docs_pages(name):
     report = report_module()
     assert report.read_block(name, README) == report.README_TABLES[name](), (
@@ -101,6 +101,6 @@ def test_sync_without_markers_is_an_error_naming_them(tmp_path):
     report = report_module()
     readme = tmp_path / "README.md"
     readme.write_text("# no tables here\n")
-    with pytest.raises(ValueError, match="<!-- speed -->"):
-        report.sync_readme("speed", readme=readme)
+    with pytest.raises(ValueError, match="<!-- peers -->"):
+        report.sync_readme("peers", readme=readme)
     assert readme.read_text() == "# no tables here\n"

@@ -92,6 +92,8 @@ _PREPARE, _FORMAT, _ROWS = (f"xǁAKKFBotSortǁ{f}" for f in ("_prepare_output", 
 FALSY_NONE = "None and False are both false"
 NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
 ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
+IS_OBB_CAST = "BoxMOT's BoxTrack stores bool(is_obb), and its default is False: None, False and no argument are alike"
+EMPTY_DEQUE = "deque([], maxlen=n) and deque(maxlen=n) are the same empty deque of at most n entries"
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -243,7 +245,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      ")], dtype=np.float64)", SAME_LENGTH),
     ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
      "strict=False)], dtype=np.float64)", SAME_LENGTH),
-    ("x__xyxy", "half = xywh[:, 2:5] / 2", FOUR_COLS),
     ("xǁBoxMOTAKKFOBBFilterǁinitiate", "z = np.asarray(measurement, dtype=None)",
      OBB_INITIATE_CASTS),
     ("xǁBoxMOTAKKFOBBFilterǁinitiate", "z = np.asarray(measurement, )",
@@ -262,12 +263,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      PROMOTED),
     ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64)"
      ".reshape(-2, 4)", NEG_DIM),
-    ("xǁAKKFBotSortǁ_plain_boxes", "return not self.is_obb and _STRACK_BOX_OVERRIDES and all(", SPEED),
-    ("xǁAKKFBotSortǁ_plain_boxes", "type(None) is STrack and t.mean is not None for t in tracks)", SPEED),
-    ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is not STrack and t.mean is not None for t in tracks)", SPEED),
-    ("xǁAKKFBotSortǁ_plain_boxes", "type(t) is STrack and t.mean is None for t in tracks)", SPEED),
-    ("x__stage", "result = run_association_stage(AssociationStage(name=None, cost=cost, threshold=threshold), tracks, "
-     "detections)", LABEL),
     ("xǁAKKFBotSortǁ_first_association", "None, self._first_association_cost, self.match_thresh, strack_pool, "
      "detections)", LABEL),
     ("xǁAKKFBotSortǁ_second_association", "None, self.association_distance, self.second_match_thresh, remaining, "
@@ -346,23 +341,10 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      REFIND_UNREAD),
     ("xǁAKKFǁupdate", "self._init_new_tracks(u_detection, detections, activated, )",
      REFIND_UNREAD),
-    ("xǁAKKFǁ_merge_pools", "if len(pool) * len(lost_pool) < 4096 or self._oriented:", SPEED),
-    ("xǁAKKFǁ_merge_pools", "if len(pool) * len(lost_pool) <= 4097 or self._oriented:", SPEED),
     ("xǁAKKFǁ_merge_pools", "pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, )",
      "Ultralytics' default dup_thresh is 0.15, the value passed"),
-    ("xǁAKKFǁ_merge_pools", "dtype=None))", F32_IOU),
-    ("xǁAKKFǁ_merge_pools", "))", F32_IOU),
-    ("xǁAKKFǁ_merge_pools", "pool, lost_pool = drop_duplicates(pool, lost_pool, rows, cols, (1 - iou[ri, ci]) <= "
-     "dup_thresh,", TIE),
     ("xǁAKKFǁinit_track", "if bboxes.shape[1] != 5 or (self.args.with_reid or self.encoder is not None and img is "
      "not None):", "Ultralytics builds an encoder only with with_reid on"),
-    ("xǁAKKFǁinit_track", "if len(bboxes) <= 16:", SPEED),
-    ("xǁAKKFǁinit_track", "if len(bboxes) < 17:", SPEED),
-    ("xǁAKKFǁinit_track", "return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, strict=None)]",
-     SAME_LENGTH),
-    ("xǁAKKFǁinit_track", "return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, )]", SAME_LENGTH),
-    ("xǁAKKFǁinit_track", "return [AKKFTrack(xywh, s, c) for xywh, s, c in zip(bboxes, conf, cls, strict=False)]",
-     SAME_LENGTH),
     ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=None):",
      SAME_LENGTH),
     ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], ):",
@@ -437,6 +419,40 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁPipelineHooksǁget_dists", "emb[emb > (1 - self.appearance_thresh)] = 2.0",
      "the fused cost is at most 1, so min(cost, 1) == min(cost, 2)"),
     ("xǁPipelineHooksǁget_dists", "emb[far] = 2.0", "the fused cost is at most 1, so min(cost, 1) == min(cost, 2)"),
+    # issue 29: the bulk steps of both adapters
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, det, m, c, box in zip(tracks, dets, mean, cov, history, "
+     "strict=None):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, det, m, c, box in zip(tracks, dets, mean, cov, history, ):",
+     SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, det, m, c, box in zip(tracks, dets, mean, cov, history, "
+     "strict=False):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_create_detections", "if self.use_embeddings or self.is_obb or len(dets_first) <= 2 or "
+     "_STRACK_BOX_OVERRIDES:", SPEED),
+    ("xǁAKKFBotSortǁ_create_detections", "if self.use_embeddings or self.is_obb or len(dets_first) < 3 or "
+     "_STRACK_BOX_OVERRIDES:", SPEED),
+    ("xǁAKKFBotSortǁ_create_detections", "first = STrack(rows[0], id_allocator=self.id_allocator, "
+     "max_obs=self.max_obs, is_obb=None)", IS_OBB_CAST),
+    ("xǁAKKFBotSortǁ_create_detections", "first = STrack(rows[0], id_allocator=self.id_allocator, "
+     "max_obs=self.max_obs, )", IS_OBB_CAST),
+    ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
+     "rows[1:, 6], strict=None):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
+     "rows[1:, 6], ):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
+     "rows[1:, 6], strict=False):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_create_detections", 'attrs["cls_hist"], attrs["history_observations"] = [[cls, conf]], '
+     "deque(maxlen=hist_len)", EMPTY_DEQUE),
+    ("x__corners", "return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), "
+     "dtype=None)", F32_IOU),
+    ("x__corners", "return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), )",
+     F32_IOU),
+    ("xǁAKKFǁ_merge_pools", "if len(a) / len(b) <= 4096:", SPEED),
+    ("xǁAKKFǁ_merge_pools", "if len(a) * len(b) < 4096:", SPEED),
+    ("xǁAKKFǁ_merge_pools", "if len(a) * len(b) <= 4097:", SPEED),
+    ("xǁAKKFǁ_merge_pools", "rows, cols = np.nonzero((1 - bbox_ioa(_corners(a), _corners(b), iou=True)) <= "
+     "dup_thresh)", TIE),
+    ("xǁAKKFǁ_merge_pools", "duplicate = (1 - bbox_ioa(_corners(a[r]), _corners(b[c]), iou=True)[ri, ci]) <= "
+     "dup_thresh", TIE),
 ]
 
 
