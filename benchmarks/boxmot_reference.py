@@ -150,14 +150,19 @@ def compare(ref: dict, new: dict) -> list[str]:
     return bad
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def record_or_check(compute_runs, description: str) -> None:
+    """The command line of a reference script: ``--record PATH`` stores ``compute_runs()``, ``--check PATH`` compares.
+
+    ``compute_runs()`` returns ``{run key: [(rows dtype, shape, bytes, pools digest), ...]}``; ``--check`` exits 1 when
+    any run differs, naming the first differing update of each.
+    """
+    ap = argparse.ArgumentParser(description=description)
     g = ap.add_mutually_exclusive_group(required=True)
     g.add_argument("--record", type=Path)
     g.add_argument("--check", type=Path)
     args = ap.parse_args()
     t0 = time.time()
-    new = compute()
+    new = compute_runs()
     if args.record:
         args.record.write_bytes(pickle.dumps(new))
         rows = sum(np.prod(f[1]) > 0 for v in new.values() for f in v)
@@ -169,6 +174,10 @@ def main() -> None:
     print(f"{len(new)} runs compared bit for bit: {'all equal' if not bad else f'{len(bad)} differ'} "
           f"({time.time() - t0:.0f} s)")
     sys.exit(1 if bad else 0)
+
+
+def main() -> None:
+    record_or_check(compute, __doc__.splitlines()[0])
 
 
 if __name__ == "__main__":

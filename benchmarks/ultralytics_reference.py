@@ -16,11 +16,8 @@ recomputes and compares everything bit for bit, naming the first difference; exi
 
 from __future__ import annotations
 
-import argparse
 import os
-import pickle
 import sys
-import time
 from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
@@ -28,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
 from bench_tracker import swarm_scene
-from boxmot_reference import compare
+from boxmot_reference import record_or_check
 
 from akkf_plugin.runner import build_tracker, to_boxes
 
@@ -112,24 +109,7 @@ def compute() -> dict:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    g = ap.add_mutually_exclusive_group(required=True)
-    g.add_argument("--record", type=Path)
-    g.add_argument("--check", type=Path)
-    args = ap.parse_args()
-    t0 = time.time()
-    new = compute()
-    if args.record:
-        args.record.write_bytes(pickle.dumps(new))
-        rows = sum(np.prod(f[1]) > 0 for v in new.values() for f in v)
-        print(f"recorded {len(new)} runs, {rows} non-empty updates -> {args.record} ({time.time() - t0:.0f} s)")
-        return
-    bad = compare(pickle.loads(args.check.read_bytes()), new)
-    for line in bad:
-        print("DIFF", line)
-    print(f"{len(new)} runs compared bit for bit: {'all equal' if not bad else f'{len(bad)} differ'} "
-          f"({time.time() - t0:.0f} s)")
-    sys.exit(1 if bad else 0)
+    record_or_check(compute, __doc__.splitlines()[0])
 
 
 if __name__ == "__main__":
