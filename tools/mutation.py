@@ -93,7 +93,6 @@ FALSY_NONE = "None and False are both false"
 NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
 ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
 IS_OBB_CAST = "BoxMOT's BoxTrack stores bool(is_obb), and its default is False: None, False and no argument are alike"
-EMPTY_DEQUE = "deque([], maxlen=n) and deque(maxlen=n) are the same empty deque of at most n entries"
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
@@ -440,8 +439,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "rows[1:, 6], ):", SAME_LENGTH),
     ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
      "rows[1:, 6], strict=False):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_create_detections", 'attrs["cls_hist"], attrs["history_observations"] = [[cls, conf]], '
-     "deque(maxlen=hist_len)", EMPTY_DEQUE),
     ("x__corners", "return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), "
      "dtype=None)", F32_IOU),
     ("x__corners", "return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), )",

@@ -20,6 +20,7 @@ BoxMOT's ``KalmanFilterXYWH(ndim=5)`` carries it (:class:`BoxMOTAKKFOBBFilter`);
 from __future__ import annotations
 
 import sys
+from collections import deque
 from dataclasses import fields
 from typing import Any
 
@@ -28,6 +29,7 @@ from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
+from boxmot.trackers.common.geometry import xyxy2xywh
 from boxmot.trackers.common.tracking.lifecycle import (
     joint_stracks,
     remove_duplicate_stracks,
@@ -475,23 +477,21 @@ class AKKFBotSort(BotSort):
         """BotSort's ``STrack`` of each first-stage detection row, built in bulk without embeddings (issue 29).
 
         The first is built by ``STrack``'s constructor; the others copy its attributes and take their own box
-        (``xyxy2xywh`` of the float32 row, computed for all rows at once), score, class, index, class histogram and
+        (BoxMOT's ``xyxy2xywh`` of the float32 rows, all at once), score, class, index, class histogram and
         empty history and feature deques. Embeddings and oriented boxes take BoxMOT's own path.
         """
         if self.use_embeddings or self.is_obb or len(dets_first) < 2 or _STRACK_BOX_OVERRIDES:
             return super()._create_detections(dets_first, features_high)
         rows = np.asarray(dets_first, dtype=np.float32)
         first = STrack(rows[0], id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=False)
-        xywh = rows[:, :4].copy()  # BoxMOT's xyxy2xywh, in float32 as there
-        xywh[:, 0], xywh[:, 1] = (rows[:, 0] + rows[:, 2]) / 2, (rows[:, 1] + rows[:, 3]) / 2
-        xywh[:, 2], xywh[:, 3] = rows[:, 2] - rows[:, 0], rows[:, 3] - rows[:, 1]
-        template, new, deque = vars(first), STrack.__new__, type(first.history_observations)
+        xywh = xyxy2xywh(rows[:, :4])  # BoxMOT's own conversion, of all rows at once (float32, as per row)
+        template, new = vars(first), STrack.__new__
         hist_len, feat_len = first.history_observations.maxlen, first.features.maxlen
         detections = [first]
         for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], rows[1:, 6], strict=True):
             det, attrs = new(STrack), template.copy()
             attrs["xywh"], attrs["conf"], attrs["cls"], attrs["det_ind"] = box, conf, cls, ind
-            attrs["cls_hist"], attrs["history_observations"] = [[cls, conf]], deque([], maxlen=hist_len)
+            attrs["cls_hist"], attrs["history_observations"] = [[cls, conf]], deque(maxlen=hist_len)
             attrs["features"] = deque(maxlen=feat_len)
             det.__dict__ = attrs
             detections.append(det)
