@@ -183,19 +183,73 @@ def test_large_target_detected(size):
 
 def test_box_level_keeps_the_core_of_a_blob_with_a_halo():
     """A hot 8x6 core inside a faint 16x14 halo over noise: the whole component's box spans the halo; with
-    ``box_level`` 0.5 the box is the core's pixels, those above half the peak contrast."""
+    ``box_level`` 0.5 and ``box_moments`` off the box is the core's pixels, those above half the peak contrast."""
     rng = np.random.default_rng(12)
     frame = rng.normal(60, 1.0, (96, 128)).astype(np.float32)
     frame[41:55, 56:72] += 12  # halo, rows 41-54, cols 56-71
     frame[45:51, 60:68] += 60  # core, rows 45-50, cols 60-67
     frame = frame.clip(0, 255).astype(np.uint8)
-    whole, core = (ThermalDetector(ThermalParams(blur=0, box_level=level)).candidates(frame)["xyxy"]
+    whole, core = (ThermalDetector(ThermalParams(blur=0, box_level=level, box_moments=False)).candidates(frame)["xyxy"]
                    for level in (0.0, 0.5))
     assert len(whole) == len(core) == 1
     assert (whole[0, :2] <= (56, 41)).all() and (whole[0, 2:] >= (72, 55)).all()  # reaches past the halo
     np.testing.assert_allclose(core[0], (60, 45, 68, 51), atol=1)
     with pytest.raises(ValueError, match="box_level"):
         ThermalParams(box_level=1.0)
+
+
+def gaussian_drones(boxes, shape=(128, 160), amp=60.0, noise=1.0, seed=3):
+    """A noisy sky with one Gaussian blob per ``(cx, cy, w, h)`` box, whose extent above 40 % of the peak is the box
+    (as :mod:`akkf_plugin.eval.render` draws tight-labelled drones); uint8."""
+    from akkf_plugin.eval.render import _SPAN, _add_blob
+
+    frame = np.random.default_rng(seed).normal(60, noise, shape).astype(np.float32)
+    for cx, cy, w, h in boxes:
+        _add_blob(frame, cx, cy, w / _SPAN, h / _SPAN, amp)
+    return frame.clip(0, 255).astype(np.uint8)
+
+
+@pytest.mark.parametrize("w, h", [(5.0, 4.0), (9.0, 6.5), (18.0, 13.0)])
+def test_moment_box_recovers_a_gaussian_drones_box_to_a_fraction_of_a_pixel(w, h):
+    """A Gaussian drone at a sub-pixel position: the moment box (default) has its centre within 0.15 px and its sides
+    within 8 % of the blob's 40 % extent, the pre-smoothing taken out; the pixel extent of the core (``box_moments``
+    off) is a whole number of pixels and off by more."""
+    cx, cy = 70.3, 60.7
+    frame = gaussian_drones([(cx, cy, w, h)])
+    moments, pixels = (ThermalDetector(ThermalParams(box_moments=on)).candidates(frame)["xyxy"] for on in (True, False))
+    assert len(moments) == len(pixels) == 1
+    b = moments[0]
+    np.testing.assert_allclose([(b[0] + b[2]) / 2, (b[1] + b[3]) / 2], [cx, cy], atol=0.15)
+    np.testing.assert_allclose([b[2] - b[0], b[3] - b[1]], [w, h], rtol=0.08)
+    assert np.array_equal(pixels[0], np.round(pixels[0]))  # pixel edges
+    err = lambda box: np.abs(box - [cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2]).sum()  # noqa: E731
+    assert err(b) < err(pixels[0])
+
+
+def test_moment_variance_is_that_of_a_gaussian_above_the_level():
+    """The closed form against a numerical integral of the weights (exp(-r^2 / 2) - level)+ over the plane."""
+    from akkf_plugin.detectors.thermal.detector import moment_variance
+
+    for level in (0.2, 0.4, 0.6):
+        g = np.linspace(-4, 4, 801)
+        x, y = np.meshgrid(g, g)
+        weight = np.maximum(np.exp(-(x * x + y * y) / 2) - level, 0)
+        assert moment_variance(level) == pytest.approx((weight * x * x).sum() / weight.sum(), rel=2e-3)
+
+
+def test_split_separates_drones_whose_halos_touch():
+    """Two bright drones 7 px apart form one hysteresis component: without ``split`` one merged detection, with it
+    one each, their boxes about their own blobs; a single wide drone (one peak over noise) stays whole."""
+    pair = gaussian_drones([(60.0, 60.0, 6.0, 6.0), (67.0, 61.0, 6.0, 6.0)], amp=80.0)
+    merged, split = (ThermalDetector(ThermalParams(split=s)).candidates(pair)["xyxy"] for s in (0.0, 3.0))
+    assert len(merged) == 1 and len(split) == 2
+    centres = np.sort((split[:, 0] + split[:, 2]) / 2)
+    np.testing.assert_allclose(centres, [60.0, 67.0], atol=1.2)  # the overlap pulls each a little to the other
+    assert centres[1] - centres[0] > 4.5
+    wide = gaussian_drones([(80.0, 64.0, 20.0, 14.0)], amp=20.0, noise=1.5)
+    assert len(ThermalDetector(ThermalParams(split=3.0)).candidates(wide)["xyxy"]) == 1
+    with pytest.raises(ValueError, match="split"):
+        ThermalParams(split=-1.0)
 
 
 def drone_above_band_found(det, band_top, drone_y, seed=13):

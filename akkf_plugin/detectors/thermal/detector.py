@@ -29,11 +29,19 @@ Per frame (OpenCV and NumPy, no weights):
    start with ``dwell_start`` frames of dwell: static clutter in view from the start (a tree top, a roof) fades that
    much sooner, a drone moving in the first frames loses the credit within a few frames, one hovering from the
    start fades sooner too;
-6. the blob box: the extent of the component's pixels above ``box_level`` of its peak contrast ``S`` (the
+6. the blob box, from the component's core, its pixels above ``box_level`` of its peak contrast ``S`` (the
    hysteresis component over clean sky also takes in the faint halo around a drone, which labels leave out; ``S``
-   rather than ``snr``, whose noise differs between the blocks a wide target covers), calibrated to the labelled
-   extent (:mod:`.calibration`): by default the core's box as it is (tight labels), or the calibration ``akkf
-   calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose labels).
+   rather than ``snr``, whose noise differs between the blocks a wide target covers). By default (``box_moments``)
+   the box is the extent a Gaussian blob of the core's weighted moments has above ``box_level`` of its peak: the
+   centre and side to a fraction of a pixel, with the detector's own pre-smoothing (``blur``) taken out of the side
+   (:func:`moment_box`). A 5 px drone's box is then no longer a whole number of pixels that the noise at its edge
+   pixels moves by one; with ``box_moments`` off it is the pixel extent of the core, as before. With ``split``
+   (off by default) a component holding several peaks, each more prominent than ``split`` sigmas against the
+   saddle towards a higher one, is split between them by a watershed (:func:`split_components`): drones of a dense
+   swarm whose halos touch become one detection each instead of one merged blob. The box is then calibrated to the
+   labelled extent (:mod:`.calibration`): by default the box as it is (tight labels), or the calibration ``akkf
+   calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose labels, on the pixel
+   extent it was fitted on; preset ``swarm_sky`` for dense swarms against the sky, docs/detectors.md).
 
 Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
 0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
@@ -70,6 +78,8 @@ class ThermalParams:
     k_grow: float = 3.0  # component pixels: local spatial contrast above k_grow sigmas
     min_area: int = 4  # smallest component (px)
     box_level: float = 0.4  # blob box: the component's pixels above this fraction of its peak contrast (0: all)
+    box_moments: bool = True  # the box of the core's Gaussian moments (sub-pixel, blur taken out; box_level > 0)
+    split: float = 0.0  # split components between peaks this prominent (sigmas of snr) by a watershed (0: off)
     max_side: int = 64  # largest box side (px) before calibration
     tile: int = 64  # block side (px, even) of the local noise estimate
     fine_tile: int = 16  # also at this block side (px, even), the smaller sigma kept (0: off)
@@ -114,6 +124,8 @@ class ThermalParams:
             raise ValueError(f"tile and fine_tile must be even (fine_tile 0: off), got {self.tile}, {self.fine_tile}")
         if not 0 <= self.box_level < 1:
             raise ValueError(f"box_level must be in [0, 1), got {self.box_level}")
+        if not self.split >= 0:
+            raise ValueError(f"split must be >= 0 (0: off), got {self.split}")
         if self.motion_significance < 0:
             raise ValueError(f"motion_significance must be >= 0, got {self.motion_significance}")
         if self.blur < 0 or self.motion_downscale < 0 or self.m_cap <= 0 or self.dwell_hold < 0 or self.dwell_start < 0:
@@ -291,6 +303,8 @@ class ThermalDetector:
         finally:  # the models are never left mid-update, also when this thread raised
             if pending is not None:
                 z = pending.result()
+        if p.split > 0 and n > 1:
+            n, labels, stats = split_components(labels, stats, snr_map, grow_map > p.k_seed, p.split)
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
                  "dwell": np.zeros(0)}
         if n <= 1:
@@ -318,11 +332,15 @@ class ThermalDetector:
                 own = labels[box] == i
                 peak_z[i] = z[box][own].max()
                 core = own
-                if p.box_level > 0:  # the box: the extent of the core, on the contrast (the noise varies by block)
+                if p.box_level > 0:  # the box: from the core, on the contrast (the noise varies by block)
                     contrast = spatial[box]
-                    core = own & (contrast >= p.box_level * contrast[own].max())
-                    rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
-                    xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
+                    level = p.box_level * contrast[own].max()
+                    core = own & (contrast >= level)
+                    if p.box_moments:
+                        xyxy[k] = moment_box(contrast, core, level, p.box_level, p.blur) + np.float32([x[i], y[i]] * 2)
+                    else:
+                        rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
+                        xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
                 core_mask[box] |= core
                 cores.append((box, core))
             dwell_map = self.dwell.update(core_mask, self.last_shift)
@@ -372,3 +390,93 @@ class ThermalDetector:
         if len(out) > self.params.max_detections:
             out = out[np.argsort(-out[:, 4], kind="stable")[: self.params.max_detections]]
         return out
+
+
+def moment_variance(level: float) -> float:
+    """``E[x^2] / sigma^2`` of a Gaussian blob weighted by its height above ``level`` of its peak (0 < level < 1).
+
+    In 2-D, with ``R^2 = 2 ln(1 / level)`` the radius where the blob falls to ``level``, the weights ``(exp(-r^2 / 2)
+    - level)+`` give ``(2 - (R^2 + 2) level - level R^4 / 4) / (2 (1 - level - level R^2 / 2))`` (0.281 at 0.4).
+    """
+    r2 = 2.0 * math.log(1.0 / level)
+    return (2.0 - (r2 + 2.0) * level - level * r2 * r2 / 4.0) / (2.0 * (1.0 - level - level * r2 / 2.0))
+
+
+def moment_box(contrast: np.ndarray, core: np.ndarray, level: float, box_level: float, blur: float) -> np.ndarray:
+    """The box (x1, y1, x2, y2, float32, in ``contrast``'s pixel-edge coordinates) of a blob's core by its moments.
+
+    The weights are the contrast above ``level`` (``box_level`` of the peak) over the ``core`` mask; their centroid
+    is the box centre (pixel centres at ``i + 0.5``), their variance per axis that of a Gaussian blob
+    (:func:`moment_variance`), less the pre-smoothing ``blur`` squared (a blob narrower than the blur keeps half
+    its measured sigma), and the side the blob's extent above ``box_level`` of its peak, ``2 sqrt(2 ln(1 /
+    box_level)) sigma``: the extent a tight label of a Gaussian-looking drone has.
+    """
+    weight = np.where(core, contrast - np.float32(level), np.float32(0))
+    wx, wy = weight.sum(0, dtype=np.float64), weight.sum(1, dtype=np.float64)
+    total = wx.sum()
+    if not total > 0:  # a flat core (all at the level): its pixel extent
+        rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
+        return np.float32([cols[0], rows[0], cols[-1] + 1, rows[-1] + 1])
+    xs, ys = np.arange(len(wx)) + 0.5, np.arange(len(wy)) + 0.5
+    cx, cy = wx @ xs / total, wy @ ys / total
+    scale = 1.0 / moment_variance(box_level)
+    var = np.array([wx @ (xs - cx) ** 2, wy @ (ys - cy) ** 2]) / total * scale
+    sigma = np.sqrt(np.maximum(var - blur * blur, var / 4.0))
+    half = math.sqrt(2.0 * math.log(1.0 / box_level)) * sigma
+    return np.float32([cx - half[0], cy - half[1], cx + half[0], cy + half[1]])
+
+
+def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray, seed: np.ndarray,
+                     prominence: float) -> tuple[int, np.ndarray, np.ndarray]:
+    """Split the components that hold several prominent peaks between them; returns ``(n, labels, stats)``.
+
+    A peak is a seed pixel (``seed``: above ``k_seed``) that is a 3x3 maximum of ``snr_map``. Taken from the highest
+    down, a peak is kept when, on the straight line to every higher kept peak of its component, ``snr_map`` dips
+    more than ``prominence`` below it (two drones, not two noise maxima on one blob). A component with two or more
+    kept peaks is cut by a watershed of ``snr_map`` from them: the highest keeps the component's label, the others
+    get new ones, and the watershed's dividing lines belong to none. ``labels`` and ``stats`` are those of
+    ``cv2.connectedComponentsWithStats`` (new arrays are returned when anything is split).
+    """
+    peaks = seed & (snr_map >= cv2.dilate(snr_map, np.ones((3, 3), np.uint8)))
+    ys, xs = np.nonzero(peaks)
+    comp = labels[ys, xs]
+    n = len(stats)
+    several = np.flatnonzero(np.bincount(comp, minlength=n)[1:] >= 2) + 1
+    if not len(several):
+        return n, labels, stats
+    labels, stats, extra = labels.copy(), stats.copy(), []
+    steps = np.linspace(0.0, 1.0, 12)
+    for c in several:
+        py, px = ys[comp == c], xs[comp == c]
+        value = snr_map[py, px]
+        kept: list[int] = []
+        for i in np.argsort(-value, kind="stable"):
+            lines = [(np.rint(py[i] + steps * (py[j] - py[i])).astype(int),
+                      np.rint(px[i] + steps * (px[j] - px[i])).astype(int)) for j in kept]
+            if all(snr_map[ly, lx].min() < value[i] - prominence for ly, lx in lines):
+                kept.append(i)
+        if len(kept) < 2:
+            continue
+        x, y, w, h = stats[c, :4]
+        box = (slice(y, y + h), slice(x, x + w))
+        own = labels[box] == c
+        crop = snr_map[box]
+        relief = np.clip(255.0 - 255.0 * crop / max(float(crop.max()), 1e-6), 0, 255).astype(np.uint8)
+        markers = np.where(own, 0, 1).astype(np.int32)
+        markers[py[kept] - y, px[kept] - x] = np.arange(2, len(kept) + 2)
+        cv2.watershed(cv2.merge([relief] * 3), markers)
+        sub = labels[box]
+        sub[own & (markers == -1)] = 0
+        for m in range(len(kept) + 1, 1, -1):  # the last one first: the first keeps label c
+            rr, cc = np.nonzero(own & (markers == m))
+            if not len(rr):
+                continue
+            row = [x + cc.min(), y + rr.min(), cc.max() - cc.min() + 1, rr.max() - rr.min() + 1, len(rr)]
+            if m == 2:
+                stats[c] = row
+            else:
+                sub[rr, cc] = n + len(extra)
+                extra.append(row)
+    if extra:
+        stats = np.vstack([stats, np.asarray(extra, stats.dtype)])
+    return len(stats), labels, stats
