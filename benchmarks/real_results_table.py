@@ -32,16 +32,16 @@ from akkf_plugin.eval.video import prepare_detections  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 # the thermal detector's settings as released up to 2026-12-18 (4cb9a47): the 32 px fine noise scale and the weights
-# fitted with it (run with today's code, which takes the box core on the contrast)
+# fitted with it (run with today's code, which takes the box core on the contrast), on the core's pixel extent
 PREVIOUS_HOTSPOT = {"fine_tile": 32, "c0": -7.1627, "c_s": 2.8563, "c_m": 0.1769, "c_d": -4.1434, "a_w": 1.0373,
-                    "b_w": 8.9606, "a_h": 0.8815, "b_h": 7.4538, "d_x": 1.0066, "d_y": 0.8681}
+                    "b_w": 8.9606, "a_h": 0.8815, "b_h": 7.4538, "d_x": 1.0066, "d_y": 0.8681, "box_moments": False}
 # the svanstrom_ir labels are loose: the hotspot detector with the box calibration fitted to them (its preset)
 DETECTORS = {"hotspot": ("hotspot", detector_config("svanstrom_ir")), "previous hotspot": ("hotspot", PREVIOUS_HOTSPOT),
              "tophat": ("tophat", {}), "hotspot, no calibration": ("hotspot", {})}
 # (detector, tracker, tracker key overrides, label); the first row is the baseline of the HOTA differences
 PIPELINES = (
     ("hotspot", "akkf.yaml", {}, "hotspot (`--detector-args svanstrom_ir`) + akkf.yaml"),
-    ("hotspot, no calibration", "akkf.yaml", {}, "default `akkf track` (hotspot, boxes = blob cores) + akkf.yaml"),
+    ("hotspot, no calibration", "akkf.yaml", {}, "default `akkf track` (hotspot, boxes from the blob cores, no calibration) + akkf.yaml"),
     ("hotspot", "akkf.yaml", {"coast_frames": 2}, "hotspot + akkf.yaml, `coast_frames: 2`"),
     ("hotspot", "botsort.yaml", {}, "hotspot + Ultralytics BoT-SORT"),
     ("hotspot", "bytetrack.yaml", {}, "hotspot + Ultralytics ByteTrack"),

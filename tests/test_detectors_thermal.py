@@ -244,8 +244,8 @@ def test_split_separates_drones_whose_halos_touch():
     merged, split = (ThermalDetector(ThermalParams(split=s)).candidates(pair)["xyxy"] for s in (0.0, 3.0))
     assert len(merged) == 1 and len(split) == 2
     centres = np.sort((split[:, 0] + split[:, 2]) / 2)
-    np.testing.assert_allclose(centres, [60.0, 67.0], atol=1.2)  # the overlap pulls each a little to the other
-    assert centres[1] - centres[0] > 4.5
+    np.testing.assert_allclose(centres, [60.0, 67.0], atol=0.6)
+    assert (split[:, 2] - split[:, 0] > 5.0).all()  # each keeps its whole blob, not an eroded part
     wide = gaussian_drones([(80.0, 64.0, 20.0, 14.0)], amp=20.0, noise=1.5)
     assert len(ThermalDetector(ThermalParams(split=3.0)).candidates(wide)["xyxy"]) == 1
     with pytest.raises(ValueError, match="split"):

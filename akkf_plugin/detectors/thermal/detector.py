@@ -37,7 +37,7 @@ Per frame (OpenCV and NumPy, no weights):
    (:func:`moment_box`). A 5 px drone's box is then no longer a whole number of pixels that the noise at its edge
    pixels moves by one; with ``box_moments`` off it is the pixel extent of the core, as before. With ``split``
    (off by default) a component holding several peaks, each more prominent than ``split`` sigmas against the
-   saddle towards a higher one, is split between them by a watershed (:func:`split_components`): drones of a dense
+   saddle towards a higher one, is split between them, each pixel to its nearest peak (:func:`split_components`): drones of a dense
    swarm whose halos touch become one detection each instead of one merged blob. The box is then calibrated to the
    labelled extent (:mod:`.calibration`): by default the box as it is (tight labels), or the calibration ``akkf
    calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose labels, on the pixel
@@ -79,7 +79,7 @@ class ThermalParams:
     min_area: int = 4  # smallest component (px)
     box_level: float = 0.4  # blob box: the component's pixels above this fraction of its peak contrast (0: all)
     box_moments: bool = True  # the box of the core's Gaussian moments (sub-pixel, blur taken out; box_level > 0)
-    split: float = 0.0  # split components between peaks this prominent (sigmas of snr) by a watershed (0: off)
+    split: float = 0.0  # split components between peaks this prominent (sigmas of snr), pixel to nearest (0: off)
     max_side: int = 64  # largest box side (px) before calibration
     tile: int = 64  # block side (px, even) of the local noise estimate
     fine_tile: int = 16  # also at this block side (px, even), the smaller sigma kept (0: off)
@@ -433,9 +433,9 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
     A peak is a seed pixel (``seed``: above ``k_seed``) that is a 3x3 maximum of ``snr_map``. Taken from the highest
     down, a peak is kept when, on the straight line to every higher kept peak of its component, ``snr_map`` dips
     more than ``prominence`` below it (two drones, not two noise maxima on one blob). A component with two or more
-    kept peaks is cut by a watershed of ``snr_map`` from them: the highest keeps the component's label, the others
-    get new ones, and the watershed's dividing lines belong to none. ``labels`` and ``stats`` are those of
-    ``cv2.connectedComponentsWithStats`` (new arrays are returned when anything is split).
+    kept peaks is cut between them, each pixel to its nearest kept peak: the highest keeps the component's label,
+    the others get new ones. ``labels`` and ``stats`` are those of ``cv2.connectedComponentsWithStats`` (new arrays
+    are returned when anything is split).
     """
     peaks = seed & (snr_map >= cv2.dilate(snr_map, np.ones((3, 3), np.uint8)))
     ys, xs = np.nonzero(peaks)
@@ -459,23 +459,17 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
             continue
         x, y, w, h = stats[c, :4]
         box = (slice(y, y + h), slice(x, x + w))
-        own = labels[box] == c
-        crop = snr_map[box]
-        relief = np.clip(255.0 - 255.0 * crop / max(float(crop.max()), 1e-6), 0, 255).astype(np.uint8)
-        markers = np.where(own, 0, 1).astype(np.int32)
-        markers[py[kept] - y, px[kept] - x] = np.arange(2, len(kept) + 2)
-        cv2.watershed(cv2.merge([relief] * 3), markers)
+        rr, cc = np.nonzero(labels[box] == c)
+        # each pixel to its nearest kept peak
+        nearest = np.argmin((rr[:, None] + y - py[kept]) ** 2 + (cc[:, None] + x - px[kept]) ** 2, axis=1)
         sub = labels[box]
-        sub[own & (markers == -1)] = 0
-        for m in range(len(kept) + 1, 1, -1):  # the last one first: the first keeps label c
-            rr, cc = np.nonzero(own & (markers == m))
-            if not len(rr):
-                continue
-            row = [x + cc.min(), y + rr.min(), cc.max() - cc.min() + 1, rr.max() - rr.min() + 1, len(rr)]
-            if m == 2:
+        for m in range(len(kept)):
+            r, q = rr[nearest == m], cc[nearest == m]
+            row = [x + q.min(), y + r.min(), q.max() - q.min() + 1, r.max() - r.min() + 1, len(r)]
+            if m == 0:  # the highest peak keeps the component's label
                 stats[c] = row
             else:
-                sub[rr, cc] = n + len(extra)
+                sub[r, q] = n + len(extra)
                 extra.append(row)
     if extra:
         stats = np.vstack([stats, np.asarray(extra, stats.dtype)])
