@@ -9,10 +9,13 @@ timed passes on a fresh detector each; the best pass is reported.
 ``--swarm N`` (default 50) also times 640x512 frames with N drones in view: warm blobs of 5-12 px flying a grid
 formation and crossing streams over a panning, cloudy sky with sensor noise, 16-bit (``akkf_plugin.eval.render``).
 
+``--detector-args`` times another detector setting (a JSON object, a preset such as ``swarm_sky`` or a ``.json``
+file, as ``akkf track`` takes it) in both settings instead of the default.
+
 ``--processes N`` runs the same measurement in N processes at once (as a process-pool ``akkf eval`` runs detectors)
 and prints each process's figures: what the second thread gives when the cores are already busy.
 
-    python benchmarks/bench_thermal.py [--frames 300] [--repeat 3] [--processes 1] [--swarm 50]
+    python benchmarks/bench_thermal.py [--frames 300] [--repeat 3] [--processes 1] [--swarm 50] [--detector-args X]
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import cv2
 import numpy as np
 
 from akkf_plugin.commands.demo import REAL_CLIPS
-from akkf_plugin.detectors import ThermalDetector, ThermalParams
+from akkf_plugin.detectors import ThermalDetector
 from akkf_plugin.eval.render import VideoModel, render_frames
 from akkf_plugin.eval.video import find_labelled_videos, read_frames
 
@@ -50,8 +53,11 @@ def swarm_frames(n_drones: int, n_frames: int) -> list[np.ndarray]:
     return list(render_frames(np.array(rows), n_frames, 640, 512, model, rng))
 
 
-def measure(n_frames: int, repeat: int, swarm: int = 0) -> list[str]:
-    """The report lines of one process: FPS of both settings at both frame sizes (and on the swarm frames)."""
+def measure(n_frames: int, repeat: int, swarm: int = 0, config: str | None = None) -> list[str]:
+    """The report lines of one process: FPS of both settings at both frame sizes (and on the swarm frames).
+
+    ``config``: a detector config (``--detector-args``) timed instead of the default detector.
+    """
     frames = [f for _, f in zip(range(n_frames), read_frames(find_labelled_videos(REAL_CLIPS)[0]), strict=False)]
     lines = []
     sets = [(f"real clip x{scale}", [cv2.resize(f, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
@@ -62,7 +68,7 @@ def measure(n_frames: int, repeat: int, swarm: int = 0) -> list[str]:
         best = {True: float("inf"), False: float("inf")}
         for _ in range(repeat + 1):
             for overlap in best:
-                det = ThermalDetector(ThermalParams(overlap=overlap))
+                det = ThermalDetector.from_config(config or {}, overlap=overlap)
                 t0 = time.perf_counter()
                 for f in fr:
                     det(f)
@@ -80,15 +86,16 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--processes", type=int, default=1, help="measure in this many processes at once")
     ap.add_argument("--swarm", type=int, default=50, help="drones in view on the swarm frames (0: skip them)")
+    ap.add_argument("--detector-args", default=None, help="detector config to time (JSON object, preset or file)")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, OpenCV threads "
-          f"{cv2.getNumThreads()}")
+          f"{cv2.getNumThreads()}; detector: {args.detector_args or 'default'}")
     if args.processes <= 1:
-        print("\n".join(measure(args.frames, args.repeat, args.swarm)))
+        print("\n".join(measure(args.frames, args.repeat, args.swarm, args.detector_args)))
         return
     with ProcessPoolExecutor(args.processes) as pool:
         reports = list(pool.map(measure, [args.frames] * args.processes, [args.repeat] * args.processes,
-                                [args.swarm] * args.processes))
+                                [args.swarm] * args.processes, [args.detector_args] * args.processes))
     for k, lines in enumerate(reports):
         print(f"process {k + 1} of {args.processes} (all at once):")
         print("\n".join(f"  {line}" for line in lines))

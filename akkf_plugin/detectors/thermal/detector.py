@@ -450,10 +450,10 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
         py, px = ys[comp == c], xs[comp == c]
         value = snr_map[py, px]
         kept: list[int] = []
-        for i in np.argsort(-value, kind="stable"):
-            lines = [(np.rint(py[i] + steps * (py[j] - py[i])).astype(int),
-                      np.rint(px[i] + steps * (px[j] - px[i])).astype(int)) for j in kept]
-            if all(snr_map[ly, lx].min() < value[i] - prominence for ly, lx in lines):
+        for i in np.argsort(-value, kind="stable"):  # all lines from peak i to the kept ones at once
+            ly = np.rint(py[i] + steps[:, None] * (py[kept] - py[i])).astype(np.intp)
+            lx = np.rint(px[i] + steps[:, None] * (px[kept] - px[i])).astype(np.intp)
+            if (snr_map[ly, lx].min(0) < value[i] - prominence).all():
                 kept.append(i)
         if len(kept) < 2:
             continue
