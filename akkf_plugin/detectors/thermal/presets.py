@@ -8,8 +8,9 @@ object, a preset name or a ``.json`` path), and in Python ``ThermalDetector.from
 
 Presets (``akkf_plugin/data/detectors/<name>.json``): ``svanstrom_ir``, the box calibration fitted on the loose human
 labels of the ``svanstrom_ir`` train videos (on the pixel extent of the blob core it was fitted on); ``swarm_sky``,
-the settings for dense swarms against the sky (the full-resolution 9 px top-hat and the split of touching drones;
-not for footage with ground in view, docs/results_swarm_video.md).
+the settings for dense swarms against the sky (the full-resolution 9 px top-hat, the split of touching drones, no
+first-frame dwell credit, a higher confidence intercept; not for footage with ground in view,
+docs/results_swarm_video.md).
 """
 
 from __future__ import annotations
