@@ -573,3 +573,18 @@ def test_detector_in_a_forked_process_starts_its_own_thread():
         child.kill()
     assert not alive, "the forked detector hung on its parent's thread"
     assert child.exitcode == 0 and out.get(timeout=5)
+
+
+def test_presets_swarm_sky_splits_touching_drones_and_svanstrom_keeps_its_fitted_box():
+    """``swarm_sky`` (the preset for swarms against the sky) gives two touching drones one detection each, where the
+    default detector merges them; ``svanstrom_ir`` keeps the pixel extent of the core that its calibration was fitted
+    on, so its boxes are the fitted affine map of whole-pixel blob sides."""
+    pair = gaussian_drones([(60.0, 60.0, 6.0, 6.0), (67.0, 61.0, 6.0, 6.0)], amp=80.0)
+    assert len(ThermalDetector()(pair)) == 1
+    assert len(ThermalDetector.from_config("swarm_sky")(pair)) == 2
+    svan = ThermalDetector.from_config("svanstrom_ir")
+    single = gaussian_drones([(70.3, 60.7, 9.0, 6.5)])
+    box = svan(single)[0]
+    side = box[2] - box[0]
+    blob = (side - svan.params.b_w) / svan.params.a_w
+    assert blob == pytest.approx(round(blob), abs=1e-3)
