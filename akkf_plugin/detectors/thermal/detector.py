@@ -198,20 +198,22 @@ class ThermalDetector:
         """White top-hat at full resolution with the ``fine_kernel`` square: only structures narrower than it stay."""
         return gray - np.minimum(cv2.morphologyEx(gray, cv2.MORPH_OPEN, self._fine_kernel), gray)
 
-    def local_noise(self, spatial: np.ndarray, tile: int | None = None) -> np.ndarray:
+    def local_noise(self, spatial: np.ndarray, tile: int | None = None, floor: float | None = None) -> np.ndarray:
         """Robust noise sigma of ``S`` per ``tile`` x ``tile`` block, (ceil(H / tile), ceil(W / tile)).
 
         Per block (every 2nd pixel) ``1.4826 * MAD + noise_floor``, the largest over the 3x3 neighbouring blocks, so a
         blob inside texture (tree lines, roofs) is judged against that texture and one over sky against the sky; MAD
         ignores up to half a block of target.
         """
-        return self._block_levels(spatial, tile)[1]
+        return self._block_levels(spatial, tile, floor)[1]
 
-    def _block_levels(self, spatial: np.ndarray, tile: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def _block_levels(self, spatial: np.ndarray, tile: int | None = None,
+                      floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Per ``tile`` block, the median of ``S`` and its sigma (:meth:`local_noise`), each the 3x3 blocks' largest."""
-        return block_levels(spatial, tile or self.params.tile, self.params.noise_floor)
+        return block_levels(spatial, tile or self.params.tile, self.params.noise_floor if floor is None else floor)
 
-    def noise_sigma(self, spatial: np.ndarray, tile_sigma: np.ndarray | None = None) -> np.ndarray:
+    def noise_sigma(self, spatial: np.ndarray, tile_sigma: np.ndarray | None = None,
+                    floor: float | None = None) -> np.ndarray:
         """Per pixel, the smaller of the ``tile`` and ``fine_tile`` block sigmas (:meth:`local_noise`), (H, W).
 
         Each block sigma covers its block's pixels as ``cv2.resize`` with ``INTER_NEAREST`` maps them. Where both
@@ -222,7 +224,8 @@ class ThermalDetector:
         p = self.params
         h, w = spatial.shape
         tiles = [t for t in (p.tile, p.fine_tile) if t]
-        maps = [tile_sigma if t == p.tile and tile_sigma is not None else self.local_noise(spatial, t) for t in tiles]
+        maps = [tile_sigma if t == p.tile and tile_sigma is not None else self.local_noise(spatial, t, floor)
+                for t in tiles]
         if len(maps) == 2 and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles):
             (coarse, tc), (fine, tf) = sorted(zip(maps, tiles, strict=True), key=lambda m: -m[1])
             r = tc // tf
@@ -230,7 +233,7 @@ class ThermalDetector:
             return cv2.resize(grid, (w, h), interpolation=cv2.INTER_NEAREST)
         return np.minimum.reduce([cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in maps])
 
-    def noise_levels(self, spatial: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def noise_levels(self, spatial: np.ndarray, floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Per pixel ``(level, sigma)``, (H, W) each: the local median of ``S`` and its noise (:meth:`noise_sigma`).
 
         Components grow and seed on ``(S - level) / sigma`` (``snr_centre``): the top-hat of pure noise is positive,
@@ -240,9 +243,9 @@ class ThermalDetector:
         fills a block does not lift the level it is measured from.
         """
         h, w = spatial.shape
-        median, tile_sigma = self._block_levels(spatial, self.params.tile)  # one pass over the tile blocks for both
+        median, tile_sigma = self._block_levels(spatial, self.params.tile, floor)  # one pass over the blocks for both
         level = cv2.resize(median, (w, h), interpolation=cv2.INTER_NEAREST)
-        return level, self.noise_sigma(spatial, tile_sigma)
+        return level, self.noise_sigma(spatial, tile_sigma, floor)
 
     def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
         """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
@@ -294,7 +297,9 @@ class ThermalDetector:
                 snr_map = grow_map = spatial / self.noise_sigma(spatial)
             if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
                 fine = self.fine_contrast(smooth)
-                fine_level, fine_sigma = self.noise_levels(fine)
+                # at least one input grey level: the narrow top-hat of a flat, quantised (8-bit, compressed) sky is
+                # mostly exactly 0, its MAD 0, and every one-level speck would score as a drone
+                fine_level, fine_sigma = self.noise_levels(fine, max(p.noise_floor, self.normalizer.quantum))
                 fine_snr = cv2.divide(fine, fine_sigma)
                 grow_map = np.maximum(grow_map, cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma)))
                 snr_map = np.maximum(snr_map, fine_snr)
