@@ -41,7 +41,8 @@ DETECTORS = {"hotspot": ("hotspot", detector_config("svanstrom_ir")), "previous 
 # (detector, tracker, tracker key overrides, label); the first row is the baseline of the HOTA differences
 PIPELINES = (
     ("hotspot", "akkf.yaml", {}, "hotspot (`--detector-args svanstrom_ir`) + akkf.yaml"),
-    ("hotspot, no calibration", "akkf.yaml", {}, "default `akkf track` (hotspot, boxes from the blob cores, no calibration) + akkf.yaml"),
+    ("hotspot, no calibration", "akkf.yaml", {},
+     "default `akkf track` (hotspot, boxes from the blob cores, no calibration) + akkf.yaml"),
     ("hotspot", "akkf.yaml", {"coast_frames": 2}, "hotspot + akkf.yaml, `coast_frames: 2`"),
     ("hotspot", "botsort.yaml", {}, "hotspot + Ultralytics BoT-SORT"),
     ("hotspot", "bytetrack.yaml", {}, "hotspot + Ultralytics ByteTrack"),

@@ -1,6 +1,7 @@
 """The thermal detector on synthetic clips with known answers, and its parts (normalise, motion, calibration)."""
 
 import warnings
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -588,3 +589,20 @@ def test_presets_swarm_sky_splits_touching_drones_and_svanstrom_keeps_its_fitted
     side = box[2] - box[0]
     blob = (side - svan.params.b_w) / svan.params.a_w
     assert blob == pytest.approx(round(blob), abs=1e-3)
+
+
+
+def test_fine_kernel_on_8bit_compressed_video_finds_what_the_default_finds():
+    """The demo's 8-bit mp4 swarm clip (34 drones a frame): the 9 px top-hat of its codec-flattened sky is mostly
+    exactly 0, its MAD 0; with a grey level's rounding noise as the floor of that channel's sigma, ``fine_kernel``
+    finds about as many blobs as the default (without it, 285 a frame against 48: every one-level speck)."""
+    from akkf_plugin.eval.video import read_frames
+
+    seq = Path(__file__).resolve().parents[1] / "akkf_plugin" / "data" / "swarm_multiuav" / "MultiUAV-054-sky"
+    frames = [f for _, f in zip(range(20), read_frames(seq), strict=False)]
+    counts = {}
+    for fine in (0, 9):
+        det = ThermalDetector(ThermalParams(fine_kernel=fine))
+        counts[fine] = [len(det(f, conf=0.25)) for f in frames][-1]
+    assert det.normalizer.quantum == pytest.approx(det.normalizer.scale) and det.normalizer.quantum > 1
+    assert 25 <= counts[0] <= 70 and counts[9] <= 1.3 * counts[0]

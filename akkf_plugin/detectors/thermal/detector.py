@@ -37,11 +37,12 @@ Per frame (OpenCV and NumPy, no weights):
    (:func:`moment_box`). A 5 px drone's box is then no longer a whole number of pixels that the noise at its edge
    pixels moves by one; with ``box_moments`` off it is the pixel extent of the core, as before. With ``split``
    (off by default) a component holding several peaks, each more prominent than ``split`` sigmas against the
-   saddle towards a higher one, is split between them, each pixel to its nearest peak (:func:`split_components`): drones of a dense
-   swarm whose halos touch become one detection each instead of one merged blob. The box is then calibrated to the
-   labelled extent (:mod:`.calibration`): by default the box as it is (tight labels), or the calibration ``akkf
-   calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose labels, on the pixel
-   extent it was fitted on; preset ``swarm_sky`` for dense swarms against the sky, docs/detectors.md).
+   saddle towards a higher one, is split between them, each pixel to its nearest peak (:func:`split_components`):
+   drones of a dense swarm whose halos touch become one detection each instead of one merged blob. The box is then
+   calibrated to the labelled extent (:mod:`.calibration`): by default the box as it is (tight labels), or the
+   calibration ``akkf calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose
+   labels, on the pixel extent it was fitted on; preset ``swarm_sky`` for dense swarms against the sky in 16-bit
+   frames, docs/detectors.md).
 
 Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
 0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
@@ -297,9 +298,11 @@ class ThermalDetector:
                 snr_map = grow_map = spatial / self.noise_sigma(spatial)
             if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
                 fine = self.fine_contrast(smooth)
-                # at least one input grey level: the narrow top-hat of a flat, quantised (8-bit, compressed) sky is
-                # mostly exactly 0, its MAD 0, and every one-level speck would score as a drone
-                fine_level, fine_sigma = self.noise_levels(fine, max(p.noise_floor, self.normalizer.quantum))
+                # at least the rounding noise of the input's grey levels (a level / sqrt 12): the narrow top-hat of a
+                # flat, quantised (8-bit, compressed) sky is mostly exactly 0, its MAD 0, and every one-level speck
+                # would score as a drone
+                floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
+                fine_level, fine_sigma = self.noise_levels(fine, floor)
                 fine_snr = cv2.divide(fine, fine_sigma)
                 grow_map = np.maximum(grow_map, cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma)))
                 snr_map = np.maximum(snr_map, fine_snr)
