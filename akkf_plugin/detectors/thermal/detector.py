@@ -344,11 +344,9 @@ class ThermalDetector:
                     contrast = spatial[box]
                     level = p.box_level * contrast[own].max()
                     core = own & (contrast >= level)
-                    if p.box_moments:
-                        xyxy[k] = moment_box(contrast, core, level, p.box_level, p.blur) + np.float32([x[i], y[i]] * 2)
-                    else:
-                        rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
-                        xyxy[k] = (x[i] + cols[0], y[i] + rows[0], x[i] + cols[-1] + 1, y[i] + rows[-1] + 1)
+                    local = (moment_box(contrast, core, level, p.box_level, p.blur) if p.box_moments
+                             else core_extent(core))
+                    xyxy[k] = local + np.float32([x[i], y[i]] * 2)
                 core_mask[box] |= core
                 cores.append((box, core))
             dwell_map = self.dwell.update(core_mask, self.last_shift)
@@ -400,6 +398,12 @@ class ThermalDetector:
         return out
 
 
+def core_extent(core: np.ndarray) -> np.ndarray:
+    """The pixel-edge box (x1, y1, x2, y2, float32) of the set pixels of the 2-D bool mask ``core``."""
+    rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
+    return np.float32([cols[0], rows[0], cols[-1] + 1, rows[-1] + 1])
+
+
 def moment_variance(level: float) -> float:
     """``E[x^2] / sigma^2`` of a Gaussian blob weighted by its height above ``level`` of its peak (0 < level < 1).
 
@@ -423,8 +427,7 @@ def moment_box(contrast: np.ndarray, core: np.ndarray, level: float, box_level: 
     wx, wy = weight.sum(0, dtype=np.float64), weight.sum(1, dtype=np.float64)
     total = wx.sum()
     if not total > 0:  # a flat core (all at the level): its pixel extent
-        rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
-        return np.float32([cols[0], rows[0], cols[-1] + 1, rows[-1] + 1])
+        return core_extent(core)
     xs, ys = np.arange(len(wx)) + 0.5, np.arange(len(wy)) + 0.5
     cx, cy = wx @ xs / total, wy @ ys / total
     scale = 1.0 / moment_variance(box_level)

@@ -65,7 +65,6 @@ class FrameNormalizer:
     def __call__(self, frame: np.ndarray) -> np.ndarray:
         """Normalised (H, W) float32 grey of one frame."""
         gray = to_gray(frame)
-        integer = np.asarray(frame).dtype.kind in "ui"
         self.size_changed = self.shape is not None and gray.shape != self.shape
         if self.size_changed:
             warnings.warn(f"frame size changed from {self.shape[::-1]} to {gray.shape[::-1]} (W, H) mid-stream; "
@@ -75,7 +74,7 @@ class FrameNormalizer:
             self.lo = float(lo)
             self.scale = 255.0 / float(hi - lo) if hi > lo else 1.0
             self.shape = gray.shape
-            self.quantum = self.scale if integer else 0.0
+            self.quantum = self.scale if np.asarray(frame).dtype.kind in "ui" else 0.0
         # one OpenCV pass for (gray - lo) * scale
         return cv2.addWeighted(gray, self.scale, gray, 0.0, -self.lo * self.scale, dtype=cv2.CV_32F)
 
