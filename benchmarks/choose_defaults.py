@@ -17,6 +17,9 @@
    candidate with the largest significant gain is applied and the candidates of the new configuration are evaluated
    again (at most ``--rounds``). A candidate whose interval contains 0 changes nothing: the shipped value stays,
    because a default changes only on evidence; one whose interval is below 0 shows the current choice earns its place.
+   The coasting rows (``coast_frames``, ``coast_min_hit_rate``) are shown but never applied, and the best train
+   trial keeps the current coasting: the simulated detections here and real pixels disagree on how long to coast,
+   and real pixels decide it (``benchmarks/coasting_check.py``, docs/coasting.md).
 4. Writes every table, interval and decision to ``docs/defaults.md`` (nothing there is typed by hand).
 
     python benchmarks/choose_defaults.py [--trials 60] [--seed 0]
@@ -41,6 +44,8 @@ from akkf_plugin.eval.tune import SEARCH_SPACE, tune  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 PROFILES = ("easy", "hard", "dense")
+# decided on real pixels by coasting_check.py, not on these simulated scenes
+COASTING = ("coast_frames", "coast_min_hit_rate")
 
 
 def scenes(root: Path, data: Path, split: str, n: int, frames: int, seed: int, n_dense: int) -> Path:
@@ -57,7 +62,7 @@ def candidates(current: dict, train_best: dict | None, name: str, stock: bool) -
     """``(label, full config)`` of the current configuration, then the candidates that change one choice."""
     rows = [(name, dict(current))]
     if train_best is not None:
-        rows.append(("best train trial", {**current, **train_best}))
+        rows.append(("best train trial", {**current, **{k: v for k, v in train_best.items() if k not in COASTING}}))
     for comp in ("aamd", "pavb", "dmne"):
         rows.append((f"{comp} {'off' if current[comp] else 'on'}", {**current, comp: not current[comp]}))
     other = "always" if current["aamd_mode"] == "unobserved" else "unobserved"
@@ -112,7 +117,9 @@ def decide(rows: list[tuple[str, dict]], results: dict) -> tuple[dict | None, di
     for label, cfg in rows[1:]:
         d = paired_bootstrap([results[p][label] for p in PROFILES], base, seed=0)
         diffs[label] = d
-        if d.low > 0:
+        if any(key in label for key in COASTING):
+            verdict = "shown only: coasting is decided on real pixels (coasting_check.py)"
+        elif d.low > 0:
             verdict = "gain established"
             if d.diff > best_gain:
                 best_gain, best_cfg = d.diff, cfg

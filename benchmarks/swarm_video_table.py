@@ -37,8 +37,8 @@ REPO = Path(__file__).resolve().parents[1]
 LAYOUTS = REPO.parent / "shared" / "data" / "multiuav_layouts"
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_render_args(ap: argparse.ArgumentParser) -> None:
+    """The rendering, fitting and detector options (this script's and ``coasting_check.py``'s)."""
     ap.add_argument("--layouts", type=Path, default=LAYOUTS)
     ap.add_argument("--frames", type=int, default=120, help="frames per sequence (default: %(default)s)")
     ap.add_argument("--min-targets", type=float, default=30.0)
@@ -47,23 +47,38 @@ def main() -> None:
     ap.add_argument("--train-frames", type=int, default=60)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--keep", type=Path, default=None, help="keep the rendered videos and detections here")
     ap.add_argument("--detector-args", default=None,
                     help="thermal detector settings (a JSON object, preset or file) for both rows and the fit")
+
+
+def render_and_fit(root: Path, args: argparse.Namespace) -> tuple[list[str], list[str], dict, dict]:
+    """Render the val and train videos under ``root`` and fit the box calibration on train.
+
+    Returns the val and train sequence names, the detector settings of ``--detector-args`` and the fit.
+    """
+    bgs = tuple(args.backgrounds)
+    val = generate_video_scenes(root / "val", args.layouts / "val", "multiuav", bgs, 99, args.frames, args.seed,
+                                min_targets=args.min_targets)
+    train = generate_video_scenes(root / "train", args.layouts / "train", "multiuav", bgs, args.train,
+                                  args.train_frames, args.seed + 1, min_targets=args.min_targets)
+    base = detector_config(args.detector_args) if args.detector_args else {}
+    fitted = fit_calibration(root / "train", params=base, workers=args.workers)
+    print(f"rendered {len(val)} val and {len(train)} train sequences; calibration fitted on train: "
+          f"{fitted['args']} ({fitted['about']['pairs']} pairs, median label / blob side "
+          f"{fitted['about']['median_label_over_blob']})", flush=True)
+    return val, train, base, fitted
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_render_args(ap)
+    ap.add_argument("--keep", type=Path, default=None, help="keep the rendered videos and detections here")
     args = ap.parse_args()
     t0 = time.perf_counter()
     root = Path(tempfile.mkdtemp(prefix="akkf_swarm_")) if args.keep is None else args.keep
     try:
         bgs = tuple(args.backgrounds)
-        val = generate_video_scenes(root / "val", args.layouts / "val", "multiuav", bgs, 99, args.frames, args.seed,
-                                    min_targets=args.min_targets)
-        train = generate_video_scenes(root / "train", args.layouts / "train", "multiuav", bgs, args.train,
-                                      args.train_frames, args.seed + 1, min_targets=args.min_targets)
-        base = detector_config(args.detector_args) if args.detector_args else {}
-        fitted = fit_calibration(root / "train", params=base, workers=args.workers)
-        print(f"rendered {len(val)} val and {len(train)} train sequences; calibration fitted on train: "
-              f"{fitted['args']} ({fitted['about']['pairs']} pairs, median label / blob side "
-              f"{fitted['about']['median_label_over_blob']})", flush=True)
+        val, train, base, fitted = render_and_fit(root, args)
         settings = [TrackerSetting.of("akkf.yaml"), TrackerSetting.of("botsort.yaml")]
         results = {}
         for name, kwargs in (("default (none)", base), ("fitted on train", fitted["args"])):

@@ -9,7 +9,7 @@ track_buffer: 30 # Frames a lost track is kept for re-identification
 match_thresh: 0.8 # First-association cost threshold (1 - IoU, fused)
 fuse_score: True # Fuse detection score into the IoU cost
 tfps: True # Transient false-positive suppression: output confirmed tracks only
-coast_frames: 4 # tau_coast: frames a missed track is still output, predicted
+coast_frames: 1 # tau_coast: frames a missed track is still output, predicted
 coast_min_hit_rate: 0.5 # Coast only tracks associated in at least this share of frames since birth (0: all)
 match_metric: iou # Association cost: iou, centre or maha gate
 iou_buffer: 0.5469 # Buffered-IoU buffer b (box grown by b*w, b*h per side)

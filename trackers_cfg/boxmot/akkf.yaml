@@ -179,7 +179,7 @@ tfps:  # transient false-positive suppression: output confirmed tracks only
 
 coast_frames:  # tau_coast: frames a missed track is still output with its predicted box (det_ind = -1)
   type: randint
-  default: 4
+  default: 1
   range: [0, 6]
 
 coast_min_hit_rate:  # coast only tracks associated in at least this share of their frames since birth (0: all; issue 10)
