@@ -592,17 +592,20 @@ def test_presets_swarm_sky_splits_touching_drones_and_svanstrom_keeps_its_fitted
 
 
 
-def test_fine_kernel_on_8bit_compressed_video_finds_what_the_default_finds():
-    """The demo's 8-bit mp4 swarm clip (34 drones a frame): the 9 px top-hat of its codec-flattened sky is mostly
-    exactly 0, its MAD 0; with a grey level's rounding noise as the floor of that channel's sigma, ``fine_kernel``
-    finds about as many blobs as the default (without it, 285 a frame against 48: every one-level speck)."""
+def test_on_8bit_compressed_video_no_channel_reports_codec_specks_as_drones():
+    """The demo's 8-bit mp4 swarm clip (35 drones at frame 20): the top-hats of its codec-flattened sky are mostly
+    exactly 0, their MAD 0; with a grey level's rounding noise as the floor of every channel's sigma, neither the
+    default nor ``fine_kernel`` reports more blobs than there are drones (without the floor: 48 and 285 a frame, every
+    one-level speck), and the 9 px top-hat finds more of the drones than the default."""
     from akkf_plugin.eval.video import read_frames
 
     seq = Path(__file__).resolve().parents[1] / "akkf_plugin" / "data" / "swarm_multiuav" / "MultiUAV-054-sky"
     frames = [f for _, f in zip(range(20), read_frames(seq), strict=False)]
+    gt = np.loadtxt(seq / "gt" / "gt.txt", delimiter=",")
+    drones = int((gt[:, 0] == 20).sum())
     counts = {}
     for fine in (0, 9):
         det = ThermalDetector(ThermalParams(fine_kernel=fine))
         counts[fine] = [len(det(f, conf=0.25)) for f in frames][-1]
     assert det.normalizer.quantum == pytest.approx(det.normalizer.scale) and det.normalizer.quantum > 1
-    assert 25 <= counts[0] <= 70 and counts[9] <= 1.3 * counts[0]
+    assert drones == 35 and 0.4 * drones <= counts[0] < counts[9] <= drones

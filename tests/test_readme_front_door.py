@@ -87,13 +87,16 @@ def test_a_changed_docs_table_changes_the_readme_table(tmp_path):
     """Each small table follows its page: a new number on the page shows in the README block after the sync."""
     report = report_module()
     page = tmp_path / "results_real.md"
-    page.write_text((DOCS / "results_real.md").read_text().replace("| 65.7 | 94.0 |", "| 12.3 | 94.0 |", 1))
+    row = "| hotspot (`--detector-args svanstrom_ir`) + akkf.yaml | "
+    text = (DOCS / "results_real.md").read_text()
+    hota = text.split(row, 1)[1].split(" |", 1)[0]  # the first row's HOTA, whatever today's figure is
+    page.write_text(text.replace(row + hota + " |", row + "12.3 |", 1))
     readme = tmp_path / "README.md"
     shutil.copy(README, readme)
     report.README_TABLES = {**report.README_TABLES, "real": lambda: report.real_summary(page)}
     report.sync_readme("real", readme=readme)
     block = report.read_block("real", readme)
-    assert "| hotspot (`--detector-args svanstrom_ir`) + akkf.yaml | 12.3 | 94.0 |" in block
+    assert row + "12.3 |" in block and row + hota + " |" not in block
     assert report.read_block("swarm", readme) == report.read_block("swarm", README)  # the others untouched
 
 

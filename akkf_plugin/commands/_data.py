@@ -27,7 +27,7 @@ def add_detector_args_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--detector-args", default=None, metavar="JSON",
                    help="detector keyword arguments as a JSON object, e.g. '{\"dwell_hold\": 90}' or '{\"c_d\": 0}' "
                         "for the hotspot detector (docs/detectors.md), a preset (svanstrom_ir: its loose labels; "
-                        "swarm_sky: dense swarms against the sky, 16-bit frames) or a JSON file (akkf calibrate --out)")
+                        "swarm_sky: dense swarms against the sky, no ground) or a JSON file (akkf calibrate --out)")
 
 
 def detector_args(args: argparse.Namespace) -> dict:

@@ -13,7 +13,8 @@ Per frame (OpenCV and NumPy, no weights):
    a small drone in front of a cloud keeps its contrast. On real footage it also raises compact ground clutter
    (docs/detectors.md), so it is a setting for swarms against the sky, not the default;
 4. the local contrast ``snr = S / sigma_local``, ``sigma_local`` a robust (MAD) noise of ``S`` per 64 px block and
-   its neighbours plus ``noise_floor``, or the same per 16 px block where that is smaller: a blob over flat sky
+   its neighbours plus ``noise_floor`` (at least one input grey level's rounding noise, so the codec specks of a
+   quantised sky are not drones), or the same per 16 px block where that is smaller: a blob over flat sky
    scores high, the same blob inside tree-line texture low, and a drone 20-30 px above a cloud bank is judged against
    the sky, while a 60 px target, which fills its 16 px blocks, still is against its 64 px surroundings;
    hysteresis components of ``snr`` (grow at ``k_grow``, a seed above ``k_seed``), with area and side limits;
@@ -41,8 +42,8 @@ Per frame (OpenCV and NumPy, no weights):
    drones of a dense swarm whose halos touch become one detection each instead of one merged blob. The box is then
    calibrated to the labelled extent (:mod:`.calibration`): by default the box as it is (tight labels), or the
    calibration ``akkf calibrate`` fitted to a dataset's labels (preset ``svanstrom_ir`` for that dataset's loose
-   labels, on the pixel extent it was fitted on; preset ``swarm_sky`` for dense swarms against the sky in 16-bit
-   frames, docs/detectors.md).
+   labels, on the pixel extent it was fitted on; preset ``swarm_sky`` for dense swarms against the sky, no ground
+   in view, docs/detectors.md).
 
 Frames in: (H, W, 3) BGR or (H, W) grey, uint8 or uint16. Out: (N, 6) float32 ``x1, y1, x2, y2, conf, cls``, class
 0 (``"drone"``), pixel-edge boxes. The detector has state (background, motion): one instance per stream; call
@@ -290,18 +291,18 @@ class ThermalDetector:
             # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
             # components and seeds on the contrast above the local level (snr_centre); the confidence's feature is
             # the peak of S / sigma, as the logistic was fitted
+            # every channel's sigma is at least the rounding noise of the input's grey levels (a level / sqrt 12): on
+            # a flat, quantised (8-bit, compressed) sky the contrast is mostly exactly 0, its MAD 0, and every
+            # one-level speck of codec ringing would score as a drone (16-bit frames: far below noise_floor)
+            floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
             if p.snr_centre:
-                level, sigma = self.noise_levels(spatial)
+                level, sigma = self.noise_levels(spatial, floor)
                 snr_map = cv2.divide(spatial, sigma)
                 grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma))
             else:
-                snr_map = grow_map = spatial / self.noise_sigma(spatial)
+                snr_map = grow_map = spatial / self.noise_sigma(spatial, None, floor)
             if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
                 fine = self.fine_contrast(smooth)
-                # at least the rounding noise of the input's grey levels (a level / sqrt 12): the narrow top-hat of a
-                # flat, quantised (8-bit, compressed) sky is mostly exactly 0, its MAD 0, and every one-level speck
-                # would score as a drone
-                floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
                 fine_level, fine_sigma = self.noise_levels(fine, floor)
                 fine_snr = cv2.divide(fine, fine_sigma)
                 grow_map = np.maximum(grow_map, cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma)))
