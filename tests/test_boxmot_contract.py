@@ -305,3 +305,39 @@ def test_filter_with_terms_off_equals_boxmot_xywh_filter():
         mean, cov = np.array([u[0] for u in updated]), np.array([u[1] for u in updated])
     with pytest.raises(ValueError, match="dt"):
         akkf.multi_predict(mean, cov, dt=0.5)
+
+
+def _swarm_frames(seed: int, n_frames: int = 40, n: int = 12) -> list[np.ndarray]:
+    """Seeded rows of ``n`` drifting small targets: misses, low scores (second stage), three classes, empty frames."""
+    rng = np.random.default_rng(seed)
+    pos = rng.uniform(50, 600, (n, 2))
+    vel = rng.normal(0, 1.5, (n, 2))
+    size = rng.uniform(6, 16, (n, 2))
+    cls = rng.choice([0.0, 3.0, float(2**40)], n)  # 2**40: BoxMOT maps it to a private kernel code and back
+    frames = []
+    for f in range(n_frames):
+        keep = rng.random(n) > 0.15
+        conf = np.where(rng.random(n) < 0.2, rng.uniform(0.12, 0.3, n), rng.uniform(0.5, 0.95, n))
+        c = pos + vel * f + rng.normal(0, 0.4, (n, 2))
+        rows = np.column_stack([c - size / 2, c + size / 2, conf, cls])[keep]
+        frames.append(rows if f % 13 != 7 else rows[:0])
+    return frames
+
+
+@pytest.mark.parametrize("options", [{}, {"tfps": False, "coast_frames": 2}, {"match_metric": "centre"}])
+def test_numpy_path_gives_boxmot_s_own_update_arrays_rows(options):
+    """The NumPy in/out path of ``AKKFBotSort._update_arrays`` (no re-validation of its kernel's rows) returns the
+    rows BoxMOT's ``BaseTracker._update_arrays`` returns, row for row, dtype and class codes included."""
+    from boxmot.trackers.base import BaseTracker
+
+    ours, theirs = make(**options), make(**options)
+    theirs._update_arrays = lambda **kw: BaseTracker._update_arrays(theirs, **kw)
+    image = np.zeros((640, 700, 3), np.uint8)
+    shown = 0
+    for k, dets in enumerate(_swarm_frames(seed=len(options))):
+        frame = image if k % 2 else None
+        a, b = ours.update(dets, frame), theirs.update(dets, frame)
+        assert a.dtype == b.dtype == np.float64
+        np.testing.assert_array_equal(a, b)
+        shown += len(a)
+    assert shown > 200 and float(2**40) in a[:, 6]  # many rows, the large class decoded back

@@ -30,6 +30,7 @@ from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
 from boxmot.trackers.common.geometry import xyxy2xywh
+from boxmot.trackers.common.input import frame_image_size
 from boxmot.trackers.common.tracking.lifecycle import (
     joint_stracks,
     remove_duplicate_stracks,
@@ -619,6 +620,45 @@ class AKKFBotSort(BotSort):
         if self.is_obb:  # w, h >= 1e-4 in the OBB filter's state: never degenerate
             return shown, boxes
         return shown, [(t, b) for t, b in boxes if b[2] > b[0] and b[3] > b[1]]
+
+    def _update_arrays(self, **kwargs) -> Any:
+        """BoxMOT's ``BaseTracker._update_arrays`` for NumPy rows in and out, without re-validating this kernel's rows.
+
+        The input side is BoxMOT's, in its order (class catalog, kernel class codes, frame dimensions); the output rows
+        are the kernel's float32 rows as float64, the class decoded, laid out as BoxMOT's ``pack_numpy_track_rows``
+        lays them. What BoxMOT checks there (finite boxes with ``x2 > x1``, scores in [0, 1], distinct integer ids,
+        detection indices in range) holds by construction of :meth:`_prepare_output` (``tests/test_boxmot_contract.py``
+        holds this to BoxMOT's own method row for row); its checks cost a third of the update at 5 targets (issue 29).
+        ``Detections`` in (``Tracks`` out), oriented boxes, per-class tracking and masks take BoxMOT's method.
+        """
+        if (not kwargs["numpy_output"] or self.is_obb or self.per_class or kwargs["masks"] is not None
+                or self.requirements.masks):
+            return super()._update_arrays(**kwargs)
+        class_ids, frame = kwargs["class_ids"], kwargs["frame"]
+        self.class_catalog.validate_ids(class_ids.tolist())
+        codes = np.asarray([self._encode_kernel_class_id(int(c)) for c in class_ids.tolist()], dtype=np.float32)
+        dets = np.column_stack((kwargs["geometry"], kwargs["scores"], codes)).astype(np.float32, copy=False)
+        img = None
+        if frame is not None:
+            requirements = self.requirements
+            if requirements.frame_dimensions_only or not requirements.frame:
+                height, width = frame_image_size(frame)
+                self._initialize_frame_dimensions(width=width, height=height)
+            else:
+                img = kwargs["prepared_bgr"] if kwargs["prepared_bgr"] is not None else self._frame_to_bgr(frame)
+        self._initialize_frame_context(img)
+        raw = np.asarray(self._track_detections(dets=dets, img=img, embs=kwargs["embeddings"], masks=None),
+                         dtype=np.float32)
+        schema = self.detection_layout.schema
+        rows = np.empty((len(raw), 8), dtype=np.float64)
+        rows[:, :4] = raw[:, :4]
+        for k, col in enumerate((schema.track_id_index, schema.track_conf_index, schema.track_class_index,
+                                 schema.track_detection_index), start=4):
+            rows[:, k] = raw[:, col]
+        if len(rows):
+            codes, inverse = np.unique(rows[:, 6], return_inverse=True)
+            rows[:, 6] = np.array([self._decode_kernel_class_id(int(c)) for c in codes.tolist()])[inverse]
+        return rows
 
     def reset(self) -> None:
         """Restart the sequence: tracks, IDs (from 0, as BoxMOT) and a fresh filter with the same parameters."""
