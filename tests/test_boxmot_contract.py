@@ -341,3 +341,31 @@ def test_numpy_path_gives_boxmot_s_own_update_arrays_rows(options):
         np.testing.assert_array_equal(a, b)
         shown += len(a)
     assert shown > 200 and float(2**40) in a[:, 6]  # many rows, the large class decoded back
+
+
+@pytest.mark.parametrize("route", ["numpy", "detections", "per_class", "obb"])
+def test_only_numpy_rows_of_plain_boxes_bypass_boxmot_s_update_arrays(route, monkeypatch):
+    """Which inputs take BoxMOT's own ``_update_arrays``: ``Detections`` (``Tracks`` out), per-class tracking and
+    oriented boxes do; plain NumPy rows do not, and their rows still come out."""
+    from boxmot.trackers.base import BaseTracker
+
+    calls = []
+    original = BaseTracker._update_arrays
+
+    def spy(self, **kwargs):
+        calls.append(kwargs["numpy_output"])
+        return original(self, **kwargs)
+
+    monkeypatch.setattr(BaseTracker, "_update_arrays", spy)
+    tracker = make(per_class=route == "per_class", geometry="obb" if route == "obb" else "aabb")
+    for k, dets in enumerate(walk(4)):
+        if route == "obb":  # centre, size and angle rows
+            dets = np.column_stack([(dets[:, :2] + dets[:, 2:4]) / 2, dets[:, 2:4] - dets[:, :2],
+                                    np.full(len(dets), 0.3), dets[:, 4:]])
+        if route == "detections":
+            dets = Detections(geometry=Boxes(torch.as_tensor(dets[:, :4], dtype=torch.float32)),
+                              scores=torch.as_tensor(dets[:, 4], dtype=torch.float32),
+                              class_ids=torch.as_tensor(dets[:, 5], dtype=torch.int64), sample_id=f"frame-{k}")
+        out = tracker.update(dets)
+    assert len(out) == 3
+    assert calls == ([] if route == "numpy" else [route != "detections"] * 4)
