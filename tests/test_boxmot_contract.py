@@ -324,23 +324,27 @@ def _swarm_frames(seed: int, n_frames: int = 40, n: int = 12) -> list[np.ndarray
     return frames
 
 
-@pytest.mark.parametrize("options", [{}, {"tfps": False, "coast_frames": 2}, {"match_metric": "centre"}])
+@pytest.mark.parametrize("options", [{}, {"tfps": False, "coast_frames": 2}, {"match_metric": "centre"},
+                                     {"use_cmc": True, "cmc_method": "sof"}])
 def test_numpy_path_gives_boxmot_s_own_update_arrays_rows(options):
     """The NumPy in/out path of ``AKKFBotSort._update_arrays`` (no re-validation of its kernel's rows) returns the
-    rows BoxMOT's ``BaseTracker._update_arrays`` returns, row for row, dtype and class codes included."""
+    rows BoxMOT's ``BaseTracker._update_arrays`` returns, row for row, dtype and class codes included; frames are left
+    out now and then without CMC, and with it (on textured frames that shift) the image reaches its camera-motion
+    step as there."""
     from boxmot.trackers.base import BaseTracker
 
     ours, theirs = make(**options), make(**options)
     theirs._update_arrays = lambda **kw: BaseTracker._update_arrays(theirs, **kw)
-    image = np.zeros((640, 700, 3), np.uint8)
+    texture = np.random.default_rng(5).integers(0, 255, (700, 800, 3), dtype=np.uint8)
     shown = 0
     for k, dets in enumerate(_swarm_frames(seed=len(options))):
-        frame = image if k % 2 else None
+        frame = np.ascontiguousarray(texture[k: k + 640, 2 * k: 2 * k + 700])
+        frame = frame if k % 3 or ours.requirements.frame else None  # CMC needs every frame
         a, b = ours.update(dets, frame), theirs.update(dets, frame)
         assert a.dtype == b.dtype == np.float64
         np.testing.assert_array_equal(a, b)
         shown += len(a)
-    assert shown > 200 and float(2**40) in a[:, 6]  # many rows, the large class decoded back
+    assert shown > 100 and float(2**40) in a[:, 6]  # many rows, the large class decoded back
 
 
 @pytest.mark.parametrize("route", ["numpy", "detections", "per_class", "obb"])

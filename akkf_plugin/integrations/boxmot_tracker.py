@@ -624,33 +624,27 @@ class AKKFBotSort(BotSort):
     def _update_arrays(self, **kwargs) -> Any:
         """BoxMOT's ``BaseTracker._update_arrays`` for NumPy rows in and out, without re-validating this kernel's rows.
 
-        The input side is BoxMOT's, in its order (class catalog, kernel class codes, frame dimensions); the output rows
-        are the kernel's float32 rows as float64, the class decoded, laid out as BoxMOT's ``pack_numpy_track_rows``
-        lays them. What BoxMOT checks there (finite boxes with ``x2 > x1``, scores in [0, 1], distinct integer ids,
-        detection indices in range) holds by construction of :meth:`_prepare_output` (``tests/test_boxmot_contract.py``
-        holds this to BoxMOT's own method row for row); its checks cost a third of the update at 5 targets (issue 29).
-        ``Detections`` in (``Tracks`` out), oriented boxes, per-class tracking and masks take BoxMOT's method.
+        The input side is BoxMOT's, in its order (class catalog, kernel class codes, the frame's size, the image for
+        CMC); the output rows are the kernel's float32 rows as float64 with the class decoded, laid out as BoxMOT's
+        ``pack_numpy_track_rows`` lays them. What BoxMOT checks there (finite boxes with ``x2 > x1``, scores in [0, 1],
+        distinct integer ids, detection indices in range) holds by construction of :meth:`_prepare_output`
+        (``tests/test_boxmot_contract.py`` holds this to BoxMOT's own method row for row); its checks cost a third of
+        the update at 5 targets (issue 29). ``Detections`` in (``Tracks`` out), oriented boxes, per-class tracking and
+        ReID embeddings take BoxMOT's method.
         """
-        if (not kwargs["numpy_output"] or self.is_obb or self.per_class or kwargs["masks"] is not None
-                or self.requirements.masks):
+        if not kwargs["numpy_output"] or self.is_obb or self.per_class or self.use_embeddings:
             return super()._update_arrays(**kwargs)
         class_ids, frame = kwargs["class_ids"], kwargs["frame"]
         self.class_catalog.validate_ids(class_ids.tolist())
-        codes = np.asarray([self._encode_kernel_class_id(int(c)) for c in class_ids.tolist()], dtype=np.float32)
-        dets = np.column_stack((kwargs["geometry"], kwargs["scores"], codes)).astype(np.float32, copy=False)
-        img = None
+        codes = [self._encode_kernel_class_id(int(c)) for c in class_ids.tolist()]
+        dets = np.column_stack((kwargs["geometry"], kwargs["scores"], codes))  # the kernel reads them as float32
         if frame is not None:
-            requirements = self.requirements
-            if requirements.frame_dimensions_only or not requirements.frame:
-                height, width = frame_image_size(frame)
-                self._initialize_frame_dimensions(width=width, height=height)
-            else:
-                img = kwargs["prepared_bgr"] if kwargs["prepared_bgr"] is not None else self._frame_to_bgr(frame)
-        self._initialize_frame_context(img)
-        raw = np.asarray(self._track_detections(dets=dets, img=img, embs=kwargs["embeddings"], masks=None),
-                         dtype=np.float32)
+            height, width = frame_image_size(frame)
+            self._initialize_frame_dimensions(width=width, height=height)
+        img = self._frame_to_bgr(frame) if self.requirements.frame else None  # CMC reads it (and needs every frame)
+        raw = self._track_detections(dets=dets, img=img)
         schema = self.detection_layout.schema
-        rows = np.empty((len(raw), 8), dtype=np.float64)
+        rows = np.empty((len(raw), 8))
         rows[:, :4] = raw[:, :4]
         for k, col in enumerate((schema.track_id_index, schema.track_conf_index, schema.track_class_index,
                                  schema.track_detection_index), start=4):
