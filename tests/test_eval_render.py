@@ -52,6 +52,24 @@ def test_render_is_seeded_16_bit_and_follows_the_boxes():
         write_video_sequence("unused", gt, 3, W, H, model, np.random.default_rng(0), video="mp4")
 
 
+def test_the_camera_moves_the_drones_and_the_ground_truth_with_the_scene(tmp_path):
+    """A drone that hovers in the layout, seen by a camera panning 3 px a frame to the right: in the frames and in
+    gt.txt it moves 3 px a frame to the left, as the background does; a box partly out of view is clipped, and the
+    row goes when its centre leaves the frame."""
+    model = VideoModel(background="sky", pan=(3.0, 0.0), jitter=0.0, contrast=(30, 30))
+    hover = np.array([[t, 1, 20.0, 100.0, 8.0, 6.0, 1, 1, 1] for t in range(1, 11)])
+    frames = list(render_frames(hover, 10, W, H, model, np.random.default_rng(0)))
+    peaks = [np.unravel_index(np.argmax(cv2.GaussianBlur(f.astype(np.float32), (0, 0), 1.5)), f.shape)[1]
+             for f in frames]
+    assert np.allclose(np.diff(peaks[:7]), -3, atol=1)  # while in view
+    write_video_sequence(tmp_path / "pan", hover, 10, W, H, model, np.random.default_rng(0))
+    gt = np.loadtxt(tmp_path / "pan" / "gt" / "gt.txt", delimiter=",", ndmin=2)
+    assert gt[:, 0].tolist() == list(range(1, 10))  # its centre, 24 - 3 (t - 1), is left of the frame from t = 10
+    np.testing.assert_allclose(gt[:7, 2], 20 - 3 * np.arange(7))  # x moves with the scene
+    np.testing.assert_allclose(gt[:, 2] + gt[:, 4], 28 - 3 * np.arange(9))  # the right edge too
+    assert gt[7, 2] == 0 and gt[7, 4] == pytest.approx(28 - 21)  # then clipped at the frame's left edge
+
+
 def test_a_16_bit_rendered_sequence_through_akkf_eval(tmp_path):
     """16-bit PNG frames of a formation and two crossings, sky with fixed-pattern noise, the camera panning and
     shaking: ``akkf eval`` runs the thermal detector on them and tracks the drones (TrackEval against the layout)."""

@@ -9,8 +9,10 @@ velocity). What is invented is the radiance, one :class:`VideoModel`:
 - background (``background``): ``sky``, a featureless sky (a vertical gradient); ``clouds``, that sky with warm
   clouds drifting ``cloud_drift`` px a frame; ``horizon``, sky over warm, textured ground with a wavy horizon and
   static warm clutter spots the size of a drone;
-- the camera: a pan of ``pan`` px a frame (the background moves by minus that in the image) plus ``jitter`` px of
-  random shake per frame; the drones are where the layout puts them in the image;
+- the camera: a pan of ``pan`` px a frame plus ``jitter`` px of random shake per frame; the whole scene, background and
+  drones, moves by minus that offset in the image (the layout is where the drones were in the image of its own
+  camera; this camera's motion is added to it), the ground truth with it, its boxes clipped to the frame and those
+  whose centre leaves it dropped;
 - the sensor: fixed-pattern noise (``fpn``: per-pixel offsets and column stripes, fixed to the sensor) and temporal
   noise (``noise`` grey levels a frame);
 - each drone a warm Gaussian blob whose extent follows its labelled box (``extent``: the blob's footprint above 40% of
@@ -36,8 +38,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-__all__ = ("BACKGROUNDS", "VideoModel", "generate_video_scenes", "layout_sequences", "render_frames", "video_model",
-           "write_video_sequence")
+__all__ = ("BACKGROUNDS", "VideoModel", "camera_offsets", "camera_view", "generate_video_scenes", "layout_sequences",
+           "render_frames", "video_model", "write_video_sequence")
 
 
 @dataclass(frozen=True)
@@ -137,9 +139,44 @@ def _add_blob(frame: np.ndarray, cx: float, cy: float, sx: float, sy: float, amp
 _SPAN = 2 * math.sqrt(2 * math.log(2.5))
 
 
+def camera_offsets(model: VideoModel, n_frames: int, rng: np.random.Generator) -> np.ndarray:
+    """(n_frames, 2) camera offset of each frame (px): ``pan * t`` plus the shake (drawn from ``rng`` if ``jitter``)."""
+    offsets = np.asarray(model.pan, float) * np.arange(n_frames)[:, None]
+    if model.jitter:
+        offsets = offsets + rng.normal(0, model.jitter, (n_frames, 2))
+    return offsets
+
+
+def camera_view(gt: np.ndarray, offsets: np.ndarray, width: int | None = None, height: int | None = None) -> np.ndarray:
+    """The layout rows ``frame, id, x, y, w, h, ...`` as the moving camera sees them.
+
+    Each box moves by minus its frame's offset; with the frame's ``width`` and ``height``, boxes are clipped to it and
+    rows whose box centre leaves it are dropped (the ground truth), without them every row stays (the blobs drawn).
+    """
+    gt = np.array(gt, float).reshape(-1, gt.shape[1] if np.ndim(gt) == 2 else 9)
+    if not len(gt):
+        return gt
+    shift = offsets[gt[:, 0].astype(int) - 1]
+    x1, y1 = gt[:, 2] - shift[:, 0], gt[:, 3] - shift[:, 1]
+    if width is None or height is None:
+        gt[:, 2], gt[:, 3] = x1, y1
+        return gt
+    cx, cy = x1 + gt[:, 4] / 2, y1 + gt[:, 5] / 2
+    keep = (cx >= 0) & (cx < width) & (cy >= 0) & (cy < height)
+    x2, y2 = np.minimum(x1 + gt[:, 4], width), np.minimum(y1 + gt[:, 5], height)
+    x1, y1 = np.maximum(x1, 0.0), np.maximum(y1, 0.0)
+    gt[:, 2], gt[:, 3], gt[:, 4], gt[:, 5] = x1, y1, x2 - x1, y2 - y1
+    return gt[keep]
+
+
 def render_frames(gt: np.ndarray, n_frames: int, width: int, height: int, model: VideoModel,
-                  rng: np.random.Generator) -> Iterator[np.ndarray]:
-    """Frames (uint16 or uint8, (height, width)) of a layout: ``gt`` rows ``frame, id, x, y, w, h, ...``."""
+                  rng: np.random.Generator, offsets: np.ndarray | None = None) -> Iterator[np.ndarray]:
+    """Frames (uint16 or uint8, (height, width)) of a layout: ``gt`` rows ``frame, id, x, y, w, h, ...``.
+
+    ``offsets``: the camera offsets (:func:`camera_offsets`, drawn from ``rng`` here when None); the drones are drawn
+    where the moving camera sees them (:func:`camera_view`).
+    """
+    offsets = camera_offsets(model, n_frames, rng) if offsets is None else offsets
     pan = np.asarray(model.pan, float)
     drift = np.asarray(model.cloud_drift, float) if model.background == "clouds" else np.zeros(2)
     margin = int(4 * model.jitter) + 4
@@ -154,9 +191,10 @@ def render_frames(gt: np.ndarray, n_frames: int, width: int, height: int, model:
     ids = np.unique(gt[:, 1]).astype(int) if len(gt) else np.zeros(0, int)
     lo, hi = np.log(model.contrast)
     amp = dict(zip(ids.tolist(), (model.noise * np.exp(rng.uniform(lo, hi, len(ids)))).tolist(), strict=True))
-    rows = {int(f): gt[gt[:, 0] == f] for f in np.unique(gt[:, 0])} if len(gt) else {}
+    seen = camera_view(gt, offsets)  # every drone, the ones partly out of view too
+    rows = {int(f): seen[seen[:, 0] == f] for f in np.unique(seen[:, 0])} if len(seen) else {}
     for t in range(n_frames):
-        offset = pan * t + rng.normal(0, model.jitter, 2) if model.jitter else pan * t
+        offset = offsets[t]
         frame = _view(world, reach[0] + offset[0], reach[1] + offset[1], height, width)
         if clouds is not None:
             c = offset + drift * t
@@ -196,9 +234,11 @@ def write_video_sequence(seq_dir: str | Path, gt: np.ndarray, n_frames: int, wid
     (seq_dir / "gt").mkdir(parents=True, exist_ok=True)
     gt = np.asarray(gt, float).reshape(-1, gt.shape[1] if np.ndim(gt) == 2 else 9)
     gt = gt[gt[:, 0] <= n_frames]
-    rows = np.column_stack([gt[:, :6], np.ones((len(gt), 3))])
+    offsets = camera_offsets(model, n_frames, rng)
+    seen = camera_view(gt, offsets, width, height)
+    rows = np.column_stack([seen[:, :6], np.ones((len(seen), 3))])
     np.savetxt(seq_dir / "gt" / "gt.txt", rows, fmt=["%d", "%d"] + ["%.3f"] * 4 + ["%d"] * 3, delimiter=",")
-    frames = render_frames(gt, n_frames, width, height, model, rng)
+    frames = render_frames(gt, n_frames, width, height, model, rng, offsets)
     if video == "png":
         (seq_dir / "img1").mkdir(exist_ok=True)
         for t, frame in enumerate(frames, 1):
