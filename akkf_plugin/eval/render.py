@@ -191,7 +191,7 @@ def render_frames(gt: np.ndarray, n_frames: int, width: int, height: int, model:
     ids = np.unique(gt[:, 1]).astype(int) if len(gt) else np.zeros(0, int)
     lo, hi = np.log(model.contrast)
     amp = dict(zip(ids.tolist(), (model.noise * np.exp(rng.uniform(lo, hi, len(ids)))).tolist(), strict=True))
-    seen = camera_view(gt, offsets)  # every drone, the ones partly out of view too
+    seen = camera_view(gt[gt[:, 0] <= n_frames], offsets) if len(gt) else gt  # every drone, partly out of view too
     rows = {int(f): seen[seen[:, 0] == f] for f in np.unique(seen[:, 0])} if len(seen) else {}
     for t in range(n_frames):
         offset = offsets[t]
