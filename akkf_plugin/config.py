@@ -211,6 +211,10 @@ class AKKFConfig(FilterParams, BoTSORTHooksConfig):
     tracker_type: str = _key("akkf", str, doc="Tracker backend registered in Ultralytics' TRACKER_MAP")
     # the tuned pipeline and association defaults of the AKKF tracker (docs/defaults.md); the stock-tracker hook
     # variants keep the stock behaviour (plain IoU, coasting 1 for every track)
+    gmc_method: str | None = _key(
+        "phase", str, choices=(*GMC_METHODS, "phase"),
+        doc="Camera motion compensation (phase: a translation by phase correlation, targets masked, 0 on bare sky)",
+    )
     coast_frames: int = _key(1, int, 0, None, doc="tau_coast: frames a missed track is still output, predicted")
     coast_min_hit_rate: float = _key(
         0.5, float, 0.0, 1.0, doc="Coast only tracks associated in at least this share of frames since birth (0: all)"

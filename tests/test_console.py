@@ -68,10 +68,15 @@ def textureless_frames(tmp_path_factory):
     return folder
 
 
-def akkf_track(source, out, *extra):
+# the trackers that run Ultralytics' GMC on every frame (akkf.yaml's own camera motion, gmc_method "phase", warns
+# about nothing: a textureless frame is no motion)
+GMC_TRACKER = "botsort_hooks.yaml"
+
+
+def akkf_track(source, out, *extra, tracker=GMC_TRACKER):
     env = dict(os.environ, YOLO_OFFLINE="1")
     env.pop(console.VERBOSE_ENV, None)
-    r = subprocess.run([*AKKF, "track", "--source", str(source), "--out", str(out), "--tracker", "akkf.yaml",
+    r = subprocess.run([*AKKF, "track", "--source", str(source), "--out", str(out), "--tracker", tracker,
                         "--no-video", "--no-progress", *extra], capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stderr
     return r
@@ -84,7 +89,7 @@ def warning_lines(r) -> list[str]:
 def test_a_textureless_track_run_prints_one_gmc_warning_and_a_summary_with_the_count(textureless_frames, tmp_path):
     from akkf_plugin.runner import load_tracker_config
 
-    assert load_tracker_config("akkf.yaml").gmc_method == "sparseOptFlow"  # the config runs GMC on every frame
+    assert load_tracker_config(GMC_TRACKER).gmc_method == "sparseOptFlow"  # the config runs GMC on every frame
     quiet = akkf_track(textureless_frames, tmp_path / "quiet")
     lines = warning_lines(quiet)
     assert 1 <= len(lines) <= 3 and GMC_LINE in lines[0] and "--verbose shows each" in lines[0]
@@ -129,7 +134,7 @@ def test_outside_our_run_ultralytics_gmc_warning_still_reaches_its_logger(tmp_pa
 def test_a_tracker_shows_its_gmc_warning_at_1_10_100_with_the_count():
     from akkf_plugin.runner import build_tracker, run_tracker
 
-    tracker = build_tracker("akkf.yaml")
+    tracker = build_tracker(GMC_TRACKER)
     frames = frames_from([[box(45 + i % 60, 52, 7, 6)] for i in range(101)])
     images = [textureless_frame(i) for i in range(101)]
     with Lines() as messages:
@@ -145,7 +150,7 @@ def test_a_tracker_shows_its_gmc_warning_at_1_10_100_with_the_count():
 def test_a_tracker_in_a_command_leaves_its_warnings_to_the_command():
     from akkf_plugin.runner import build_tracker, run_tracker
 
-    tracker = build_tracker("akkf.yaml")
+    tracker = build_tracker(GMC_TRACKER)
     frames = frames_from([[box(45 + i, 52, 7, 6)] for i in range(12)])
     with Lines() as messages, WarningTally("first") as command:
         list(run_tracker(tracker, frames, orig_shape=(128, 160), images=[textureless_frame(i) for i in range(12)]))
@@ -226,3 +231,18 @@ def test_kinds_and_summary():
     assert summary_line({"gmc_affine": 3}) == "3 x Ultralytics GMC 'affine estimation failed'"
     with pytest.raises(ValueError, match="show must be"):
         WarningTally("all")
+
+
+def test_akkf_yaml_s_phase_camera_motion_is_silent_and_still_on_a_textureless_sky(textureless_frames, tmp_path):
+    """akkf.yaml's camera motion (``gmc_method: phase``) reads a textureless sky as no motion: no warning, and the
+    same tracks as with camera-motion compensation off."""
+    from akkf_plugin.runner import load_tracker_config
+
+    assert load_tracker_config("akkf.yaml").gmc_method == "phase"
+    phase = akkf_track(textureless_frames, tmp_path / "phase", tracker="akkf.yaml")
+    assert not warning_lines(phase)
+    off = tmp_path / "off.yaml"
+    off.write_text("tracker_type: akkf\ngmc_method: none\n")
+    akkf_track(textureless_frames, tmp_path / "none", tracker=str(off))
+    assert (tmp_path / "phase" / "sky.txt").read_text() == (tmp_path / "none" / "sky.txt").read_text()
+    assert (tmp_path / "phase" / "sky.txt").stat().st_size > 0

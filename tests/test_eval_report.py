@@ -63,7 +63,7 @@ def video_report(tmp_path_factory):
     root = tmp_path_factory.mktemp("video_report")
     for i, name in enumerate(("sky_a", "sky_b", "sky_c")):
         flat_sky_video(root / "data", name, speed=2 + i)
-    r = akkf_eval(root / "data", "--trackers", "akkf.yaml", "bytetrack.yaml", "--baseline", "bytetrack.yaml",
+    r = akkf_eval(root / "data", "--trackers", "botsort_hooks.yaml", "bytetrack.yaml", "--baseline", "bytetrack.yaml",
                   "--workers", "1", "--no-progress", "--bootstrap", "200", "--out", root / "ev", "--report",
                   root / "report", "--report-frames", "2")
     return root / "report", r
@@ -93,10 +93,10 @@ def test_a_video_report_draws_frames_and_eval_counts_the_gmc_warnings(video_repo
     # the flat sky: GMC's warning on every frame of every sequence, one line per tracker, the count at the end
     gmc = [line for line in (r.stdout + r.stderr).splitlines() if "not enough matching points" in line]
     shown = [line for line in gmc if "WARNING" in line]
-    assert len(shown) == 1  # one line per tracker: akkf.yaml (ByteTrack has no GMC)
+    assert len(shown) == 1  # one line per tracker: botsort_hooks.yaml (ByteTrack has no GMC)
     n = int(re.search(r"akkf eval: warnings counted: (\d+) x Ultralytics GMC", r.stderr).group(1))
-    assert n == 3 * 29  # every frame but the first of the 3 sequences, akkf.yaml only
-    assert "Warnings counted" in html and f"akkf.yaml: {n} x" in html
+    assert n == 3 * 29  # every frame but the first of the 3 sequences, botsort_hooks.yaml only
+    assert "Warnings counted" in html and f"botsort_hooks.yaml: {n} x" in html
 
 
 @needs_browser

@@ -18,7 +18,7 @@ gate_thresh: 1.0 # Gate scale: box sizes (centre), chi^2 (maha)
 gating_min_pairs: 20000 # Score only nearby pairs (grid) when tracks x detections >= this (0: always)
 lost_cascade: False # Match lost tracks only to detections the tracked ones left (cascade)
 lost_buffer_reach: 0.0 # Lost buffer reaches at most this share of the way to the nearest track (0: off)
-gmc_method: sparseOptFlow # Camera motion compensation
+gmc_method: phase # Camera motion compensation (phase: a translation by phase correlation, targets masked, 0 on bare sky)
 proximity_thresh: 0.5 # Min IoU for a ReID match to be considered
 appearance_thresh: 0.8 # Min appearance similarity for a ReID match
 with_reid: False # Use appearance features (detector features with model: auto)

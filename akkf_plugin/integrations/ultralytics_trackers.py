@@ -17,12 +17,19 @@ from __future__ import annotations
 
 from typing import Any
 
+import cv2
 import numpy as np
 from ultralytics.trackers.basetrack import TrackState
 from ultralytics.trackers.bot_sort import BOTSORT, BOTrack
 from ultralytics.trackers.byte_tracker import BYTETracker
 from ultralytics.trackers.utils import matching
-from ultralytics.trackers.utils.stracks import joint_stracks, parse_bboxes, remove_duplicate_stracks, sub_stracks
+from ultralytics.trackers.utils.stracks import (
+    joint_stracks,
+    multi_gmc,
+    parse_bboxes,
+    remove_duplicate_stracks,
+    sub_stracks,
+)
 from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
 from ultralytics.utils.ops import xywh2ltwh
@@ -37,6 +44,7 @@ from ..association import (
 )
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..console import WarningTally
+from ..detectors.thermal.motion import PhaseCorrelationMotion
 from ..kalman import AKKFKalmanFilter, update_matched
 from ..pipeline import select_output_tracks
 
@@ -106,7 +114,22 @@ class PipelineHooks:
                 setattr(args, key, getattr(self.config, key))
         self._oriented = False  # whether this frame's detections are oriented boxes (OBB)
         self.warning_tally = WarningTally("decades", defer=True, note=_REPEATS_NOTE)
-        super().__init__(args)
+        gmc = getattr(args, "gmc_method", None)
+        # gmc_method "phase" (AKKF): this package's camera motion (_pre_first_associate); Ultralytics' GMC runs none
+        self.camera_motion = PhaseCorrelationMotion() if gmc == "phase" else None
+        if self.camera_motion is not None:
+            args.gmc_method = None
+        try:
+            super().__init__(args)
+        finally:
+            if self.camera_motion is not None:
+                args.gmc_method = gmc
+
+    def reset(self) -> None:
+        """The stock reset, and this package's camera-motion estimate (``gmc_method: phase``) forgets its frame."""
+        super().reset()
+        if self.camera_motion is not None:
+            self.camera_motion.reset()
 
     @classmethod
     def setup_predictor(cls, predictor: Any) -> None:  # pragma: no mutate block (predictor wiring, not the core)
@@ -495,7 +518,24 @@ class AKKF(PipelineHooks, BOTSORT):
         return mean, cov
 
     def _pre_first_associate(self, strack_pool: list, unconfirmed: list, img, results_high) -> None:
-        """Ultralytics' step before the first association (camera-motion compensation), then the batch is dropped."""
+        """Ultralytics' step before the first association (camera-motion compensation), then the batch is dropped.
+
+        With ``gmc_method: phase`` the camera motion is the thermal detector's
+        (:class:`~akkf_plugin.detectors.thermal.motion.PhaseCorrelationMotion`): a translation from the background,
+        warm targets masked out, and 0 where the background has no texture to correlate. Ultralytics' sparse optical
+        flow finds its corners on the drones over a clear sky and moves every track with the swarm
+        (docs/results_swarm_video.md); a shift of 0 leaves the states as they are.
+        """
+        if self.camera_motion is not None:
+            if img is not None:
+                gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
+                dx, dy = self.camera_motion(np.asarray(gray, dtype=np.float32))
+                if dx or dy:
+                    warp = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]])
+                    multi_gmc(strack_pool, warp)
+                    multi_gmc(unconfirmed, warp)
+                    self._predicted = None  # the warp replaced the states
+            return
         super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         if getattr(self.gmc, "method", None) is not None and img is not None:
             self._predicted = None  # the warp replaced the states
