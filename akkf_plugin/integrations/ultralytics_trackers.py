@@ -524,17 +524,14 @@ class AKKF(PipelineHooks, BOTSORT):
         (:class:`~akkf_plugin.detectors.thermal.motion.PhaseCorrelationMotion`): a translation from the background,
         warm targets masked out, and 0 where the background has no texture to correlate. Ultralytics' sparse optical
         flow finds its corners on the drones over a clear sky and moves every track with the swarm
-        (docs/results_swarm_video.md); a shift of 0 leaves the states as they are.
+        (docs/results_swarm_video.md).
         """
         if self.camera_motion is not None:
-            if img is not None:
-                gray = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY) if img.ndim == 3 else img
-                dx, dy = self.camera_motion(np.asarray(gray, dtype=np.float32))
-                if dx or dy:
-                    warp = np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]])
-                    multi_gmc(strack_pool, warp)
-                    multi_gmc(unconfirmed, warp)
-                    self._predicted = None  # the warp replaced the states
+            if img is not None:  # Ultralytics' BGR frame, as its own GMC reads it
+                dx, dy = self.camera_motion(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(np.float32))
+                # a translation: a shift of 0 leaves every state exactly as it was
+                multi_gmc([*strack_pool, *unconfirmed], np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]]))
+                self._predicted = None  # the warp replaced the states
             return
         super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         if getattr(self.gmc, "method", None) is not None and img is not None:
