@@ -72,6 +72,35 @@ def test_a_shaking_camera_over_a_textured_scene_moves_the_tracks_with_it():
             assert err < 1.5 if near else err > 3.0
 
 
+class ShiftAt:
+    """A stand-in for the camera-motion estimate: ``shift`` at frame ``frame`` (1-based), no motion on the others."""
+
+    def __init__(self, frame, shift):
+        self.frame, self.shift, self.frames = frame, shift, 0
+
+    def __call__(self, gray):
+        self.frames += 1
+        return self.shift if self.frames == self.frame else (0.0, 0.0)
+
+    def reset(self):
+        self.frames = 0
+
+
+@pytest.mark.parametrize("shift", [(3.0, 0.0), (0.0, -2.0), (1.5, 2.5)])
+def test_the_estimate_moves_the_tracks_by_exactly_it_also_along_one_axis(shift):
+    """The tracker applies the estimate as a translation of every state: a shift read at the missed 5th frame puts
+    its coasted boxes at those of GMC off plus the shift; with no motion on the other frames they are the same."""
+    frames, dets, _ = formation(5, np.random.default_rng(5))
+    moved = build_tracker("akkf.yaml")
+    moved.camera_motion = ShiftAt(5, shift)
+    got = list(run_tracker(moved, dets, orig_shape=(H, W), images=frames))
+    off = run("akkf.yaml", frames, dets, gmc_method="none")
+    assert all(np.array_equal(a, b) for a, b in zip(got[:4], off[:4], strict=True))
+    a, b = (rows[np.argsort(rows[:, 4])] for rows in (got[4], off[4]))
+    assert len(a) == len(b) == 4 and (a[:, 7] == -1).all()
+    np.testing.assert_allclose(a[:, :4] - b[:, :4], np.tile(shift, 2)[None].repeat(4, 0), atol=1e-3)
+
+
 def test_reset_forgets_the_previous_frame():
     frames, dets, _ = formation(3, np.random.default_rng(3))
     tracker = build_tracker("akkf.yaml")

@@ -529,9 +529,9 @@ class AKKF(PipelineHooks, BOTSORT):
         if self.camera_motion is not None:
             if img is not None:  # Ultralytics' BGR frame, as its own GMC reads it
                 dx, dy = self.camera_motion(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(np.float32))
-                # a translation: a shift of 0 leaves every state exactly as it was
-                multi_gmc([*strack_pool, *unconfirmed], np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]]))
-                self._predicted = None  # the warp replaced the states
+                if dx or dy:  # no motion (a still camera, a bare sky): the states and the predicted batch stay
+                    multi_gmc([*strack_pool, *unconfirmed], np.array([[1.0, 0.0, dx], [0.0, 1.0, dy]]))
+                    self._predicted = None  # the warp replaced the states
             return
         super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
         if getattr(self.gmc, "method", None) is not None and img is not None:
