@@ -58,6 +58,17 @@ def scenes(root: Path, data: Path, split: str, n: int, frames: int, seed: int, n
     return out
 
 
+def val_scenes(root: Path, data: Path, n: int, frames: int, seed: int, n_dense: int) -> dict[str, Path]:
+    """Each profile's val scenes in its own folder ``root/val-<profile>`` (dense: ``n_dense`` at its length)."""
+    out = {}
+    for profile in PROFILES:
+        dense = profile == "dense"
+        out[profile] = root / f"val-{profile}"
+        generate_scenes(out[profile], data / "val", profile, n_scenes=n_dense if dense else n, seed=seed,
+                        n_frames=None if dense else frames)
+    return out
+
+
 def candidates(current: dict, train_best: dict | None, name: str, stock: bool) -> list[tuple[str, dict]]:
     """``(label, full config)`` of the current configuration, then the candidates that change one choice."""
     rows = [(name, dict(current))]
@@ -165,16 +176,12 @@ def main() -> None:
         trials = tune(train, "akkf_paper.yaml", args.trials, args.seed, args.workers, progress=False).rows
         train_best = trials[0]["overrides"]
         base = next(r for r in trials if r["trial"] == 0)
-        for profile in PROFILES:
-            dense = profile == "dense"
-            generate_scenes(Path(tmp) / f"val-{profile}", args.data / "val", profile,
-                            n_scenes=args.dense_val_scenes if dense else args.val_scenes, seed=args.seed + 1,
-                            n_frames=None if dense else args.frames)
+        val = val_scenes(Path(tmp), args.data, args.val_scenes, args.frames, args.seed + 1, args.dense_val_scenes)
         current, rounds = dict(shipped), []
         for r in range(1, args.rounds + 1):
             name = "shipped" if r == 1 else f"round {r}"
             rows = candidates(current, train_best if r == 1 else None, name, stock=r == 1)
-            results = {p: evaluate(Path(tmp) / f"val-{p}", settings_of(rows, stock=r == 1), workers=args.workers,
+            results = {p: evaluate(val[p], settings_of(rows, stock=r == 1), workers=args.workers,
                                    progress=False) for p in PROFILES}
             change, _, notes = decide(rows, results)
             rounds.append((name, dict(current), results, notes, change))
