@@ -29,7 +29,7 @@ import numpy as np
 
 from .config import FilterParams
 
-__all__ = ("AKKFKalmanFilter", "update_matched")
+__all__ = ("AKKFKalmanFilter", "predicted_states", "update_matched")
 
 NDIM = 4  # measured box: xc, yc, w, h
 STD_WEIGHT_POSITION = 1.0 / 20
@@ -264,6 +264,22 @@ class _Posterior:
 
     def update(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
         return self.mean, self.covariance
+
+
+def predicted_states(predicted: tuple | None, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:
+    """The (N, 8) means and (N, 8, 8) covariances of ``tracks`` if ``predicted`` is their batch, unchanged.
+
+    ``predicted`` is ``(pool, mean, cov)`` as a host's batched prediction left it: each track's state a row of the
+    two arrays. It holds for ``tracks`` when they are that pool object, not empty, and its first and last track's
+    states are still rows of those arrays (camera-motion compensation and updates replace them; the hosts also drop
+    the batch there). Saves stacking the pool's states again (swarm scale, issues 11 and 29).
+    """
+    if predicted is None or predicted[0] is not tracks or not tracks:
+        return None
+    _, mean, cov = predicted
+    if any(t.mean.base is not mean or t.covariance.base is not cov for t in (tracks[0], tracks[-1])):
+        return None
+    return mean, cov
 
 
 def update_matched(kalman_filter: Any, tracks: list, measurements: np.ndarray, apply: Any) -> None:

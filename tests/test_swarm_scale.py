@@ -544,3 +544,128 @@ def test_sparse_first_stage_fuses_the_score_only_when_asked(make_tracker, fuse_s
         outs.append([tracker.update(to_boxes(d, shape)) for d in dets])
     assert all(np.array_equal(a, b) for a, b in zip(outs[0], outs[1], strict=True))
     assert not all(np.array_equal(a, b) for a, b in zip(outs[1], outs[2], strict=True))  # fusing changes matches
+
+
+def _boxmot_pool(tracker) -> list:
+    from boxmot.trackers.common.tracking.lifecycle import joint_stracks
+
+    return joint_stracks([t for t in tracker.active_tracks if t.is_activated], tracker.lost_stracks)
+
+
+def test_boxmot_predicted_batch_is_the_pool_just_predicted_and_is_dropped_when_states_change(monkeypatch):
+    """BoxMOT AKKF predicts the pool as one batch and reads its boxes and matched states from it (issue 29) only while
+    they are the tracks' states: the same pool object, neither updated, replaced nor reset; a pool with a track of
+    another filter takes BoxMOT's own ``STrack.multi_predict``."""
+    from boxmot.trackers.box.botsort.track import STrack
+
+    dets, _ = swarm(40, 6, seed=4)
+    tracker = boxmot_tracker()
+    for frame in dets:
+        tracker.update(frame)
+    pool = _boxmot_pool(tracker)
+    assert len(pool) > 20 and any(t.state != 1 for t in pool)  # lost tracks too
+    before = [(t.mean.copy(), t.covariance.copy(), t.state) for t in pool]
+    tracker._multi_predict(pool)
+    mean, cov = tracker._predicted_batch(pool)
+    assert np.array_equal(mean, [t.mean for t in pool]) and np.array_equal(cov, [t.covariance for t in pool])
+    stock = [m.copy() for m, _, _ in before]
+    for m, (_, _, state) in zip(stock, before, strict=True):
+        if state != 1:
+            m[6:8] = 0  # BoxMOT's multi_predict: no scale velocity for tracks not tracked
+    want, want_cov = tracker.kalman_filter.multi_predict(np.array(stock), np.array([c for _, c, _ in before]))
+    assert np.array_equal(mean, want) and np.array_equal(cov, want_cov)
+    assert tracker._predicted_batch(list(pool)) is None  # another list of the same tracks
+    monkeypatch.setattr(STrack, "_current_aabb_xywh", lambda self: pytest.fail("stacked the states again"))
+    boxes, _ = tracker._boxes(pool, [])
+    assert np.array_equal(boxes, mean[:, :4]) and boxes.base is not mean  # a copy of the batch's boxes
+    monkeypatch.undo()
+    keep = pool[-1].mean
+    pool[-1].mean = keep.copy()  # a state replaced
+    assert tracker._predicted_batch(pool) is None
+    pool[-1].mean = keep
+    assert tracker._predicted_batch(pool) is not None
+    tracker.reset()
+    assert tracker._predicted is None
+    calls = []
+    monkeypatch.setattr(STrack, "multi_predict", staticmethod(lambda tracks, dt=None: calls.append(len(tracks))))
+    tracker._multi_predict([])
+    assert calls == [0] and tracker._predicted is None
+    other = boxmot_tracker()
+    pool[0].kalman_filter = other.kalman_filter  # not this tracker's filter: BoxMOT's grouping by filter
+    tracker._multi_predict(pool)
+    assert calls == [0, len(pool)] and tracker._predicted is None
+
+
+def test_boxmot_matched_states_and_rows_come_from_the_batches_but_not_after_camera_motion(monkeypatch):
+    """The first stage's matched updates gather the states from the predicted batch and the detections' values from
+    the frame's rows; with CMC the warp replaces the states, and the tracks equal those of a twin that always reads
+    them from the tracks (and differ from no CMC, so the warp acted)."""
+    from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort
+
+    seen = []
+    bulk = AKKFBotSort._apply_plain_matches
+    monkeypatch.setattr(AKKFBotSort, "_apply_plain_matches",
+                        lambda self, tracks, values, z, a, r, states=None: seen.append(states is not None)
+                        or bulk(self, tracks, values, z, a, r, states))
+    frames = [f for f in swarm(30, 20, seed=9)[0]]
+    images = panned_textures(len(frames))
+    options = {"use_cmc": True, "cmc_method": "sof"}
+    fast, twin, still = boxmot_tracker(**options), boxmot_tracker(**options), boxmot_tracker()
+    twin._predicted_batch = lambda tracks: None
+    outs = {name: [t.update(f, img) for f, img in zip(frames, images, strict=True)]
+            for name, t in (("fast", fast), ("twin", twin))}
+    assert not any(seen)  # CMC on: never the batch
+    for k, (a, b) in enumerate(zip(outs["fast"], outs["twin"], strict=True)):
+        assert a.shape == b.shape and np.array_equal(a, b), f"frame {k + 1}"
+    assert boxmot_pool_state(fast) == boxmot_pool_state(twin)
+    plain = [still.update(f, img) for f, img in zip(frames, images, strict=True)]
+    assert any(seen)  # CMC off: the batch
+    assert any(a.shape != b.shape or not np.array_equal(a, b) for a, b in zip(plain, outs["fast"], strict=True))
+
+
+def panned_textures(frames: int) -> list[np.ndarray]:
+    """uint8 BGR images of a coarse random texture that moves by (3, 2) px a frame (BoxMOT's CMC follows it)."""
+    rng = np.random.default_rng(3)
+    base = (rng.random((90, 110, 3)) * 255).astype(np.uint8)
+    base = np.repeat(np.repeat(base, 8, axis=0), 8, axis=1)
+    return [np.ascontiguousarray(np.roll(base, (2 * f, 3 * f), axis=(0, 1))[:600, :700]) for f in range(frames)]
+
+
+def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
+    """A frame's first-stage detections are ``STrack`` objects only where a stage reads them as objects: after a
+    frame where most of them matched, most are unbuilt; one built is the same object on every read, as BoxMOT's
+    own, for an index, a negative index and a slice; the dense cost with score fusion reads the rows' scores."""
+    from boxmot.trackers.box.botsort.tracker import BotSort
+
+    from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort, _Detections
+
+    dets, _ = swarm(50, 8, seed=6)
+    tracker = boxmot_tracker()
+    frames = []
+    create = AKKFBotSort._create_detections
+    monkeypatch.setattr(AKKFBotSort, "_create_detections",
+                        lambda self, *a: frames.append(create(self, *a)) or frames[-1])
+    for frame in dets:
+        tracker.update(frame)
+    monkeypatch.undo()
+    built = frames[-1]
+    assert isinstance(built, _Detections) and len(built) > 30
+    assert sum(d is not None for d in built._objects) < len(built) / 3  # the matched ones were read from the rows
+    rows = np.c_[dets[0][:, :5], np.arange(len(dets[0])) % 2, np.arange(len(dets[0]))].astype(np.float32)
+    lazy, theirs = _Detections(rows, tracker.id_allocator, tracker.max_obs), \
+        BotSort._create_detections(tracker, rows, None)
+    assert lazy._objects[1] is None and lazy[1] is lazy[1] and lazy[-1] is lazy[len(rows) - 1]
+    assert lazy[2:4] == [lazy[2], lazy[3]] and len(lazy[::2]) == (len(rows) + 1) // 2
+    for a, b in zip(lazy, theirs, strict=True):
+        assert repr(sorted((k, v) for k, v in vars(a).items() if k != "id_allocator")) == \
+            repr(sorted((k, v) for k, v in vars(b).items() if k != "id_allocator"))
+    assert np.array_equal(AKKFBotSort._scores(lazy), np.array([d.conf for d in theirs]))
+    pool, costs = _boxmot_pool(tracker), {}
+    for fuse in (True, False):
+        tracker.fuse_first_associate = fuse
+        fresh = _Detections(rows, tracker.id_allocator, tracker.max_obs)
+        costs[fuse] = tracker._first_association_cost(pool, fresh)
+        assert sum(d is not None for d in fresh._objects) == 1  # boxes and scores came from the rows
+        want = BotSort._first_association_cost(tracker, pool, list(fresh))
+        assert costs[fuse].dtype == want.dtype and np.array_equal(costs[fuse], want), fuse
+    assert not np.array_equal(costs[True], costs[False])  # the scores fused

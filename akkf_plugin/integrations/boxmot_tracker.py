@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import sys
 from collections import deque
+from collections.abc import Sequence
 from dataclasses import fields
 from typing import Any
 
@@ -49,7 +50,7 @@ from ..association import (
     pool_cost,
 )
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
-from ..kalman import AKKFKalmanFilter, update_matched
+from ..kalman import AKKFKalmanFilter, predicted_states, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKFBotSort", "BoxMOTAKKFFilter", "BoxMOTAKKFOBBFilter")
@@ -94,6 +95,40 @@ def _sync_meta(track: Any, names: list[str]) -> None:
     meta.state = CommonTrackState.TRACKED
     for name in names:
         setattr(meta, name, getattr(track, name))
+
+
+class _Detections(Sequence):
+    """A frame's first-stage detection rows as BotSort's ``STrack`` objects, each built when first read (issue 29).
+
+    ``rows`` are the float32 rows ``x1, y1, x2, y2, conf, cls, det_ind``; ``xywh`` their centre boxes (BoxMOT's
+    ``xyxy2xywh`` of all rows at once, float32 as per row). Object ``k`` is the ``STrack`` of row ``k`` as BoxMOT's
+    constructor builds it (row 0 by the constructor, the others from its attributes with their own box, score, class,
+    index, class histogram and history and feature deques); once built it is kept, so every reader sees one object.
+    """
+
+    def __init__(self, rows: np.ndarray, id_allocator: Any, max_obs: int) -> None:
+        self.rows, self.xywh = rows, xyxy2xywh(rows[:, :4])
+        first = STrack(rows[0], id_allocator=id_allocator, max_obs=max_obs, is_obb=False)
+        self._template = vars(first).copy()
+        self._hist_len, self._feat_len = first.history_observations.maxlen, first.features.maxlen
+        self._objects: list[STrack | None] = [first] + [None] * (len(rows) - 1)
+
+    def __len__(self) -> int:
+        return len(self._objects)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        det = self._objects[k]
+        if det is None:
+            det, attrs = STrack.__new__(STrack), self._template.copy()
+            row = self.rows[k]
+            attrs["xywh"], attrs["conf"], attrs["cls"], attrs["det_ind"] = self.xywh[k], row[4], row[5], row[6]
+            attrs["cls_hist"], attrs["history_observations"] = [[row[5], row[4]]], deque(maxlen=self._hist_len)
+            attrs["features"] = deque(maxlen=self._feat_len)
+            det.__dict__ = attrs
+            self._objects[k] = det
+        return det
 
 
 _HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"  # BotSort's stage names (labels)
@@ -367,14 +402,16 @@ class AKKFBotSort(BotSort):
         n, m = len(strack_pool), len(detections)
         gated = gating_applies(n, m, self.gating_min_pairs, self._plain_iou, self.match_thresh, self.use_embeddings)
         try:  # BotSort's steps (prediction, camera motion), then its dense stage or the sparse one / the cascade
-            STrack.multi_predict(strack_pool, dt=self._prediction_dt)
+            self._multi_predict(strack_pool)
             self._apply_camera_motion_compensation(dets, img, strack_pool, unconfirmed)
+            if self.cmc is not None:
+                self._predicted = None  # the warp replaces the states
             if gated or self.lost_cascade:
                 matches, u_track, u_detection = first_stage_assignment(
                     strack_pool, m, self, TrackState.Tracked, self.match_thresh, gated=gated,
                     boxes=lambda: self._boxes(strack_pool, detections),
                     dense_cost=lambda: self._first_association_cost(strack_pool, detections),
-                    scores=(lambda: np.array([d.conf for d in detections])) if self.fuse_first_associate else None,
+                    scores=(lambda: self._scores(detections)) if self.fuse_first_associate else None,
                 )
             else:
                 matches, u_track, u_detection = _stage(
@@ -383,6 +420,47 @@ class AKKFBotSort(BotSort):
             return matches, u_track, u_detection
         finally:
             self.kalman_filter.next_unobserved = None
+
+    def _first_association_cost(self, tracks, detections) -> np.ndarray:
+        """BotSort's dense first-stage cost; without embeddings, its score fusion reads the rows' scores at once."""
+        if self.use_embeddings or not isinstance(detections, _Detections):
+            return super()._first_association_cost(tracks, detections)
+        cost = self.association_distance(tracks, detections)
+        if self.fuse_first_associate and cost.size:  # BoxMOT's fuse_score: 1 - (1 - cost) * conf, conf per column
+            cost = 1 - (1 - cost) * self._scores(detections)
+        return cost
+
+    @staticmethod
+    def _scores(detections) -> np.ndarray:
+        """The detections' scores (float32, as ``np.array`` of their ``conf``), from the rows when they are built."""
+        if isinstance(detections, _Detections):
+            return detections.rows[:, 4]
+        return np.array([d.conf for d in detections])
+
+    def _multi_predict(self, pool: list) -> None:
+        """``STrack.multi_predict`` of the pool, the states kept as one batch for the first stage (issue 29).
+
+        For plain ``STrack`` tracks of this tracker's filter: BoxMOT's steps (the scale velocity of tracks not in the
+        Tracked state zeroed, one batched prediction, each track's state a row of it) without its per-track copies and
+        grouping by filter; the batch is read by :meth:`_boxes` and :meth:`_apply_matches` until a state changes.
+        Other tracks take BoxMOT's method.
+        """
+        self._predicted = None
+        kalman = self.kalman_filter
+        if not pool or not self._plain_boxes(pool) or any(t.kalman_filter is not kalman for t in pool):
+            STrack.multi_predict(pool, dt=self._prediction_dt)
+            return
+        mean = np.asarray([t.mean for t in pool])
+        cov = np.asarray([t.covariance for t in pool])
+        mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, len(pool)), 6:8] = 0
+        mean, cov = kalman.multi_predict(mean, cov, dt=self._prediction_dt)
+        for track, m, c in zip(pool, mean, cov, strict=True):
+            track.mean, track.covariance = m, c
+        self._predicted = (pool, mean, cov)
+
+    def _predicted_batch(self, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:
+        """The means (N, 8) and covariances (N, 8, 8) of the pool just predicted, unchanged (``predicted_states``)."""
+        return predicted_states(getattr(self, "_predicted", None), tracks)
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):
@@ -421,10 +499,23 @@ class AKKFBotSort(BotSort):
         The posteriors are those of BoxMOT's per-track ``update`` (each track is matched once, so the order does not
         matter); the bookkeeping is each track's own, in the order of ``matches``.
         """
-        pairs = np.asarray(matches, dtype=np.intp).reshape(-1, 2).tolist()  # Python ints: NumPy rows index slowly
-        if not pairs:
+        batch = self._predicted_batch(tracks)
+        self._predicted = None  # the matched tracks' states change now
+        index = np.asarray(matches, dtype=np.intp).reshape(-1, 2)
+        if not len(index):
             return
-        matched, dets = [tracks[i] for i, _ in pairs], [detections[j] for _, j in pairs]
+        pairs = index.tolist()  # Python ints: NumPy rows index slowly
+        matched = [tracks[i] for i, _ in pairs]
+        if batch is not None:  # the matched states, gathered from the prediction's arrays
+            states = np.take(batch[0], index[:, 0], axis=0), np.take(batch[1], index[:, 0], axis=0)
+        else:
+            states = None
+        if isinstance(detections, _Detections) and self._plain_boxes(matched):  # read from the rows' arrays
+            rows = np.take(detections.rows, index[:, 1], axis=0)
+            z = np.take(detections.xywh, index[:, 1], axis=0).astype(np.float64)  # each STrack's float32 xywh
+            return self._apply_plain_matches(matched, (rows[:, 4], rows[:, 5], rows[:, 6]), z, activated_stracks,
+                                             refind_stracks, states)
+        dets = [detections[j] for _, j in pairs]
 
         def apply(k: int) -> None:
             track, det = matched[k], dets[k]
@@ -437,7 +528,8 @@ class AKKFBotSort(BotSort):
 
         z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, strict=True)], dtype=np.float64)
         if self._bulk_updates(matched, dets):
-            return self._apply_plain_matches(matched, dets, z, activated_stracks, refind_stracks)
+            values = tuple([getattr(d, name) for d in dets] for name in ("conf", "cls", "det_ind"))
+            return self._apply_plain_matches(matched, values, z, activated_stracks, refind_stracks, states)
         update_matched(self.kalman_filter, matched, z, apply)
 
     def _bulk_updates(self, tracks: list, dets: list) -> bool:
@@ -447,7 +539,8 @@ class AKKFBotSort(BotSort):
         """
         return self._plain_boxes(tracks) and all(type(d) is STrack and d.curr_feat is None for d in dets)
 
-    def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list) -> None:
+    def _apply_plain_matches(self, tracks: list, values: tuple, z: np.ndarray, activated: list, refind: list,
+                             states: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """``STrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter and boxes stacked.
 
         For plain ``STrack`` tracks and detections without appearance features (speed, issue 29): one stacked filter
@@ -455,12 +548,13 @@ class AKKFBotSort(BotSort):
         bookkeeping of those two methods in one loop: counters, state, the detection's score, class and index, the
         class histogram (``update_cls``), the history and BoxMOT's ``meta`` (:func:`_sync_meta`).
         """
-        mean, cov = self.kalman_filter.multi_update(np.asarray([t.mean for t in tracks]),
-                                                    np.asarray([t.covariance for t in tracks]), z)
+        if states is None:
+            states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
+        mean, cov = self.kalman_filter.multi_update(*states, z)
         history = _xyxy(mean).astype(np.float32)  # _xyxy reads the box columns 0-3 of the states
         frame, tracked = self.frame_count, TrackState.Tracked
         names = _meta_names(tracks[0])
-        for track, det, m, c, box in zip(tracks, dets, mean, cov, history, strict=True):
+        for track, conf, cls, ind, m, c, box in zip(tracks, *values, mean, cov, history, strict=True):
             if track.state == tracked:
                 track.tracklet_len += 1
                 activated.append(track)
@@ -469,39 +563,36 @@ class AKKFBotSort(BotSort):
                 refind.append(track)
             track.mean, track.covariance = m, c
             track.state, track.is_activated, track.frame_id = tracked, True, frame
-            track.conf, track.cls, track.det_ind = det.conf, det.cls, det.det_ind
-            track.update_cls(det.cls, det.conf)
+            track.conf, track.cls, track.det_ind = conf, cls, ind
+            track.update_cls(cls, conf)
             track.history_observations.append(box)
             _sync_meta(track, names)
 
-    def _create_detections(self, dets_first, features_high) -> list:
-        """BotSort's ``STrack`` of each first-stage detection row, built in bulk without embeddings (issue 29).
+    def _create_detections(self, dets_first, features_high):
+        """BotSort's ``STrack`` of each first-stage detection row, each built when first read (issue 29).
 
-        The first is built by ``STrack``'s constructor; the others copy its attributes and take their own box
-        (BoxMOT's ``xyxy2xywh`` of the float32 rows, all at once), score, class, index, class histogram and
-        empty history and feature deques. Embeddings and oriented boxes take BoxMOT's own path.
+        Without embeddings or oriented boxes: a :class:`_Detections` sequence of the rows, the boxes converted at once
+        (BoxMOT's ``xyxy2xywh`` of the float32 rows). The matched detections are read from its arrays
+        (:meth:`_apply_matches`); only the ones another stage or a birth reads become ``STrack`` objects.
+        Embeddings and oriented boxes take BoxMOT's own path.
         """
-        if self.use_embeddings or self.is_obb or len(dets_first) < 2 or _STRACK_BOX_OVERRIDES:
+        if self.use_embeddings or self.is_obb or not len(dets_first) or _STRACK_BOX_OVERRIDES:
             return super()._create_detections(dets_first, features_high)
-        rows = np.asarray(dets_first, dtype=np.float32)
-        first = STrack(rows[0], id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=False)
-        xywh = xyxy2xywh(rows[:, :4])  # BoxMOT's own conversion, of all rows at once (float32, as per row)
-        template, new = vars(first), STrack.__new__
-        hist_len, feat_len = first.history_observations.maxlen, first.features.maxlen
-        detections = [first]
-        for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], rows[1:, 6], strict=True):
-            det, attrs = new(STrack), template.copy()
-            attrs["xywh"], attrs["conf"], attrs["cls"], attrs["det_ind"] = box, conf, cls, ind
-            attrs["cls_hist"], attrs["history_observations"] = [[cls, conf]], deque(maxlen=hist_len)
-            attrs["features"] = deque(maxlen=feat_len)
-            det.__dict__ = attrs
-            detections.append(det)
-        return detections
+        return _Detections(np.asarray(dets_first, dtype=np.float32), self.id_allocator, self.max_obs)
 
-    @staticmethod
-    def _boxes(tracks, dets) -> tuple[np.ndarray, np.ndarray]:
-        """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and detections (M, 4)."""
-        t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64).reshape(-1, 4)
+    def _boxes(self, tracks, dets) -> tuple[np.ndarray, np.ndarray]:
+        """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and detections (M, 4), each ``_current_aabb_xywh``.
+
+        The tracks' from the predicted batch when they are that pool, the detections' from :meth:`_create_detections`'
+        bulk conversion when they are its list (the same values).
+        """
+        batch = self._predicted_batch(tracks)
+        if batch is not None:
+            t_xywh = batch[0][:, :4].copy()
+        else:
+            t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64).reshape(-1, 4)
+        if isinstance(dets, _Detections):
+            return t_xywh, dets.xywh.astype(np.float64)
         return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64).reshape(-1, 4)
 
     def association_distance(self, atracks, btracks) -> np.ndarray:
@@ -513,7 +604,8 @@ class AKKFBotSort(BotSort):
         """
         if self._plain_iou or isinstance(atracks, np.ndarray) or isinstance(btracks, np.ndarray):
             return super().association_distance(atracks, btracks)
-        tracks, dets = list(atracks), list(btracks)
+        tracks, dets = (x if isinstance(x, list | _Detections) else list(x)  # kept: _boxes' batches
+                        for x in (atracks, btracks))
         if not tracks or not dets:
             return np.zeros((len(tracks), len(dets)))
         return pool_cost(tracks, *self._boxes(tracks, dets), self.match_metric, self.iou_buffer, self.iou_buffer_lost,
@@ -658,3 +750,4 @@ class AKKFBotSort(BotSort):
         """Restart the sequence: tracks, IDs (from 0, as BoxMOT) and a fresh filter with the same parameters."""
         super().reset()
         self.kalman_filter = self._new_filter()
+        self._predicted = None

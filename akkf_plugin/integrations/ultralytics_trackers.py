@@ -45,7 +45,7 @@ from ..association import (
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..console import WarningTally
 from ..detectors.thermal.motion import PhaseCorrelationMotion
-from ..kalman import AKKFKalmanFilter, update_matched
+from ..kalman import AKKFKalmanFilter, predicted_states, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKF", "AKKFTrack", "BoTSORTHooks", "ByteTrackHooks")
@@ -509,13 +509,7 @@ class AKKF(PipelineHooks, BOTSORT):
         replace them (:meth:`_pre_first_associate`, :meth:`_apply_matches` drop the batch), which the check of the
         first and last track's arrays also sees. Saves stacking the pool's states again (swarm scale, issue 11).
         """
-        predicted = getattr(self, "_predicted", None)
-        if predicted is None or predicted[0] is not tracks or not tracks:
-            return None
-        _, mean, cov = predicted
-        if any(t.mean.base is not mean or t.covariance.base is not cov for t in (tracks[0], tracks[-1])):
-            return None
-        return mean, cov
+        return predicted_states(getattr(self, "_predicted", None), tracks)
 
     def _pre_first_associate(self, strack_pool: list, unconfirmed: list, img, results_high) -> None:
         """Ultralytics' step before the first association (camera-motion compensation), then the batch is dropped.
