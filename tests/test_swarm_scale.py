@@ -501,10 +501,11 @@ def test_boxmot_output_rows_equal_boxmot_formatting():
     assert len(tracks) > 30
     tracks[0].cls, tracks[1].conf, tracks[2].det_ind = 2.7, np.float32(0.123456789), np.int64(7)
     tracks[3].mean = tracks[3].mean + np.array([0.1, 0.2, 0.3, 0.4, 0, 0, 0, 0]) / 3
+    tracks[5].cls, tracks[6].det_ind, tracks[7].id = np.float32(-0.5), -1.7, 2**24 + 1  # int(): 0, -1; a rounded id
     want = TrackFormattingMixin.format_outputs(tracker, tracks, dtype=np.float32)
     got = tracker.format_outputs(tracks, dtype=np.float32)
-    assert got.dtype == want.dtype and np.array_equal(got, want)
-    assert got[0, 6] == 2  # int() of the class, as BoxMOT
+    assert got.dtype == want.dtype and got.tobytes() == want.tobytes()  # bytes: 0.0 is not -0.0
+    assert got[0, 6] == 2 and got[6, 7] == -1  # int() of the class and index, as BoxMOT
 
     class Other(type(tracks[0])):
         @property

@@ -33,9 +33,7 @@ from boxmot.trackers.box.botsort.tracker import BotSort
 from boxmot.trackers.common.geometry import xyxy2xywh
 from boxmot.trackers.common.input import frame_image_size
 from boxmot.trackers.common.tracking.lifecycle import (
-    joint_stracks,
     remove_duplicate_stracks,
-    sub_stracks,
     track_duration,
 )
 from boxmot.trackers.common.tracking.track import TrackMeta
@@ -84,6 +82,10 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 _META_FIELDS = tuple(field.name for field in fields(TrackMeta) if field.name != "state")
 
 
+# the meta fields that update / re_activate (without a new id) change; id, start_frame and the others stay as synced
+_UPDATED_META = frozenset({"frame_id", "conf", "cls", "det_ind", "is_activated"})
+
+
 def _meta_names(track: Any) -> list[str]:
     """The :data:`_META_FIELDS` that ``track`` has (the same for every activated ``STrack``)."""
     return [name for name in _META_FIELDS if hasattr(track, name)]
@@ -129,6 +131,33 @@ class _Detections(Sequence):
             det.__dict__ = attrs
             self._objects[k] = det
         return det
+
+
+def _join(a: list, b: list) -> list:
+    """BoxMOT's ``joint_stracks``: the tracks of ``a``, then those of ``b`` whose ``id`` is not yet there."""
+    seen = {t.id for t in a}
+    out = list(a)
+    for t in b:
+        if t.id not in seen:
+            seen.add(t.id)
+            out.append(t)
+    return out
+
+
+def _sub(a: list, b: Any) -> list:
+    """BoxMOT's ``sub_stracks``: the tracks of ``a`` whose ``id`` is not one of ``b``'s."""
+    drop = {t.id for t in b}
+    return [t for t in a if t.id not in drop]
+
+
+def _output_rows(boxes: np.ndarray, tracks: list, det_ind: list) -> np.ndarray:
+    """BoxMOT's ``format_output_row(box, id, conf, cls, det_ind)`` of each track at once: (K, 8) float32.
+
+    Each value is converted to float32 as that row's ``np.asarray(..., dtype=float32)`` converts it (the id, score
+    and class as the track holds them, not rounded as in ``format_outputs``).
+    """
+    meta = np.array([[t.id, t.conf, t.cls, d] for t, d in zip(tracks, det_ind, strict=True)], dtype=np.float32)
+    return np.concatenate([boxes.astype(np.float32, copy=False), meta.reshape(-1, 4)], axis=1)
 
 
 _HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"  # BotSort's stage names (labels)
@@ -553,7 +582,7 @@ class AKKFBotSort(BotSort):
         mean, cov = self.kalman_filter.multi_update(*states, z)
         history = _xyxy(mean).astype(np.float32)  # _xyxy reads the box columns 0-3 of the states
         frame, tracked = self.frame_count, TrackState.Tracked
-        names = _meta_names(tracks[0])
+        names = [name for name in _meta_names(tracks[0]) if name in _UPDATED_META]
         for track, conf, cls, ind, m, c, box in zip(tracks, *values, mean, cov, history, strict=True):
             if track.state == tracked:
                 track.tracklet_len += 1
@@ -564,7 +593,14 @@ class AKKFBotSort(BotSort):
             track.mean, track.covariance = m, c
             track.state, track.is_activated, track.frame_id = tracked, True, frame
             track.conf, track.cls, track.det_ind = conf, cls, ind
-            track.update_cls(cls, conf)
+            hist = track.cls_hist
+            if len(hist) == 1 and hist[0][0] == cls:  # update_cls of the one class seen so far: its score sum grows
+                entry = hist[0]
+                entry[1] += conf
+                if entry[1] > 0:
+                    track.cls = entry[0]
+            else:
+                track.update_cls(cls, conf)
             track.history_observations.append(box)
             _sync_meta(track, names)
 
@@ -628,11 +664,11 @@ class AKKFBotSort(BotSort):
         scored at once (above 4096 pairs only those whose boxes may overlap), with the same float64 IoU of the same
         ``xyxy`` boxes, and the younger track of a duplicate pair goes (a tie drops the tracked one), as there.
         """
-        tracked = joint_stracks([t for t in self.active_tracks if t.state == TrackState.Tracked], activated)
-        tracked = joint_stracks(tracked, refind)
-        lost_pool = sub_stracks(self.lost_stracks, tracked)
+        # BoxMOT's joint_stracks / sub_stracks by track id (_join, _sub: every BotSort track has its ``id``)
+        tracked = _join(_join([t for t in self.active_tracks if t.state == TrackState.Tracked], activated), refind)
+        lost_pool = _sub(self.lost_stracks, tracked)
         lost_pool.extend(lost)
-        lost_pool = sub_stracks(lost_pool, self.removed_stracks)
+        lost_pool = _sub(lost_pool, self.removed_stracks)
         self.removed_stracks.extend(removed)
         if not tracked or not lost_pool or not self._plain_boxes(tracked + lost_pool):
             self.active_tracks, self.lost_stracks = remove_duplicate_stracks(tracked, lost_pool)
@@ -663,22 +699,33 @@ class AKKFBotSort(BotSort):
         if not tracks or not self._plain_boxes(tracks):
             return super().format_outputs(tracks, dtype=dtype)
         box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64)).astype(dtype)
-        meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in tracks], dtype=np.float64)
-        return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), dtype=dtype)
+        # float(int(id)), float(conf), int(cls), int(det_ind) cast to dtype: each column in its own dtype first (NumPy
+        # converts a list of float32 scalars to float64 slowly), int() as trunc (+ 0.0: int(-0.5) is 0, not -0.0)
+        meta = np.empty((len(tracks), 4), dtype=dtype)
+        meta[:, 0] = np.array([t.id for t in tracks], dtype=np.float64)
+        meta[:, 1] = np.array([t.conf for t in tracks])
+        for k, column in ((2, [t.cls for t in tracks]), (3, [t.det_ind for t in tracks])):
+            meta[:, k] = np.trunc(column) + 0.0
+        return self.format_output_rows(np.concatenate([box, meta], axis=1), dtype=dtype)
 
     def _with_births_and_coasted(self, confirmed: np.ndarray) -> np.ndarray:
-        """``confirmed`` rows plus, with TFPS off, tracks born this frame and, with coasting, coasted lost tracks."""
+        """``confirmed`` rows plus, with TFPS off, tracks born this frame and, with coasting, coasted lost tracks.
+
+        The rows are BoxMOT's ``format_output_row`` of each (float32: output box, id, score, class as the track holds
+        it, detection index; -1 for a coasted track, whose box is its prediction, Sec. 3.2.2), built at once.
+        """
         if self.tfps and not self.coast_frames:
             return confirmed
-        shown, coasted = self._output_tracks()
-        rows = [
-            self.format_output_row(self._box_of(t), t.id, t.conf, t.cls, t.det_ind) for t in shown if not t.is_activated
-        ]
-        for t, box in coasted:  # Sec. 3.2.2: predicted box (the track was predicted this frame, not updated)
-            rows.append(self.format_output_row(box, t.id, t.conf, t.cls, -1))
-        if not rows:
+        shown, coasted, coasted_boxes = self._output_tracks(shown=not self.tfps)
+        births = [t for t in shown if not t.is_activated]
+        if not births and not coasted:
             return confirmed
-        return np.vstack([confirmed, np.asarray(rows, dtype=np.float32)])
+        parts = [confirmed]
+        if births:
+            parts.append(_output_rows(self._boxes_of(births), births, [t.det_ind for t in births]))
+        if coasted:
+            parts.append(_output_rows(coasted_boxes, coasted, [-1] * len(coasted)))
+        return np.concatenate(parts)
 
     def iter_tracks_for_display(self, show_kf_preds: bool = False):
         """The tracks ``plot_results`` draws: without ``show_kf_preds``, exactly those :meth:`update` output.
@@ -689,29 +736,38 @@ class AKKFBotSort(BotSort):
         if show_kf_preds:
             yield from super().iter_tracks_for_display(show_kf_preds=True)
             return
-        shown, coasted = self._output_tracks()
+        shown, coasted, _ = self._output_tracks()
         for track in shown:
             yield track, "confirmed", "solid"
-        for track, _ in coasted:
+        for track in coasted:
             yield track, "predicted", "dashed"
 
-    def _box_of(self, track) -> np.ndarray:
-        """A track's output box: ``xyxy`` (axis-aligned) or ``xc, yc, w, h, angle`` (OBB), float32 (BoxMOT's rows)."""
-        return np.float32(track.xywha if self.is_obb else track.xyxy)
+    def _boxes_of(self, tracks: list) -> np.ndarray:
+        """The tracks' output boxes (K, 4) ``xyxy`` or (K, 5) ``xc, yc, w, h, angle`` (OBB), float32 (BoxMOT's rows).
 
-    def _output_tracks(self) -> tuple[list, list[tuple[Any, np.ndarray]]]:
-        """This frame's shown tracks (TFPS) and its coasted ones with their float32 output box, degenerate ones out.
+        Plain tracks' at once (``xywh2xyxy`` of the states' box columns, float64, then float32), others one by one.
+        """
+        if not tracks:
+            return np.zeros((0, 5 if self.is_obb else 4), dtype=np.float32)
+        if self._plain_boxes(tracks):
+            return _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64).reshape(-1, 4)).astype(np.float32)
+        return np.asarray([np.float32(t.xywha if self.is_obb else t.xyxy) for t in tracks],
+                          dtype=np.float32).reshape(len(tracks), -1)
+
+    def _output_tracks(self, shown: bool = True) -> tuple[list, list, np.ndarray]:
+        """This frame's shown tracks (TFPS; ``shown=False``: none), its coasted ones and their float32 output boxes.
 
         The coasted box is the output precision (``xyxy``, or ``xc, yc, w, h, angle`` for OBB); BoxMOT rejects
-        degenerate output boxes (``x2 <= x1`` or ``y2 <= y1`` in float32).
+        degenerate output boxes (``x2 <= x1`` or ``y2 <= y1`` in float32): those tracks are not output.
         """
-        shown, coasted = select_output_tracks(self.active_tracks, self.lost_stracks, self.frame_count, tfps=self.tfps,
-                                              coast_frames=self.coast_frames, lost_state=TrackState.Lost,
-                                              coast_min_hit_rate=self.coast_min_hit_rate)
-        boxes = [(t, self._box_of(t)) for t in coasted]
-        if self.is_obb:  # w, h >= 1e-4 in the OBB filter's state: never degenerate
-            return shown, boxes
-        return shown, [(t, b) for t, b in boxes if b[2] > b[0] and b[3] > b[1]]
+        tracks, coasted = select_output_tracks(self.active_tracks if shown else [], self.lost_stracks,
+                                               self.frame_count, tfps=self.tfps, coast_frames=self.coast_frames,
+                                               lost_state=TrackState.Lost, coast_min_hit_rate=self.coast_min_hit_rate)
+        boxes = self._boxes_of(coasted)
+        if self.is_obb or not coasted:  # w, h >= 1e-4 in the OBB filter's state: never degenerate
+            return tracks, coasted, boxes
+        keep = (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
+        return tracks, [t for t, k in zip(coasted, keep.tolist(), strict=True) if k], boxes[keep]
 
     def _update_arrays(self, **kwargs) -> Any:
         """BoxMOT's ``BaseTracker._update_arrays`` for NumPy rows in and out, without re-validating this kernel's rows.
