@@ -314,6 +314,7 @@ def _swarm_frames(seed: int, n_frames: int = 40, n: int = 12) -> list[np.ndarray
     vel = rng.normal(0, 1.5, (n, 2))
     size = rng.uniform(6, 16, (n, 2))
     cls = rng.choice([0.0, 3.0, float(2**40)], n)  # 2**40: BoxMOT maps it to a private kernel code and back
+    cls[:2] = 2.0**41, 2.0**40  # another private code, first seen before 2**40 (which sorts first)
     frames = []
     for f in range(n_frames):
         keep = rng.random(n) > 0.15
@@ -345,6 +346,8 @@ def test_numpy_path_gives_boxmot_s_own_update_arrays_rows(options):
         np.testing.assert_array_equal(a, b)
         shown += len(a)
     assert shown > 100 and float(2**40) in a[:, 6]  # many rows, the large class decoded back
+    codes = ours._canonical_to_kernel_class_id
+    assert codes == theirs._canonical_to_kernel_class_id and codes[2**41] > codes[2**40]  # in order of appearance
 
 
 @pytest.mark.parametrize("route", ["numpy", "detections", "per_class", "obb"])

@@ -186,6 +186,7 @@ def test_bulk_steps_leave_the_tracks_of_boxmot_s_per_track_steps(monkeypatch, op
     as BoxMOT's own per-track ``STrack`` construction and ``update`` / ``re_activate`` do: ids,
     states, counters, boxes, means and covariances, history, class histogram, features and ``meta``, bit for bit.
     The bulk bookkeeping runs for detections without appearance features (all of them, or the low-score ones)."""
+    from boxmot.trackers.box.botsort.track import STrack
     from boxmot.trackers.box.botsort.tracker import BotSort
 
     from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort
@@ -204,6 +205,8 @@ def test_bulk_steps_leave_the_tracks_of_boxmot_s_per_track_steps(monkeypatch, op
         fast_pools.append(_pools(fast))
     assert sum(calls) > (20 if embeddings else 200)  # with embeddings: the low-score stage's matches (no features)
     monkeypatch.setattr(AKKFBotSort, "_create_detections", BotSort._create_detections)
+    monkeypatch.setattr(AKKFBotSort, "_low_score_detections", lambda self, rows: [  # BoxMOT's STrack of each row
+        STrack(r, id_allocator=self.id_allocator, max_obs=self.max_obs) for r in rows])
     monkeypatch.setattr(AKKFBotSort, "_bulk_updates", lambda self, tracks, dets: False)
     stock = boxmot_tracker(**options)
     for k, x in enumerate(inputs):

@@ -661,6 +661,8 @@ def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
         assert repr(sorted((k, v) for k, v in vars(a).items() if k != "id_allocator")) == \
             repr(sorted((k, v) for k, v in vars(b).items() if k != "id_allocator"))
     assert np.array_equal(AKKFBotSort._scores(lazy), np.array([d.conf for d in theirs]))
+    (_, lazy_boxes), (_, their_boxes) = tracker._boxes([], lazy), tracker._boxes([], theirs)
+    assert lazy_boxes.dtype == their_boxes.dtype == np.float64 and np.array_equal(lazy_boxes, their_boxes)
     pool, costs = _boxmot_pool(tracker), {}
     for fuse in (True, False):
         tracker.fuse_first_associate = fuse
@@ -670,3 +672,35 @@ def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
         want = BotSort._first_association_cost(tracker, pool, list(fresh))
         assert costs[fuse].dtype == want.dtype and np.array_equal(costs[fuse], want), fuse
     assert not np.array_equal(costs[True], costs[False])  # the scores fused
+
+
+def test_boxmot_birth_and_coasted_rows_are_boxmot_s_format_output_row():
+    """The rows of births (TFPS off) and coasted tracks, built at once, are BoxMOT's ``format_output_row`` of each
+    track's float32 ``xyxy``, id, score, class and index (or -1), dtype and bytes, also for a Python-float score and an
+    id that float32 rounds; the degenerate coasted boxes are left out."""
+    from akkf_plugin.integrations.boxmot_tracker import _output_rows
+
+    dets, _ = swarm(30, 5, seed=7)
+    tracker = boxmot_tracker(tfps=False, coast_frames=2)
+    for frame in dets:
+        tracker.update(frame)
+    tracks = list(tracker.active_tracks[:6])
+    tracks[0].conf, tracks[1].id, tracks[2].cls = 0.1, 2**24 + 1, np.float32(2.0)
+    boxes = tracker._boxes_of(tracks)
+    assert boxes.dtype == np.float32 and np.array_equal(boxes, [np.float32(t.xyxy) for t in tracks])
+    for det_ind in (None, -1):
+        want = np.asarray([tracker.format_output_row(np.float32(t.xyxy), t.id, t.conf, t.cls,
+                                                     t.det_ind if det_ind is None else det_ind) for t in tracks])
+        got = _output_rows(boxes, tracks, det_ind=det_ind)
+        assert got.dtype == want.dtype == np.float32 and got.tobytes() == want.tobytes(), det_ind
+    lost = tracker.active_tracks[6]
+    lost.mark_lost()
+    lost.mean = lost.mean.copy()
+    lost.mean[2] = -1.0  # a shrinking prediction: width below 0, not a box
+    tracker.lost_stracks.append(lost)
+    tracker.active_tracks.remove(lost)
+    shown, coasted, coasted_boxes = tracker._output_tracks()
+    assert lost not in coasted and len(coasted) == len(coasted_boxes)
+    assert np.array_equal(coasted_boxes, [np.float32(t.xyxy) for t in coasted])
+    lost.mean[2] = 4.0
+    assert lost in tracker._output_tracks()[1]

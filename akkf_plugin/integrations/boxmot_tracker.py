@@ -22,7 +22,6 @@ from __future__ import annotations
 import sys
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -36,7 +35,6 @@ from boxmot.trackers.common.tracking.lifecycle import (
     remove_duplicate_stracks,
     track_duration,
 )
-from boxmot.trackers.common.tracking.track import TrackMeta
 from boxmot.trackers.common.tracking.track import TrackState as CommonTrackState
 
 from ..association import (
@@ -78,27 +76,6 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
 
 
-# the attributes BoxMOT's sync_track_meta copies into a track's meta where the track has them: TrackMeta's fields
-_META_FIELDS = tuple(field.name for field in fields(TrackMeta) if field.name != "state")
-
-
-# the meta fields that update / re_activate (without a new id) change; id, start_frame and the others stay as synced
-_UPDATED_META = frozenset({"frame_id", "conf", "cls", "det_ind", "is_activated"})
-
-
-def _meta_names(track: Any) -> list[str]:
-    """The :data:`_META_FIELDS` that ``track`` has (the same for every activated ``STrack``)."""
-    return [name for name in _META_FIELDS if hasattr(track, name)]
-
-
-def _sync_meta(track: Any, names: list[str]) -> None:
-    """BoxMOT's ``sync_track_meta(track, TRACKED)`` of an activated ``STrack`` (it has a ``meta``) with ``names``."""
-    meta = track.meta
-    meta.state = CommonTrackState.TRACKED
-    for name in names:
-        setattr(meta, name, getattr(track, name))
-
-
 class _Detections(Sequence):
     """A frame's first-stage detection rows as BotSort's ``STrack`` objects, each built when first read (issue 29).
 
@@ -110,7 +87,7 @@ class _Detections(Sequence):
 
     def __init__(self, rows: np.ndarray, id_allocator: Any, max_obs: int) -> None:
         self.rows, self.xywh = rows, xyxy2xywh(rows[:, :4])
-        first = STrack(rows[0], id_allocator=id_allocator, max_obs=max_obs, is_obb=False)
+        first = STrack(rows[0], id_allocator=id_allocator, max_obs=max_obs)
         self._template = vars(first).copy()
         self._hist_len, self._feat_len = first.history_observations.maxlen, first.features.maxlen
         self._objects: list[STrack | None] = [first] + [None] * (len(rows) - 1)
@@ -134,14 +111,9 @@ class _Detections(Sequence):
 
 
 def _join(a: list, b: list) -> list:
-    """BoxMOT's ``joint_stracks``: the tracks of ``a``, then those of ``b`` whose ``id`` is not yet there."""
+    """BoxMOT's ``joint_stracks`` of ``b`` without repeated ids: the tracks of ``a``, then those of ``b`` not in it."""
     seen = {t.id for t in a}
-    out = list(a)
-    for t in b:
-        if t.id not in seen:
-            seen.add(t.id)
-            out.append(t)
-    return out
+    return [*a, *(t for t in b if t.id not in seen)]
 
 
 def _sub(a: list, b: Any) -> list:
@@ -150,14 +122,16 @@ def _sub(a: list, b: Any) -> list:
     return [t for t in a if t.id not in drop]
 
 
-def _output_rows(boxes: np.ndarray, tracks: list, det_ind: list) -> np.ndarray:
-    """BoxMOT's ``format_output_row(box, id, conf, cls, det_ind)`` of each track at once: (K, 8) float32.
+def _output_rows(boxes: np.ndarray, tracks: list, det_ind: int | None = None) -> np.ndarray:
+    """BoxMOT's ``format_output_row(box, id, conf, cls, det_ind)`` of K >= 1 tracks at once: (K, 8) float32.
 
-    Each value is converted to float32 as that row's ``np.asarray(..., dtype=float32)`` converts it (the id, score
-    and class as the track holds them, not rounded as in ``format_outputs``).
+    ``boxes`` are their float32 output boxes; ``det_ind`` the index of every row, or None for each track's own. Each
+    value is converted to float32 as that row's ``np.asarray(..., dtype=float32)`` converts it (the id, score and
+    class as the track holds them, not rounded as in ``format_outputs``).
     """
-    meta = np.array([[t.id, t.conf, t.cls, d] for t, d in zip(tracks, det_ind, strict=True)], dtype=np.float32)
-    return np.concatenate([boxes.astype(np.float32, copy=False), meta.reshape(-1, 4)], axis=1)
+    meta = np.array([[t.id, t.conf, t.cls, t.det_ind if det_ind is None else det_ind] for t in tracks],
+                    dtype=np.float32)
+    return np.concatenate([boxes, meta], axis=1)
 
 
 _HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"  # BotSort's stage names (labels)
@@ -409,6 +383,7 @@ class AKKFBotSort(BotSort):
             )
         self._mark_unobserved = self.filter_params.aamd and self.filter_params.aamd_mode == "unobserved"
         self.kalman_filter = self._new_filter()
+        self._predicted: tuple | None = None  # (pool, means, covariances) of the last batched prediction
 
     def _new_filter(self) -> BoxMOTAKKFFilter:
         """This tracker's own filter (the OBB one for oriented boxes); its tracks predict and update with it."""
@@ -452,7 +427,7 @@ class AKKFBotSort(BotSort):
 
     def _first_association_cost(self, tracks, detections) -> np.ndarray:
         """BotSort's dense first-stage cost; without embeddings, its score fusion reads the rows' scores at once."""
-        if self.use_embeddings or not isinstance(detections, _Detections):
+        if self.use_embeddings:
             return super()._first_association_cost(tracks, detections)
         cost = self.association_distance(tracks, detections)
         if self.fuse_first_associate and cost.size:  # BoxMOT's fuse_score: 1 - (1 - cost) * conf, conf per column
@@ -476,27 +451,26 @@ class AKKFBotSort(BotSort):
         """
         self._predicted = None
         kalman = self.kalman_filter
-        if not pool or not self._plain_boxes(pool) or any(t.kalman_filter is not kalman for t in pool):
-            STrack.multi_predict(pool, dt=self._prediction_dt)
+        if (not pool or self.is_obb or _STRACK_BOX_OVERRIDES  # (pooled tracks are activated: they have a state)
+                or not all(type(t) is STrack and t.kalman_filter is kalman for t in pool)):
+            STrack.multi_predict(pool)  # dt: AKKF predicts one frame (no variable_dt)
             return
         mean = np.asarray([t.mean for t in pool])
         cov = np.asarray([t.covariance for t in pool])
         mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, len(pool)), 6:8] = 0
-        mean, cov = kalman.multi_predict(mean, cov, dt=self._prediction_dt)
+        mean, cov = kalman.multi_predict(mean, cov)
         for track, m, c in zip(pool, mean, cov, strict=True):
             track.mean, track.covariance = m, c
         self._predicted = (pool, mean, cov)
 
     def _predicted_batch(self, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:
         """The means (N, 8) and covariances (N, 8, 8) of the pool just predicted, unchanged (``predicted_states``)."""
-        return predicted_states(getattr(self, "_predicted", None), tracks)
+        return predicted_states(self._predicted, tracks)
 
     def _second_association(self, dets_second, activated_stracks, lost_stracks, refind_stracks, u_track_first,
                             strack_pool):
         """BotSort's low-score stage, its matched tracks updated at once (:meth:`_apply_matches`)."""
-        detections_second = [
-            STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb) for det in dets_second
-        ]
+        detections_second = self._low_score_detections(dets_second)
         remaining = [strack_pool[i] for i in u_track_first if strack_pool[i].state == TrackState.Tracked]
         matches, u_track, u_detection = _stage(
             _LOW, self.association_distance, self.second_match_thresh, remaining, detections_second)
@@ -507,6 +481,13 @@ class AKKFBotSort(BotSort):
                 track.mark_lost()
                 lost_stracks.append(track)
         return matches, u_track, u_detection
+
+    def _low_score_detections(self, dets_second) -> Sequence:
+        """BotSort's ``STrack`` of each low-score row (never with features), built as the first stage's when read."""
+        if self.is_obb or not len(dets_second) or _STRACK_BOX_OVERRIDES:
+            return [STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb)
+                    for det in dets_second]
+        return _Detections(np.asarray(dets_second, dtype=np.float32), self.id_allocator, self.max_obs)
 
     def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
@@ -541,7 +522,7 @@ class AKKFBotSort(BotSort):
             states = None
         if isinstance(detections, _Detections) and self._plain_boxes(matched):  # read from the rows' arrays
             rows = np.take(detections.rows, index[:, 1], axis=0)
-            z = np.take(detections.xywh, index[:, 1], axis=0).astype(np.float64)  # each STrack's float32 xywh
+            z = np.take(detections.xywh, index[:, 1], axis=0)  # each STrack's float32 xywh (the filter: float64)
             return self._apply_plain_matches(matched, (rows[:, 4], rows[:, 5], rows[:, 6]), z, activated_stracks,
                                              refind_stracks, states)
         dets = [detections[j] for _, j in pairs]
@@ -575,14 +556,14 @@ class AKKFBotSort(BotSort):
         For plain ``STrack`` tracks and detections without appearance features (speed, issue 29): one stacked filter
         update, the history boxes (``xyxy`` of each posterior, float32) for all K at once, then BoxMOT's per-track
         bookkeeping of those two methods in one loop: counters, state, the detection's score, class and index, the
-        class histogram (``update_cls``), the history and BoxMOT's ``meta`` (:func:`_sync_meta`).
+        class histogram (``update_cls``), the history and BoxMOT's ``meta`` (``sync_track_meta(track, TRACKED)``: the
+        fields these two methods change; id, start frame and the others stay as the activation synced them).
         """
         if states is None:
             states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
         mean, cov = self.kalman_filter.multi_update(*states, z)
         history = _xyxy(mean).astype(np.float32)  # _xyxy reads the box columns 0-3 of the states
-        frame, tracked = self.frame_count, TrackState.Tracked
-        names = [name for name in _meta_names(tracks[0]) if name in _UPDATED_META]
+        frame, tracked, common_tracked = self.frame_count, TrackState.Tracked, CommonTrackState.TRACKED
         for track, conf, cls, ind, m, c, box in zip(tracks, *values, mean, cov, history, strict=True):
             if track.state == tracked:
                 track.tracklet_len += 1
@@ -595,14 +576,13 @@ class AKKFBotSort(BotSort):
             track.conf, track.cls, track.det_ind = conf, cls, ind
             hist = track.cls_hist
             if len(hist) == 1 and hist[0][0] == cls:  # update_cls of the one class seen so far: its score sum grows
-                entry = hist[0]
-                entry[1] += conf
-                if entry[1] > 0:
-                    track.cls = entry[0]
+                hist[0][1] += conf  # (and the class stays cls, a float32 as every detection's)
             else:
                 track.update_cls(cls, conf)
             track.history_observations.append(box)
-            _sync_meta(track, names)
+            meta = track.meta
+            meta.state, meta.frame_id, meta.is_activated = common_tracked, frame, True
+            meta.conf, meta.cls, meta.det_ind = conf, track.cls, ind
 
     def _create_detections(self, dets_first, features_high):
         """BotSort's ``STrack`` of each first-stage detection row, each built when first read (issue 29).
@@ -640,12 +620,10 @@ class AKKFBotSort(BotSort):
         """
         if self._plain_iou or isinstance(atracks, np.ndarray) or isinstance(btracks, np.ndarray):
             return super().association_distance(atracks, btracks)
-        tracks, dets = (x if isinstance(x, list | _Detections) else list(x)  # kept: _boxes' batches
-                        for x in (atracks, btracks))
-        if not tracks or not dets:
-            return np.zeros((len(tracks), len(dets)))
-        return pool_cost(tracks, *self._boxes(tracks, dets), self.match_metric, self.iou_buffer, self.iou_buffer_lost,
-                         self.gate_thresh, TrackState.Tracked, self.lost_buffer_reach)
+        if not len(atracks) or not len(btracks):
+            return np.zeros((len(atracks), len(btracks)))
+        return pool_cost(atracks, *self._boxes(atracks, btracks), self.match_metric, self.iou_buffer,
+                         self.iou_buffer_lost, self.gate_thresh, TrackState.Tracked, self.lost_buffer_reach)
 
     def _prepare_output(self, activated_stracks, refind_stracks, lost_stracks, removed_stracks) -> np.ndarray:
         """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32.
@@ -670,7 +648,10 @@ class AKKFBotSort(BotSort):
         lost_pool.extend(lost)
         lost_pool = _sub(lost_pool, self.removed_stracks)
         self.removed_stracks.extend(removed)
-        if not tracked or not lost_pool or not self._plain_boxes(tracked + lost_pool):
+        if not tracked or not lost_pool:  # no pair: no duplicate
+            self.active_tracks, self.lost_stracks = tracked, lost_pool
+            return
+        if not self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):
             self.active_tracks, self.lost_stracks = remove_duplicate_stracks(tracked, lost_pool)
             return
         a, b = (np.asarray([t.mean[:4] for t in ts], dtype=np.float64) for ts in (tracked, lost_pool))
@@ -698,15 +679,15 @@ class AKKFBotSort(BotSort):
         tracks = list(tracks)
         if not tracks or not self._plain_boxes(tracks):
             return super().format_outputs(tracks, dtype=dtype)
-        box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64)).astype(dtype)
-        # float(int(id)), float(conf), int(cls), int(det_ind) cast to dtype: each column in its own dtype first (NumPy
-        # converts a list of float32 scalars to float64 slowly), int() as trunc (+ 0.0: int(-0.5) is 0, not -0.0)
-        meta = np.empty((len(tracks), 4), dtype=dtype)
-        meta[:, 0] = np.array([t.id for t in tracks], dtype=np.float64)
-        meta[:, 1] = np.array([t.conf for t in tracks])
-        for k, column in ((2, [t.cls for t in tracks]), (3, [t.det_ind for t in tracks])):
-            meta[:, k] = np.trunc(column) + 0.0
-        return self.format_output_rows(np.concatenate([box, meta], axis=1), dtype=dtype)
+        rows = np.empty((len(tracks), 8))  # float64, each column cast to dtype once, by format_output_rows
+        rows[:, :4] = _xyxy(np.asarray([t.mean[:4] for t in tracks]))
+        # int(id), float(conf), int(cls), int(det_ind): each column in its own dtype first (NumPy converts a list of
+        # float32 scalars to float64 slowly), int() as trunc (+ 0.0: int(-0.5) is 0, not -0.0)
+        rows[:, 4] = [t.id for t in tracks]
+        rows[:, 5] = np.array([t.conf for t in tracks])
+        for k, column in ((6, [t.cls for t in tracks]), (7, [t.det_ind for t in tracks])):
+            rows[:, k] = np.trunc(column) + 0.0
+        return self.format_output_rows(rows, dtype=dtype)
 
     def _with_births_and_coasted(self, confirmed: np.ndarray) -> np.ndarray:
         """``confirmed`` rows plus, with TFPS off, tracks born this frame and, with coasting, coasted lost tracks.
@@ -722,9 +703,9 @@ class AKKFBotSort(BotSort):
             return confirmed
         parts = [confirmed]
         if births:
-            parts.append(_output_rows(self._boxes_of(births), births, [t.det_ind for t in births]))
+            parts.append(_output_rows(self._boxes_of(births), births))
         if coasted:
-            parts.append(_output_rows(coasted_boxes, coasted, [-1] * len(coasted)))
+            parts.append(_output_rows(coasted_boxes, coasted, det_ind=-1))
         return np.concatenate(parts)
 
     def iter_tracks_for_display(self, show_kf_preds: bool = False):
@@ -745,29 +726,30 @@ class AKKFBotSort(BotSort):
     def _boxes_of(self, tracks: list) -> np.ndarray:
         """The tracks' output boxes (K, 4) ``xyxy`` or (K, 5) ``xc, yc, w, h, angle`` (OBB), float32 (BoxMOT's rows).
 
-        Plain tracks' at once (``xywh2xyxy`` of the states' box columns, float64, then float32), others one by one.
+        For K >= 1 tracks: oriented ones one by one (``xywha``), the others at once (each ``xyxy`` is
+        ``xywh2xyxy`` of the state's box columns in float64, then float32).
         """
-        if not tracks:
-            return np.zeros((0, 5 if self.is_obb else 4), dtype=np.float32)
-        if self._plain_boxes(tracks):
-            return _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64).reshape(-1, 4)).astype(np.float32)
-        return np.asarray([np.float32(t.xywha if self.is_obb else t.xyxy) for t in tracks],
-                          dtype=np.float32).reshape(len(tracks), -1)
+        if self.is_obb:
+            return np.asarray([np.float32(t.xywha) for t in tracks])
+        return _xyxy(np.asarray([t.mean[:4] for t in tracks])).astype(np.float32)
 
-    def _output_tracks(self, shown: bool = True) -> tuple[list, list, np.ndarray]:
+    def _output_tracks(self, shown: bool = True) -> tuple[list, list, np.ndarray | None]:
         """This frame's shown tracks (TFPS; ``shown=False``: none), its coasted ones and their float32 output boxes.
 
-        The coasted box is the output precision (``xyxy``, or ``xc, yc, w, h, angle`` for OBB); BoxMOT rejects
-        degenerate output boxes (``x2 <= x1`` or ``y2 <= y1`` in float32): those tracks are not output.
+        The coasted box is the output precision (``xyxy``, or ``xc, yc, w, h, angle`` for OBB; None without coasted
+        tracks); BoxMOT rejects degenerate output boxes (``x2 <= x1`` or ``y2 <= y1`` in float32): those tracks are
+        not output.
         """
         tracks, coasted = select_output_tracks(self.active_tracks if shown else [], self.lost_stracks,
                                                self.frame_count, tfps=self.tfps, coast_frames=self.coast_frames,
                                                lost_state=TrackState.Lost, coast_min_hit_rate=self.coast_min_hit_rate)
+        if not coasted:
+            return tracks, [], None
         boxes = self._boxes_of(coasted)
-        if self.is_obb or not coasted:  # w, h >= 1e-4 in the OBB filter's state: never degenerate
+        if self.is_obb:  # w, h >= 1e-4 in the OBB filter's state: never degenerate
             return tracks, coasted, boxes
-        keep = (boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1])
-        return tracks, [t for t, k in zip(coasted, keep.tolist(), strict=True) if k], boxes[keep]
+        keep = np.flatnonzero((boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1]))
+        return tracks, [coasted[k] for k in keep.tolist()], boxes[keep]
 
     def _update_arrays(self, **kwargs) -> Any:
         """BoxMOT's ``BaseTracker._update_arrays`` for NumPy rows in and out, without re-validating this kernel's rows.
@@ -783,8 +765,12 @@ class AKKFBotSort(BotSort):
         if not kwargs["numpy_output"] or self.is_obb or self.per_class or self.use_embeddings:
             return super()._update_arrays(**kwargs)
         class_ids, frame = kwargs["class_ids"], kwargs["frame"]
-        self.class_catalog.validate_ids(class_ids.tolist())
-        codes = [self._encode_kernel_class_id(int(c)) for c in class_ids.tolist()]
+        # BoxMOT's class checks and codes, once per class: the catalog checks a set of ids, and the codes are
+        # allocated in the order the classes first appear, as BoxMOT's pass over every row allocates them
+        classes, first, inverse = np.unique(class_ids, return_index=True, return_inverse=True)
+        self.class_catalog.validate_ids(classes.tolist())
+        code_of = {k: self._encode_kernel_class_id(int(classes[k])) for k in np.argsort(first, kind="stable").tolist()}
+        codes = np.array([code_of[k] for k in range(len(classes))], dtype=np.int64)[inverse.reshape(-1)]
         dets = np.column_stack((kwargs["geometry"], kwargs["scores"], codes))  # the kernel reads them as float32
         if frame is not None:
             height, width = frame_image_size(frame)
