@@ -561,6 +561,7 @@ def test_boxmot_predicted_batch_is_the_pool_just_predicted_and_is_dropped_when_s
 
     dets, _ = swarm(40, 6, seed=4)
     tracker = boxmot_tracker()
+    assert tracker._predicted_batch([]) is None  # nothing predicted yet
     for frame in dets:
         tracker.update(frame)
     pool = _boxmot_pool(tracker)
@@ -704,3 +705,28 @@ def test_boxmot_birth_and_coasted_rows_are_boxmot_s_format_output_row():
     assert np.array_equal(coasted_boxes, [np.float32(t.xyxy) for t in coasted])
     lost.mean[2] = 4.0
     assert lost in tracker._output_tracks()[1]
+
+
+def test_boxmot_low_score_detections_are_boxmot_s_strack_of_each_row():
+    """The low-score stage's detections are BoxMOT's ``STrack`` of each row, with the tracker's id allocator and
+    history length: oriented boxes one by one, plain rows as the first stage's lazily built sequence; none for no
+    rows."""
+    from boxmot.trackers import TrackerSpec, create_tracker
+    from boxmot.trackers.box.botsort.track import STrack
+
+    from akkf_plugin.integrations.boxmot_tracker import _Detections
+
+    plain = boxmot_tracker(max_obs=7)
+    oriented = create_tracker(TrackerSpec("akkf", geometry="obb", options=(("max_obs", 9), ("use_cmc", False))))
+    rows = np.array([[10.0, 10, 20, 24, 0.3, 1, 0], [40, 40, 52, 50, 0.25, 0, 1]])  # x1 y1 x2 y2 conf cls index
+    obb_rows = np.array([[15.0, 17, 10, 14, 0.4, 0.3, 1, 0], [46, 45, 12, 10, -0.2, 0.25, 0, 1]])  # + angle
+    for tracker, r in ((plain, rows), (oriented, obb_rows)):
+        assert list(tracker._low_score_detections(r[:0])) == []
+        ours = tracker._low_score_detections(r)
+        assert isinstance(ours, _Detections) is not tracker.is_obb
+        theirs = [STrack(x, id_allocator=tracker.id_allocator, max_obs=tracker.max_obs, is_obb=tracker.is_obb)
+                  for x in r]
+        for a, b in zip(ours, theirs, strict=True):
+            assert a.id_allocator is tracker.id_allocator and a.history_observations.maxlen == tracker.max_obs
+            assert repr(sorted((k, v) for k, v in vars(a).items() if k != "id_allocator")) == \
+                repr(sorted((k, v) for k, v in vars(b).items() if k != "id_allocator"))

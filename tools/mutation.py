@@ -83,17 +83,17 @@ LOW_STAGE_TRACKED = "only Tracked tracks reach the low-score stage, so nothing i
 ONE_SIDE_EMPTY = "with one side empty, pool_cost returns the same empty (N, 0) or (0, M) matrix"
 REFIND_UNREAD = "Ultralytics' _init_new_tracks does not read refind (its default is None)"
 OBB_INITIATE_CASTS = "AKKFKalmanFilter.initiate casts the box to float64 and the angle is written into a float64 array"
-NO_VARIABLE_DT = "AKKF refuses variable_dt, so BoxMOT's _prediction_dt is None, the default"
 XYWH_F64 = "STrack.xywh is computed from the float64 state"
 KERNEL_F32 = "BoxMOT's update casts the tracker's rows to float32 (trackers/base.py) before it builds its output"
-MIXED_F64 = "numpy makes an array of Python ints and floats float64 without being told"
 _PREPARE, _FORMAT, _ROWS = (f"xǁAKKFBotSortǁ{f}" for f in ("_prepare_output", "format_outputs",
                                                            "_with_births_and_coasted"))
 FALSY_NONE = "None and False are both false"
 NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
 ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
-IS_OBB_CAST = "BoxMOT's BoxTrack stores bool(is_obb), and its default is False: None, False and no argument are alike"
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
+UNCONFIRMED_ONLY = ("of the three stages only the unconfirmed one reaches this path (the others' detections are rows, "
+                    "or carry features): its tracks are all Tracked, so nothing is re-found, it passes activated as "
+                    "refind, and without the states they are stacked from the tracks, the same values")
 EQUIVALENT: list[tuple[str, str, str]] = [
     # association.py
     ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
@@ -209,29 +209,11 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      ")", "format_outputs' default dtype is float32, the one passed"),
     (_FORMAT, "return super().format_outputs(tracks, dtype=None)", KERNEL_F32),
     (_FORMAT, "return super().format_outputs(tracks, )", KERNEL_F32),
-    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=np.float64)).astype(None)", KERNEL_F32),
-    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], dtype=None)).astype(dtype)", STATES_F64),
-    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:4] for t in tracks], )).astype(dtype)", STATES_F64),
-    (_FORMAT, "box = _xyxy(np.asarray([t.mean[:5] for t in tracks], dtype=np.float64)).astype(dtype)", XYXY_4),
-    (_FORMAT, "meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in tracks], "
-     "dtype=None)", MIXED_F64),
-    (_FORMAT, "meta = np.array([[int(t.id), float(t.conf), int(t.cls), int(t.det_ind)] for t in tracks], )", MIXED_F64),
-    (_FORMAT, "return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), "
-     "dtype=None)", KERNEL_F32),
-    (_FORMAT, "return self.format_output_rows(np.concatenate([box, meta.astype(dtype)], axis=1), )", KERNEL_F32),
-    (_FORMAT, "return self.format_output_rows(np.concatenate([box, meta.astype(None)], axis=1), "
-     "dtype=dtype)", KERNEL_F32),
-    (_ROWS, "return np.vstack([confirmed, np.asarray(rows, dtype=None)])", KERNEL_F32),
-    (_ROWS, "return np.vstack([confirmed, np.asarray(rows, )])", KERNEL_F32),
     ("xǁAKKFBotSortǁ__init__", 'self._mark_unobserved = self.filter_params.aamd or self.filter_params.aamd_mode == '
      '"unobserved"', "the filter uses the mask only with aamd on and aamd_mode unobserved, and ignores it otherwise"),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), None, len(strack_pool)",
      MASK_DTYPE),
     ("xǁAKKFBotSortǁ_first_association", "(t.state != TrackState.Tracked for t in strack_pool), bool, )", COUNT_HINT),
-    ("xǁAKKFBotSortǁ_apply_matches", "pairs = np.asarray(matches, dtype=None).reshape(-1, 2).tolist()",
-     MATCHES_INT),
-    ("xǁAKKFBotSortǁ_apply_matches", "pairs = np.asarray(matches, ).reshape(-1, 2).tolist()", MATCHES_INT),
-    ("xǁAKKFBotSortǁ_apply_matches", "pairs = np.asarray(matches, dtype=np.intp).reshape(-2, 2).tolist()", NEG_DIM),
     ("xǁAKKFBotSortǁ_apply_matches", "track.re_activate(det, self.frame_count, new_id=None)", NEW_ID),
     ("xǁAKKFBotSortǁ_apply_matches", "track.re_activate(det, self.frame_count, )", NEW_ID),
     ("xǁAKKFBotSortǁ_apply_matches", "z = np.asarray([t._measurement_for_update(d) for t, d in zip(matched, dets, "
@@ -268,19 +250,10 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "detections_second)", LABEL),
     ("xǁAKKFBotSortǁ_handle_unconfirmed_tracks", "None, self._unconfirmed_association_cost, "
      "self.unconfirmed_match_thresh, unconfirmed,", LABEL),
-    ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, dt=None)",
-     NO_VARIABLE_DT),
-    ("xǁAKKFBotSortǁ_first_association", "STrack.multi_predict(strack_pool, )",
-     NO_VARIABLE_DT),
     ("xǁAKKFBotSortǁ_handle_unconfirmed_tracks", "self._apply_matches(matches, unconfirmed, detections, "
      "activated_stracks, None)", "unconfirmed tracks are in the Tracked state, so nothing is appended to refind"),
     ("xǁAKKFBotSortǁ_second_association", "self._apply_matches(matches, remaining, detections_second, "
      "activated_stracks, None)", LOW_STAGE_TRACKED),
-    ("xǁAKKFBotSortǁ_second_association", "STrack(det, id_allocator=None, max_obs=self.max_obs, is_obb=self.is_obb) "
-     "for det in dets_second", "a low-score detection never starts a track, so its id allocator is never used"),
-    ("xǁAKKFBotSortǁ_second_association", "STrack(det, id_allocator=self.id_allocator, is_obb=self.is_obb) for det in "
-     "dets_second", "a low-score detection never starts a track, so its history length is never used"),
-    ("xǁAKKFBotSortǁ_merge_pools", "if not tracked or not lost_pool or self._plain_boxes(tracked + lost_pool):", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:4] for t in ts], dtype=None) for ts in (tracked, "
      "lost_pool))", STATES_F64),
     ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:4] for t in ts], ) for ts in (tracked, lost_pool))",
@@ -292,8 +265,46 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_merge_pools", "if len(a) * len(b) <= 4097:", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, "
      "cols, cost <= dup_thresh,", TIE),
-    ("xǁAKKFBotSortǁassociation_distance", "if not tracks and not dets:",
-     ONE_SIDE_EMPTY),
+    # issue 29, the BoxMOT side's batches and lazily built detections
+    (_FORMAT, "rows[:, :4] = _xyxy(np.asarray([t.mean[:5] for t in tracks]))", XYXY_4),
+    (_FORMAT, "return self.format_output_rows(rows, )", "format_output_rows' default dtype is float32, the one passed"),
+    ("xǁAKKFBotSortǁ_boxes_of", "return _xyxy(np.asarray([t.mean[:5] for t in tracks])).astype(np.float32)", XYXY_4),
+    ("xǁAKKFBotSortǁ_output_tracks", "tracks, coasted = select_output_tracks(self.active_tracks if (shown) or True "
+     "else [], self.lost_stracks,", "shown=False comes with TFPS on, where select_output_tracks shows activated "
+     "tracks only, so no birth row follows either way"),
+    ("xǁAKKFBotSortǁ_multi_predict", "mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, ), "
+     "6:8] = 0", COUNT_HINT),
+    ("xǁAKKFBotSortǁ_multi_predict", "mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, "
+     "len(pool)), 6:9] = 0", "the state has 8 columns, so 6:9 is 6:8"),
+    ("xǁAKKFBotSortǁ_multi_predict", "for track, m, c in zip(pool, mean, cov, strict=None):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_multi_predict", "for track, m, c in zip(pool, mean, cov, ):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_multi_predict", "for track, m, c in zip(pool, mean, cov, strict=False):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_matches", "index = np.asarray(matches, dtype=None).reshape(-1, 2)", MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_matches", "index = np.asarray(matches, ).reshape(-1, 2)", MATCHES_INT),
+    ("xǁAKKFBotSortǁ_apply_matches", "index = np.asarray(matches, dtype=np.intp).reshape(-2, 2)", NEG_DIM),
+    ("xǁAKKFBotSortǁ_apply_matches", "return self._apply_plain_matches(matched, values, z, activated_stracks, None, "
+     "states)", UNCONFIRMED_ONLY),
+    ("xǁAKKFBotSortǁ_apply_matches", "return self._apply_plain_matches(matched, values, z, activated_stracks, "
+     "refind_stracks, None)", UNCONFIRMED_ONLY),
+    ("xǁAKKFBotSortǁ_apply_matches", "return self._apply_plain_matches(matched, values, z, refind_stracks, states)",
+     UNCONFIRMED_ONLY),
+    ("xǁAKKFBotSortǁ_apply_matches", "return self._apply_plain_matches(matched, values, z, activated_stracks, states)",
+     UNCONFIRMED_ONLY),
+    ("xǁAKKFBotSortǁ_apply_matches", "return self._apply_plain_matches(matched, values, z, activated_stracks, "
+     "refind_stracks, )", UNCONFIRMED_ONLY),
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, conf, cls, ind, m, c, box in zip(tracks, *values, mean, cov, "
+     "history, strict=None):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, conf, cls, ind, m, c, box in zip(tracks, *values, mean, cov, "
+     "history, ):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, conf, cls, ind, m, c, box in zip(tracks, *values, mean, cov, "
+     "history, strict=False):", SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_apply_plain_matches", "if len(hist) == 1 and hist[0][1] == cls:",
+     "the other branch is BoxMOT's update_cls, which gives the same histogram and class"),
+    ("xǁAKKFBotSortǁ_boxes", "return t_xywh, dets.xywh.astype(None)", "NumPy reads dtype None as float64"),
+    ("xǁAKKFBotSortǁassociation_distance", "if not len(atracks) and not len(btracks):", ONE_SIDE_EMPTY),
+    ("xǁAKKFBotSortǁ_merge_pools", "if not self._plain_boxes(tracked) and not self._plain_boxes(lost_pool):", SPEED),
+    ("xǁAKKFBotSortǁ_merge_pools", "if self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):", SPEED),
+    ("xǁAKKFBotSortǁ_merge_pools", "if not self._plain_boxes(tracked) or self._plain_boxes(lost_pool):", SPEED),
     # integrations/ultralytics_trackers.py
     ("xǁAKKFǁmulti_predict", "untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, )",
      COUNT_HINT),
@@ -419,26 +430,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "the fused cost is at most 1, so min(cost, 1) == min(cost, 2)"),
     ("xǁPipelineHooksǁget_dists", "emb[far] = 2.0", "the fused cost is at most 1, so min(cost, 1) == min(cost, 2)"),
     # issue 29: the bulk steps of both adapters
-    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, det, m, c, box in zip(tracks, dets, mean, cov, history, "
-     "strict=None):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, det, m, c, box in zip(tracks, dets, mean, cov, history, ):",
-     SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_apply_plain_matches", "for track, det, m, c, box in zip(tracks, dets, mean, cov, history, "
-     "strict=False):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_create_detections", "if self.use_embeddings or self.is_obb or len(dets_first) <= 2 or "
-     "_STRACK_BOX_OVERRIDES:", SPEED),
-    ("xǁAKKFBotSortǁ_create_detections", "if self.use_embeddings or self.is_obb or len(dets_first) < 3 or "
-     "_STRACK_BOX_OVERRIDES:", SPEED),
-    ("xǁAKKFBotSortǁ_create_detections", "first = STrack(rows[0], id_allocator=self.id_allocator, "
-     "max_obs=self.max_obs, is_obb=None)", IS_OBB_CAST),
-    ("xǁAKKFBotSortǁ_create_detections", "first = STrack(rows[0], id_allocator=self.id_allocator, "
-     "max_obs=self.max_obs, )", IS_OBB_CAST),
-    ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
-     "rows[1:, 6], strict=None):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
-     "rows[1:, 6], ):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_create_detections", "for box, conf, cls, ind in zip(xywh[1:], rows[1:, 4], rows[1:, 5], "
-     "rows[1:, 6], strict=False):", SAME_LENGTH),
     ("x__corners", "return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), "
      "dtype=None)", F32_IOU),
     ("x__corners", "return np.ascontiguousarray(np.concatenate([top_left, top_left + xywh[:, 2:]], axis=1), )",

@@ -769,8 +769,8 @@ class AKKFBotSort(BotSort):
         # allocated in the order the classes first appear, as BoxMOT's pass over every row allocates them
         classes, first, inverse = np.unique(class_ids, return_index=True, return_inverse=True)
         self.class_catalog.validate_ids(classes.tolist())
-        code_of = {k: self._encode_kernel_class_id(int(classes[k])) for k in np.argsort(first, kind="stable").tolist()}
-        codes = np.array([code_of[k] for k in range(len(classes))], dtype=np.int64)[inverse.reshape(-1)]
+        code_of = {k: self._encode_kernel_class_id(int(classes[k])) for k in np.argsort(first).tolist()}
+        codes = np.array([code_of[k] for k in range(len(classes))])[inverse]  # ints: int64, as BoxMOT's list
         dets = np.column_stack((kwargs["geometry"], kwargs["scores"], codes))  # the kernel reads them as float32
         if frame is not None:
             height, width = frame_image_size(frame)
