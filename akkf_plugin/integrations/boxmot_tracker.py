@@ -77,7 +77,10 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 class _Detections(Sequence):
-    """A frame's first-stage detection rows as BotSort's ``STrack`` objects, each built when first read (issue 29).
+    """A stage's detection rows (first or low-score) as BotSort's ``STrack`` objects, each built when first read.
+
+    Issue 29: most detections of a frame are matched, and a matched detection is only read for its box, score, class
+    and index, which :meth:`AKKFBotSort._apply_matches` takes from the rows.
 
     ``rows`` are the float32 rows ``x1, y1, x2, y2, conf, cls, det_ind``; ``xywh`` their centre boxes (BoxMOT's
     ``xyxy2xywh`` of all rows at once, float32 as per row). Object ``k`` is the ``STrack`` of row ``k`` as BoxMOT's
