@@ -29,7 +29,7 @@ import numpy as np
 
 from .config import FilterParams
 
-__all__ = ("AKKFKalmanFilter", "predicted_states", "update_matched")
+__all__ = ("AKKFKalmanFilter", "predict_pool", "predicted_states", "update_matched")
 
 NDIM = 4  # measured box: xc, yc, w, h
 STD_WEIGHT_POSITION = 1.0 / 20
@@ -264,6 +264,23 @@ class _Posterior:
 
     def update(self, *args: Any, **kwargs: Any) -> tuple[np.ndarray, np.ndarray]:
         return self.mean, self.covariance
+
+
+def predict_pool(tracks: list, tracked_state: Any, predict: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Predict a pool of track objects as one batch; each track's state becomes a row of the returned arrays.
+
+    As both host libraries' ``multi_predict``: the scale velocity (columns 6, 7) of tracks not in ``tracked_state``
+    is zeroed first. ``predict(mean, cov, untracked)`` is the host filter's batched prediction ((N, 8), (N, 8, 8),
+    the (N,) mask of those tracks); the result, ``(mean, cov)``, is what :func:`predicted_states` checks.
+    """
+    mean = np.asarray([t.mean for t in tracks])
+    cov = np.asarray([t.covariance for t in tracks])
+    untracked = np.fromiter((t.state != tracked_state for t in tracks), bool, len(tracks))
+    mean[untracked, 6:8] = 0.0
+    mean, cov = predict(mean, cov, untracked)
+    for t, m, c in zip(tracks, mean, cov, strict=True):
+        t.mean, t.covariance = m, c
+    return mean, cov
 
 
 def predicted_states(predicted: tuple | None, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:

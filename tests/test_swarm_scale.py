@@ -609,8 +609,8 @@ def test_boxmot_matched_states_and_rows_come_from_the_batches_but_not_after_came
     monkeypatch.setattr(AKKFBotSort, "_apply_plain_matches",
                         lambda self, tracks, values, z, a, r, states=None: seen.append(states is not None)
                         or bulk(self, tracks, values, z, a, r, states))
-    frames = [f for f in swarm(30, 20, seed=9)[0]]
-    images = panned_textures(len(frames))
+    frames, shape = swarm(30, 20, seed=9)
+    images = panning(shape, len(frames), seed=9)
     options = {"use_cmc": True, "cmc_method": "sof"}
     fast, twin, still = boxmot_tracker(**options), boxmot_tracker(**options), boxmot_tracker()
     twin._predicted_batch = lambda tracks: None
@@ -623,14 +623,6 @@ def test_boxmot_matched_states_and_rows_come_from_the_batches_but_not_after_came
     plain = [still.update(f, img) for f, img in zip(frames, images, strict=True)]
     assert any(seen)  # CMC off: the batch
     assert any(a.shape != b.shape or not np.array_equal(a, b) for a, b in zip(plain, outs["fast"], strict=True))
-
-
-def panned_textures(frames: int) -> list[np.ndarray]:
-    """uint8 BGR images of a coarse random texture that moves by (3, 2) px a frame (BoxMOT's CMC follows it)."""
-    rng = np.random.default_rng(3)
-    base = (rng.random((90, 110, 3)) * 255).astype(np.uint8)
-    base = np.repeat(np.repeat(base, 8, axis=0), 8, axis=1)
-    return [np.ascontiguousarray(np.roll(base, (2 * f, 3 * f), axis=(0, 1))[:600, :700]) for f in range(frames)]
 
 
 def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):

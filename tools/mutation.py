@@ -95,6 +95,12 @@ UNCONFIRMED_ONLY = ("of the three stages only the unconfirmed one reaches this p
                     "or carry features): its tracks are all Tracked, so nothing is re-found, it passes activated as "
                     "refind, and without the states they are stacked from the tracks, the same values")
 EQUIVALENT: list[tuple[str, str, str]] = [
+    # kalman.py: the pool prediction both hosts share
+    ("x_predict_pool", "untracked = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
+    ("x_predict_pool", "mean[untracked, 6:9] = 0.0", "the state has 8 columns, so 6:9 is 6:8"),
+    ("x_predict_pool", "for t, m, c in zip(tracks, mean, cov, strict=None):", SAME_LENGTH),
+    ("x_predict_pool", "for t, m, c in zip(tracks, mean, cov, ):", SAME_LENGTH),
+    ("x_predict_pool", "for t, m, c in zip(tracks, mean, cov, strict=False):", SAME_LENGTH),
     # association.py
     ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=None).reshape(-1, 4)", PROMOTED),
     ("x_buffered_iou", "t = np.asarray(tracks_xywh, ).reshape(-1, 4)", PROMOTED),
@@ -272,13 +278,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_output_tracks", "tracks, coasted = select_output_tracks(self.active_tracks if (shown) or True "
      "else [], self.lost_stracks,", "shown=False comes with TFPS on, where select_output_tracks shows activated "
      "tracks only, so no birth row follows either way"),
-    ("xǁAKKFBotSortǁ_multi_predict", "mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, ), "
-     "6:8] = 0", COUNT_HINT),
-    ("xǁAKKFBotSortǁ_multi_predict", "mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, "
-     "len(pool)), 6:9] = 0", "the state has 8 columns, so 6:9 is 6:8"),
-    ("xǁAKKFBotSortǁ_multi_predict", "for track, m, c in zip(pool, mean, cov, strict=None):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_multi_predict", "for track, m, c in zip(pool, mean, cov, ):", SAME_LENGTH),
-    ("xǁAKKFBotSortǁ_multi_predict", "for track, m, c in zip(pool, mean, cov, strict=False):", SAME_LENGTH),
     ("xǁAKKFBotSortǁ_apply_matches", "index = np.asarray(matches, dtype=None).reshape(-1, 2)", MATCHES_INT),
     ("xǁAKKFBotSortǁ_apply_matches", "index = np.asarray(matches, ).reshape(-1, 2)", MATCHES_INT),
     ("xǁAKKFBotSortǁ_apply_matches", "index = np.asarray(matches, dtype=np.intp).reshape(-2, 2)", NEG_DIM),
@@ -306,15 +305,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_merge_pools", "if self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "if not self._plain_boxes(tracked) or self._plain_boxes(lost_pool):", SPEED),
     # integrations/ultralytics_trackers.py
-    ("xǁAKKFǁmulti_predict", "untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, )",
-     COUNT_HINT),
-    ("xǁAKKFǁmulti_predict", "mean[untracked, 6:9] = 0.0", "the state has 8 columns, so 6:9 is 6:8"),
-    ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=None):",
-     "the three sequences have the same length by construction"),
-    ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, ):",
-     "the three sequences have the same length by construction"),
-    ("xǁAKKFǁmulti_predict", "for t, m, c in zip(tracks, mean, cov, strict=False):",
-     "the three sequences have the same length by construction"),
     ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(None, "_built", ()):', CACHE),
     ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(self, "XX_builtXX", ()):', CACHE),
     ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(self, "_BUILT", ()):', CACHE),

@@ -46,7 +46,7 @@ from ..association import (
     pool_cost,
 )
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
-from ..kalman import AKKFKalmanFilter, predicted_states, update_matched
+from ..kalman import AKKFKalmanFilter, predict_pool, predicted_states, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKFBotSort", "BoxMOTAKKFFilter", "BoxMOTAKKFOBBFilter")
@@ -458,12 +458,8 @@ class AKKFBotSort(BotSort):
                 or not all(type(t) is STrack and t.kalman_filter is kalman for t in pool)):
             STrack.multi_predict(pool)  # dt: AKKF predicts one frame (no variable_dt)
             return
-        mean = np.asarray([t.mean for t in pool])
-        cov = np.asarray([t.covariance for t in pool])
-        mean[np.fromiter((t.state != TrackState.Tracked for t in pool), bool, len(pool)), 6:8] = 0
-        mean, cov = kalman.multi_predict(mean, cov)
-        for track, m, c in zip(pool, mean, cov, strict=True):
-            track.mean, track.covariance = m, c
+        # the lost tracks' mask reaches the filter as next_unobserved (_first_association)
+        mean, cov = predict_pool(pool, TrackState.Tracked, lambda m, c, _: kalman.multi_predict(m, c))
         self._predicted = (pool, mean, cov)
 
     def _predicted_batch(self, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:

@@ -45,7 +45,7 @@ from ..association import (
 from ..config import AKKFConfig, BoTSORTHooksConfig, ByteTrackHooksConfig
 from ..console import WarningTally
 from ..detectors.thermal.motion import PhaseCorrelationMotion
-from ..kalman import AKKFKalmanFilter, predicted_states, update_matched
+from ..kalman import AKKFKalmanFilter, predict_pool, predicted_states, update_matched
 from ..pipeline import select_output_tracks
 
 __all__ = ("AKKF", "AKKFTrack", "BoTSORTHooks", "ByteTrackHooks")
@@ -493,13 +493,8 @@ class AKKF(PipelineHooks, BOTSORT):
         """
         if not tracks:
             return
-        mean = np.asarray([t.mean for t in tracks])
-        cov = np.asarray([t.covariance for t in tracks])
-        untracked = np.fromiter((t.state != TrackState.Tracked for t in tracks), bool, len(tracks))
-        mean[untracked, 6:8] = 0.0
-        mean, cov = self.kalman_filter.multi_predict(mean, cov, unobserved=untracked)
-        for t, m, c in zip(tracks, mean, cov, strict=True):
-            t.mean, t.covariance = m, c
+        mean, cov = predict_pool(tracks, TrackState.Tracked,
+                                 lambda m, c, untracked: self.kalman_filter.multi_predict(m, c, unobserved=untracked))
         self._predicted = (tracks, mean, cov)  # read by the first association until a state changes
 
     def _predicted_batch(self, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:
