@@ -94,8 +94,18 @@ def buffered_iou(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndar
     """
     t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
     d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
-    half = 0.5 + np.reshape(buffer, (-1, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered side, per unit side
-    return _biou(t[:, None], d[None], half)
+    half = 0.5 + np.reshape(buffer, (-1, 1))  # (N, 1) or (1, 1): half of the buffered side, per unit side
+    # _biou's arithmetic, one axis at a time on contiguous (N, M) planes instead of strided (N, M, 2) ones
+    sides = []
+    for k in (0, 1):
+        t_half, d_half = t[:, 2 + k, None] * half, d[:, 2 + k] * half  # (N, 1); (N, M) or (1, M)
+        overlap = np.minimum(t[:, k, None] + t_half, d[:, k] + d_half)
+        overlap -= np.maximum(t[:, k, None] - t_half, d[:, k] - d_half)
+        sides.append((np.maximum(overlap, 0.0, out=overlap), t_half, d_half))
+    (ox, tw, dw), (oy, th, dh) = sides
+    inter = ox * oy
+    union = 4.0 * (tw * th + dw * dh) - inter
+    return inter / np.maximum(union, 1e-12)
 
 
 def centre_gate_cost(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, gate: float) -> np.ndarray:
