@@ -50,6 +50,7 @@ __all__ = (
 
 MATCH_METRICS = ("iou", "centre", "maha")
 STD_WEIGHT_POSITION = 1.0 / 20  # BoT-SORT's measurement noise: std = w / 20, h / 20
+SMALL_PAIRS = 144  # buffered_iou: up to this many pairs the strided form is faster (fewer NumPy calls)
 NEAREST_TREE_MIN_PAIRS = 20000  # lost x pool pairs from which the nearest track is found by a k-d tree, not densely
 
 
@@ -95,15 +96,18 @@ def buffered_iou(tracks_xywh: np.ndarray, dets_xywh: np.ndarray, buffer: np.ndar
     t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
     d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
     half = 0.5 + np.reshape(buffer, (-1, 1))  # (N, 1) or (1, 1): half of the buffered side, per unit side
-    # _biou's arithmetic, one axis at a time on contiguous (N, M) planes instead of strided (N, M, 2) ones
-    sides = []
-    for k in (0, 1):
-        t_half, d_half = t[:, 2 + k, None] * half, d[:, 2 + k] * half  # (N, 1); (N, M) or (1, M)
-        overlap = np.minimum(t[:, k, None] + t_half, d[:, k] + d_half)
-        overlap -= np.maximum(t[:, k, None] - t_half, d[:, k] - d_half)
-        sides.append((np.maximum(overlap, 0.0, out=overlap), t_half, d_half))
-    (ox, tw, dw), (oy, th, dh) = sides
-    inter = ox * oy
+    if len(t) * len(d) <= SMALL_PAIRS:  # few pairs: fewer NumPy calls, strided (N, M, 2) arrays
+        return _biou(t[:, None], d[None], half[:, None])
+    # more: _biou's arithmetic on contiguous (N, M) planes, one per axis
+    tx, ty, tw, th = t.T[:, :, None]  # (N, 1) each
+    dx, dy, dw, dh = d.T  # (M,) each
+    tw, th, dw, dh = tw * half, th * half, dw * half, dh * half  # half sides: (N, 1); (N, M) or (1, M)
+    ox = np.minimum(tx + tw, dx + dw)
+    ox -= np.maximum(tx - tw, dx - dw)
+    oy = np.minimum(ty + th, dy + dh)
+    oy -= np.maximum(ty - th, dy - dh)
+    inter = np.maximum(ox, 0.0, out=ox)
+    inter *= np.maximum(oy, 0.0, out=oy)
     union = 4.0 * (tw * th + dw * dh) - inter
     return inter / np.maximum(union, 1e-12)
 
@@ -341,9 +345,12 @@ def nearest_other(centres: np.ndarray, idx: np.ndarray) -> np.ndarray:
     way).
     """
     if len(idx) * len(centres) < NEAREST_TREE_MIN_PAIRS:
-        dist = np.linalg.norm(centres[idx, None] - centres[None], axis=2)  # (L, N)
-        dist[np.arange(len(idx)), idx] = np.inf  # not its own neighbour
-        return dist.min(axis=1)
+        x, y = centres.T
+        dx, dy = x[idx, None] - x, y[idx, None] - y  # (L, N) each
+        square = dx * dx
+        square += dy * dy  # the two-term sum of np.linalg.norm's, so the same distances
+        square[np.arange(len(idx)), idx] = np.inf  # not its own neighbour
+        return np.sqrt(square.min(axis=1))  # the square root keeps the order: the root of the least is the least
     from scipy.spatial import cKDTree
 
     dist, nearest = cKDTree(centres).query(centres[idx], k=2)

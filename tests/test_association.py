@@ -35,21 +35,23 @@ def test_buffered_iou_per_track_buffer_and_plain_equivalence():
     np.testing.assert_allclose(per[::2], buffered_iou(t[::2], d, 0.0))
 
 
+@pytest.mark.parametrize("n, m", [(7, 5), (20, 15)])  # below and above SMALL_PAIRS
 @pytest.mark.parametrize("buffer", ["per track", 0.0, 0.4])
-def test_buffered_iou_matrix_is_the_pairwise_arithmetic_bit_for_bit(buffer):
+def test_buffered_iou_matrix_is_the_pairwise_arithmetic_bit_for_bit(n, m, buffer):
     """The (N, M) matrix equals the pair-by-pair buffered IoU (the sparse stage's arithmetic) to the last bit."""
-    from akkf_plugin.association import _biou
+    from akkf_plugin.association import SMALL_PAIRS, _biou
 
+    assert 7 * 5 <= SMALL_PAIRS < 20 * 15
     rng = np.random.default_rng(3)
-    t = np.c_[rng.uniform(0, 60, (7, 2)), rng.uniform(2, 30, (7, 1)), rng.uniform(2, 8, (7, 1))]  # wide, flat
-    d = np.c_[rng.uniform(0, 60, (5, 2)), rng.uniform(2, 8, (5, 1)), rng.uniform(2, 30, (5, 1))]  # narrow, tall
-    b = rng.choice([0.0, 0.3, 1.5], 7) if buffer == "per track" else buffer
+    t = np.c_[rng.uniform(0, 60, (n, 2)), rng.uniform(2, 30, (n, 1)), rng.uniform(2, 8, (n, 1))]  # wide, flat
+    d = np.c_[rng.uniform(0, 60, (m, 2)), rng.uniform(2, 8, (m, 1)), rng.uniform(2, 30, (m, 1))]  # narrow, tall
+    b = rng.choice([0.0, 0.3, 1.5], n) if buffer == "per track" else buffer
     got = buffered_iou(t, d, b)
-    rows, cols = np.divmod(np.arange(35), 5)
-    pairs = _biou(t[rows], d[cols], (0.5 + np.broadcast_to(b, (7,)))[rows, None])
-    assert got.shape == (7, 5) and 0 < (got > 0).sum() < 35
+    rows, cols = np.divmod(np.arange(n * m), m)
+    pairs = _biou(t[rows], d[cols], (0.5 + np.broadcast_to(b, (n,)))[rows, None])
+    assert got.shape == (n, m) and 0 < (got > 0).sum() < n * m
     np.testing.assert_array_equal(got.ravel(), pairs)
-    assert buffered_iou(t[:0], d, 0.3).shape == (0, 5) and buffered_iou(t, d[:0], b).shape == (7, 0)
+    assert buffered_iou(t[:0], d, 0.3).shape == (0, m) and buffered_iou(t, d[:0], b).shape == (n, 0)
 
 
 def test_centre_gate_hand_computed():

@@ -187,6 +187,21 @@ def test_nearest_other_track_by_tree_equals_the_dense_distances(monkeypatch):
     np.testing.assert_array_equal(association.nearest_other(two, np.array([0, 1])), [5.0, 5.0])
 
 
+def test_nearest_other_dense_is_the_euclidean_norm_bit_for_bit():
+    """Small pools: the distance to the nearest other centre is ``np.linalg.norm``'s to the last bit; x and y count
+    alike (a neighbour 3 px away on x and one 2 px away on y: the latter), and a point is never its own neighbour."""
+    from akkf_plugin.association import nearest_other
+
+    rng = np.random.default_rng(6)
+    centres = np.c_[rng.uniform(0, 400, 40), rng.uniform(0, 40, 40)]  # spread on x, dense on y
+    idx = np.array([0, 3, 17, 39])
+    full = np.linalg.norm(centres[idx, None] - centres[None], axis=2)
+    full[np.arange(4), idx] = np.inf
+    np.testing.assert_array_equal(nearest_other(centres, idx), full.min(axis=1))
+    pts = np.array([[10.0, 10.0], [13.0, 10.0], [10.0, 12.0], [30.0, 30.0]])
+    np.testing.assert_array_equal(nearest_other(pts, np.array([0, 1, 3])), [2.0, 3.0, np.sqrt(17.0**2 + 20.0**2)])
+
+
 def flicker_and_steady(n_frames: int = 40) -> list[np.ndarray]:
     """A steady target S, detected every frame but frames 21-24 (1-based), and a static clutter spot C far from it,
     detected in frames 1-2 and then in every fourth frame (hit rate about 0.3)."""
