@@ -149,14 +149,18 @@ class AKKFKalmanFilter:
         n = self.ndim
         q = self._process_noise(mean)
         r = self.retention(mean, unobserved)
-        pos, vel = mean[:, :n], mean[:, n:]
-        new_mean = np.concatenate([pos + vel, vel * r], axis=1)
+        new_mean = np.empty(mean.shape)
+        np.add(mean[:, :n], mean[:, n:], out=new_mean[:, :n])  # position + velocity
+        np.multiply(mean[:, n:], r, out=new_mean[:, n:])  # velocity * retention
         # Left multiplication F P: rows 0..3 += rows 4..7, rows 4..7 *= r.
-        fp = np.concatenate([covariance[:, :n] + covariance[:, n:], covariance[:, n:] * r[:, :, None]], axis=1)
+        fp = np.empty(covariance.shape)
+        np.add(covariance[:, :n], covariance[:, n:], out=fp[:, :n])
+        np.multiply(covariance[:, n:], r[:, :, None], out=fp[:, n:])
         # Right multiplication (F P) F^T: the same on the columns.
-        fpf = np.concatenate([fp[:, :, :n] + fp[:, :, n:], fp[:, :, n:] * r[:, None, :]], axis=2)
-        idx = np.arange(2 * n)
-        fpf[:, idx, idx] += q
+        fpf = np.empty(covariance.shape)
+        np.add(fp[:, :, :n], fp[:, :, n:], out=fpf[:, :, :n])
+        np.multiply(fp[:, :, n:], r[:, None, :], out=fpf[:, :, n:])
+        fpf.reshape(len(fpf), 4 * n * n)[:, :: 2 * n + 1] += q  # the diagonal, a view of the new (C-ordered) array
         return new_mean, fpf
 
     def predict(self, mean: np.ndarray, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -228,9 +232,8 @@ class AKKFKalmanFilter:
         if confidence is not None:
             rho = rho * np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
         n = self.ndim
-        s = covariance[:, :n, :n].copy()
-        idx = np.arange(n)
-        s[:, idx, idx] += self._scaled_noise(mean, rho)  # add rho R on the diagonal
+        s = covariance[:, :n, :n].copy()  # a new C-ordered array
+        s.reshape(len(s), n * n)[:, :: n + 1] += self._scaled_noise(mean, rho)  # add rho R on the diagonal (a view)
         gain_t = np.linalg.solve(s, covariance[:, :n])  # (K, 4, 8) = K^T
         innovation = (measurement - mean[:, :n])[:, None]  # (K, 1, 4)
         return mean + (innovation @ gain_t)[:, 0], covariance - covariance[:, :, :n] @ gain_t

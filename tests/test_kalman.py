@@ -144,6 +144,23 @@ def test_transition_used_for_mean_and_covariance():
         np.testing.assert_allclose(new_cov[i], f @ cov[i] @ f.T + q, atol=1e-9)
 
 
+def test_prediction_of_states_in_any_memory_order_and_of_no_state():
+    """States stacked any way (a transposed or Fortran-ordered view) predict to the same bits as C-ordered copies;
+    the inputs are left as they were; an empty pool predicts to empty arrays of the state's shapes."""
+    kf = AKKFKalmanFilter(alpha=0.3, beta=50.0, gamma=1.0, eps=1.0)
+    mean, cov = random_states(np.random.default_rng(4), 5)
+    want = kf.multi_predict(mean.copy(), cov.copy(), unobserved=np.array([True, False, True, False, False]))
+    cov_f = np.asfortranarray(cov.transpose(0, 2, 1)).transpose(0, 2, 1)  # the same values, other strides
+    mean_f, before = np.asfortranarray(mean), cov_f.copy()
+    got = kf.multi_predict(mean_f, cov_f, unobserved=np.array([True, False, True, False, False]))
+    for g, w in zip(got, want, strict=True):
+        np.testing.assert_array_equal(g, w)
+    np.testing.assert_array_equal(cov_f, before)
+    np.testing.assert_array_equal(mean_f, mean)
+    m, c = kf.multi_predict(np.zeros((0, 8)), np.zeros((0, 8, 8)))
+    assert m.shape == (0, 8) and c.shape == (0, 8, 8)
+
+
 def test_batched_equals_single():
     kf = AKKFKalmanFilter(alpha=0.3, beta=50.0, gamma=1.0)
     mean, cov = random_states(np.random.default_rng(11), 9)
