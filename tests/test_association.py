@@ -52,6 +52,8 @@ def test_buffered_iou_matrix_is_the_pairwise_arithmetic_bit_for_bit(n, m, buffer
     assert got.shape == (n, m) and 0 < (got > 0).sum() < n * m
     np.testing.assert_array_equal(got.ravel(), pairs)
     assert buffered_iou(t[:0], d, 0.3).shape == (0, m) and buffered_iou(t, d[:0], b).shape == (n, 0)
+    t[0], d[0] = [5.0, 5.0, 0.3, 0.4], [5.0, 5.0, 0.3, 0.4]  # a sub-pixel box and itself: IoU 1, at any size
+    assert buffered_iou(t, d, b)[0, 0] == pytest.approx(1.0)
 
 
 def test_centre_gate_hand_computed():

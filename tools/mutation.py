@@ -88,6 +88,7 @@ KERNEL_F32 = "BoxMOT's update casts the tracker's rows to float32 (trackers/base
 _PREPARE, _FORMAT, _ROWS = (f"xǁAKKFBotSortǁ{f}" for f in ("_prepare_output", "format_outputs",
                                                            "_with_births_and_coasted"))
 FALSY_NONE = "None and False are both false"
+IN_PLACE = "the same values written into a new array instead of the operand's own (which nothing reads again)"
 NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
 ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
@@ -108,8 +109,12 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("x_buffered_iou", "d = np.asarray(dets_xywh, ).reshape(-1, 4)", PROMOTED),
     ("x_buffered_iou", "t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("x_buffered_iou", "d = np.asarray(dets_xywh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
-    ("x_buffered_iou", "half = 0.5 + np.reshape(buffer, (-2, 1, 1))  # (N, 1, 1) or (1, 1, 1): half of the buffered "
-     "side, per unit side", NEG_DIM),
+    ("x_buffered_iou", "half = 0.5 + np.reshape(buffer, (-2, 1))", NEG_DIM),
+    ("x_buffered_iou", "if len(t) * len(d) < SMALL_PAIRS:", SPEED),
+    ("x_buffered_iou", "inter = np.maximum(ox, 0.0, out=None)", IN_PLACE),
+    ("x_buffered_iou", "inter = np.maximum(ox, 0.0, )", IN_PLACE),
+    ("x_buffered_iou", "inter *= np.maximum(oy, 0.0, out=None)", IN_PLACE),
+    ("x_buffered_iou", "inter *= np.maximum(oy, 0.0, )", IN_PLACE),
     ("x__innovation_xy", "r = np.square(STD_WEIGHT_POSITION * tracks_xywh[:, 2:5])", FOUR_COLS),
     ("x_match_reach", "reach = (0.5 + buffer)[:, None] * (tracks_xywh[:, 2:5] + max_det_wh)", FOUR_COLS),
     ("x__biou", "t_half = t[..., 2:5] * half", FOUR_COLS),
