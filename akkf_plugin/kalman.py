@@ -37,6 +37,15 @@ STD_WEIGHT_VELOCITY = 1.0 / 160
 CHI2INV95 = {1: 3.8415, 2: 5.9915, 3: 7.8147, 4: 9.4877}  # 0.95 quantile of chi^2 with N degrees of freedom
 
 
+def _add_to_diagonal(matrices: np.ndarray, values: np.ndarray) -> None:
+    """``matrices[k] += diag(values[k])`` in place, for a C-ordered (K, d, d) stack and (K, d) values.
+
+    The diagonal is a strided view of the flattened matrices (no fancy indexing); the callers pass new arrays.
+    """
+    k, d, _ = matrices.shape
+    matrices.reshape(k, d * d)[:, :: d + 1] += values
+
+
 class AKKFKalmanFilter:
     """Kalman filter for ``[xc, yc, w, h]`` boxes with state-dependent transition (AAMD, PAVB) and noise (DMNE).
 
@@ -160,7 +169,7 @@ class AKKFKalmanFilter:
         fpf = np.empty(covariance.shape)
         np.add(fp[:, :, :n], fp[:, :, n:], out=fpf[:, :, :n])
         np.multiply(fp[:, :, n:], r[:, None, :], out=fpf[:, :, n:])
-        fpf.reshape(len(fpf), 4 * n * n)[:, :: 2 * n + 1] += q  # the diagonal, a view of the new (C-ordered) array
+        _add_to_diagonal(fpf, q)  # + Q
         return new_mean, fpf
 
     def predict(self, mean: np.ndarray, covariance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -179,7 +188,7 @@ class AKKFKalmanFilter:
             rho = rho * max(1.0 - float(confidence), 0.05)
         n = self.ndim
         s = covariance[:n, :n].copy()
-        s.ravel()[:: n + 1] += self._scaled_noise(mean[None], np.array([rho]))[0]  # add rho R on the diagonal
+        _add_to_diagonal(s[None], self._scaled_noise(mean[None], np.array([rho])))  # add rho R on the diagonal
         return s
 
     def _scaled_noise(self, mean: np.ndarray, rho: np.ndarray) -> np.ndarray:
@@ -233,7 +242,7 @@ class AKKFKalmanFilter:
             rho = rho * np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
         n = self.ndim
         s = covariance[:, :n, :n].copy()  # a new C-ordered array
-        s.reshape(len(s), n * n)[:, :: n + 1] += self._scaled_noise(mean, rho)  # add rho R on the diagonal (a view)
+        _add_to_diagonal(s, self._scaled_noise(mean, rho))  # add rho R on the diagonal
         gain_t = np.linalg.solve(s, covariance[:, :n])  # (K, 4, 8) = K^T
         innovation = (measurement - mean[:, :n])[:, None]  # (K, 1, 4)
         return mean + (innovation @ gain_t)[:, 0], covariance - covariance[:, :, :n] @ gain_t
