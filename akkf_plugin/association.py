@@ -158,11 +158,10 @@ def _check_metric(metric: str, tracks_cov: np.ndarray | None) -> None:
 
 
 # ----------------------------------------------------------------------------------------------------------------
-# Swarm scale (issue 11): only the pairs that can cost less than 1 are scored, found on a uniform grid over the box
-# centres; the assignment then splits off the pairs no other pair competes with (:func:`sparse_assignment`). Every
-# other pair costs exactly 1 in the
-# dense matrix (no buffered overlap, gate cost >= 1), which no association threshold below 1 accepts, so the
-# sparse stage finds the same matches as the dense one.
+# Swarm scale (thousands of tracks): only the pairs that can cost less than 1 are scored, found on a uniform grid over
+# the box centres; the assignment then splits off the pairs no other pair competes with (:func:`sparse_assignment`).
+# Every other pair costs exactly 1 in the dense matrix (no buffered overlap, gate cost >= 1), which no association
+# threshold below 1 accepts, so the sparse stage finds the same matches as the dense one.
 # ----------------------------------------------------------------------------------------------------------------
 def match_reach(
     metric: str,
@@ -316,7 +315,7 @@ def lost_buffers(
 ) -> np.ndarray:
     """Per-track buffer (N,): ``iou_buffer`` for tracked tracks; for lost ones ``iou_buffer_lost``, bounded by spacing.
 
-    Dense swarms (issue 10): a lost track's large recovery buffer reaches the neighbouring UAVs, so it is re-found on
+    Dense swarms: a lost track's large recovery buffer reaches the neighbouring UAVs, so it is re-found on
     the wrong one. With ``reach > 0`` each lost track's buffer is bounded by the distance ``d`` to the nearest other
     track of the pool (their predicted centres). Two boxes of side ``s = sqrt(w h)`` buffered by ``b`` overlap up to a
     centre distance ``(1 + 2 b) s``, so the bound
@@ -467,7 +466,7 @@ def cascade_assignment(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Tracked tracks first, then lost tracks on the detections left (a two-level matching cascade, as DeepSORT's).
 
-    Dense swarms (issue 10): in one joint assignment a lost track, with its large recovery buffer, can win a
+    Dense swarms: in one joint assignment a lost track, with its large recovery buffer, can win a
     neighbour's detection from the tracked track that follows it, and the neighbour then takes the lost track's
     detection (an identity swap). Matching the tracks seen last frame first gives each its own detection; lost tracks
     are recovered on what remains, still with their full buffer. The cost is sparse as in
@@ -491,7 +490,7 @@ def dense_entries(cost: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def gating_applies(n_tracks: int, n_dets: int, min_pairs: int, plain_iou: bool, match_thresh: float,
                    reid: bool) -> bool:
-    """Whether a first stage scores only nearby pairs (issue 11).
+    """Whether a first stage scores only nearby pairs (large pools: the dense matrix grows with their product).
 
     It needs at least ``min_pairs`` (N x M) pairs, the configured cost (plain IoU keeps the stock stage), a threshold
     below 1 (a pair costing exactly 1 cannot match) and no ReID (whose appearance term is dense).
@@ -511,7 +510,7 @@ def first_stage_assignment(
     dense_cost: Any,
     scores: Any = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The first association of a pool on its cost entries, shared by both integrations (issues 10, 11).
+    """The first association of a pool on its cost entries, shared by both integrations.
 
     ``keys`` carries the association keys as attributes (``match_metric``, ``iou_buffer``, ``iou_buffer_lost``,
     ``gate_thresh``, ``lost_buffer_reach``, ``lost_cascade``): the Ultralytics config or the BoxMOT tracker. With

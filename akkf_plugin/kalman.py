@@ -301,7 +301,7 @@ def predicted_states(predicted: tuple | None, tracks: list) -> tuple[np.ndarray,
     ``predicted`` is ``(pool, mean, cov)`` as a host's batched prediction left it: each track's state a row of the
     two arrays. It holds for ``tracks`` when they are that pool object, not empty, and its first and last track's
     states are still rows of those arrays (camera-motion compensation and updates replace them; the hosts also drop
-    the batch there). Saves stacking the pool's states again (swarm scale, issues 11 and 29).
+    the batch there). Saves stacking the pool's states again.
     """
     if predicted is None or predicted[0] is not tracks or not tracks:
         return None
@@ -315,7 +315,7 @@ def update_matched(kalman_filter: Any, tracks: list, measurements: np.ndarray, a
     """Filter updates of K matched tracks in one stacked solve, then each library's own per-track bookkeeping.
 
     ``kalman_filter.multi_update`` corrects all K states (``track.mean`` (8,), ``track.covariance`` (8, 8)) with
-    ``measurements`` (K, 4) at once (swarm scale, issue 11); then ``apply(k)`` runs the library's update of track
+    ``measurements`` (K, 4) at once; then ``apply(k)`` runs the library's update of track
     ``k`` (``STrack.update`` / ``re_activate``: state, score, features...) while the track's ``kalman_filter`` hands
     back that posterior. Works for any track object with ``mean``, ``covariance`` and ``kalman_filter``.
     """

@@ -37,7 +37,7 @@ def select_output_tracks(
         lost_state: The library's value of ``TrackState.Lost`` (long-lost or removed tracks never coast).
         coast_min_hit_rate: Above 0, a lost track coasts only if it was associated in at least this share of the
             frames since its birth (:func:`hit_rate`): flickering clutter and false tracks, detected now and then,
-            are not carried through their gaps, while a target its detector finds in most frames is (issue 10).
+            are not carried through their gaps, while a target its detector finds in most frames is.
             Call it every frame, after the frame's associations (the hit count of :func:`hit_rate` relies on it);
             calling it again in the same frame changes nothing.
 

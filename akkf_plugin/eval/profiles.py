@@ -141,7 +141,7 @@ PROFILES: dict[str, Profile] = {
                       jitter_frac=0.08, size_jitter_frac=0.1, aspect_rate=0.05, low_conf_rate=0.15,
                       fp_per_frame=1.5, clutter_spots=4, clutter_on_prob=0.35),
     ),
-    # dense swarms (issue 10): 80-100 targets of about 10 px per frame, most of them in formations (grids, lines
+    # dense swarms: 80-100 targets of about 10 px per frame, most of them in formations (grids, lines
     # abreast, crossing streams, merging and splitting), pairs crossing within 1-2 box sides, the hard detector model
     "dense": Profile(
         "dense",

@@ -143,9 +143,10 @@ _HIGH, _LOW, _UNCONFIRMED = "botsort_high", "botsort_low", "botsort_unconfirmed"
 def _stage(name: str, cost: Any, threshold: float, tracks: list, detections: list) -> tuple:
     """BotSort's association stage ``name``: ``(matches, unmatched tracks, unmatched dets)`` of its cost matrix.
 
-    BoxMOT's ``run_association_stage`` without its bookkeeping objects (speed, issue 29): the same solver
-    (:func:`akkf_plugin.association.linear_assignment`: ``lap.lapjv`` with ``extend_cost`` and ``cost_limit``), the
-    unmatched indices in increasing order as its ``setdiff1d`` gives them. ``name`` labels the stage for the reader.
+    BoxMOT's ``run_association_stage`` without its bookkeeping objects (they cost more than the solve in small
+    swarms): the same solver (:func:`akkf_plugin.association.linear_assignment`: ``lap.lapjv`` with ``extend_cost``
+    and ``cost_limit``), the unmatched indices in increasing order as its ``setdiff1d`` gives them. ``name`` labels
+    the stage for the reader.
     """
     return linear_assignment(np.asarray(cost(tracks, detections)), threshold)
 
@@ -396,7 +397,7 @@ class AKKFBotSort(BotSort):
         self, dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
         strack_pool,
     ):
-        """BotSort's first stage, sparse for large pools and tracked-first with ``lost_cascade`` (issues 10, 11).
+        """BotSort's first stage, sparse for large pools and tracked-first with ``lost_cascade``.
 
         For ``aamd_mode="unobserved"`` it first tells the filter which tracks are lost. The sparse stage scores only the
         pairs that can cost less than 1 (:func:`akkf_plugin.association.first_stage_assignment`); it finds the same
@@ -445,7 +446,7 @@ class AKKFBotSort(BotSort):
         return np.array([d.conf for d in detections])
 
     def _multi_predict(self, pool: list) -> None:
-        """``STrack.multi_predict`` of the pool, the states kept as one batch for the first stage (issue 29).
+        """``STrack.multi_predict`` of the pool, the states kept as one batch for the first stage.
 
         For plain ``STrack`` tracks of this tracker's filter: BoxMOT's steps (the scale velocity of tracks not in the
         Tracked state zeroed, one batched prediction, each track's state a row of it) without its per-track copies and
@@ -552,11 +553,12 @@ class AKKFBotSort(BotSort):
                              states: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """``STrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter and boxes stacked.
 
-        For plain ``STrack`` tracks and detections without appearance features (speed, issue 29): one stacked filter
-        update, the history boxes (``xyxy`` of each posterior, float32) for all K at once, then BoxMOT's per-track
-        bookkeeping of those two methods in one loop: counters, state, the detection's score, class and index, the
-        class histogram (``update_cls``), the history and BoxMOT's ``meta`` (``sync_track_meta(track, TRACKED)``: the
-        fields these two methods change; id, start frame and the others stay as the activation synced them).
+        For plain ``STrack`` tracks and detections without appearance features (fewer calls per track): one stacked
+        filter update, the history boxes (``xyxy`` of each posterior, float32) for all K at once, then BoxMOT's
+        per-track bookkeeping of those two methods in one loop: counters, state, the detection's score, class and
+        index, the class histogram (``update_cls``), the history and BoxMOT's ``meta``
+        (``sync_track_meta(track, TRACKED)``: the fields these two methods change; id, start frame and the others stay
+        as the activation synced them).
         """
         if states is None:
             states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
@@ -584,7 +586,7 @@ class AKKFBotSort(BotSort):
             meta.conf, meta.cls, meta.det_ind = conf, track.cls, ind
 
     def _create_detections(self, dets_first, features_high):
-        """BotSort's ``STrack`` of each first-stage detection row, each built when first read (issue 29).
+        """BotSort's ``STrack`` of each first-stage detection row, each built when first read.
 
         Without embeddings or oriented boxes: a :class:`_Detections` sequence of the rows, the boxes converted at once
         (BoxMOT's ``xyxy2xywh`` of the float32 rows). The matched detections are read from its arrays
@@ -628,7 +630,7 @@ class AKKFBotSort(BotSort):
         """BotSort's bookkeeping and confirmed rows (TFPS on), plus TFPS-off births and coasted rows; (M, 8) float32.
 
         The bookkeeping is BotSort's, in its order, with the end-of-frame duplicate test scored on overlapping pairs
-        only (:meth:`_merge_pools`); the rows are :meth:`format_outputs`' (swarm scale, issue 11).
+        only (:meth:`_merge_pools`); the rows are :meth:`format_outputs`', for all tracks at once.
         """
         self._merge_pools(activated_stracks, refind_stracks, lost_stracks, removed_stracks)
         confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], dtype=np.float32)
@@ -758,7 +760,7 @@ class AKKFBotSort(BotSort):
         ``pack_numpy_track_rows`` lays them. What BoxMOT checks there (finite boxes with ``x2 > x1``, scores in [0, 1],
         distinct integer ids, detection indices in range) holds by construction of :meth:`_prepare_output`
         (``tests/test_boxmot_contract.py`` holds this to BoxMOT's own method row for row); its checks cost a third of
-        the update at 5 targets (issue 29). ``Detections`` in (``Tracks`` out), oriented boxes, per-class tracking and
+        the update at 5 targets. ``Detections`` in (``Tracks`` out), oriented boxes, per-class tracking and
         ReID embeddings take BoxMOT's method.
         """
         if not kwargs["numpy_output"] or self.is_obb or self.per_class or self.use_embeddings:

@@ -54,7 +54,7 @@ _REPEATS_NOTE = "[akkf: repeats counted in tracker.warning_tally, the 10th, 100t
 
 
 class AKKFTrack(BOTrack):
-    """Ultralytics' ``BOTrack`` with its box properties in scalar arithmetic (swarm scale, issue 11).
+    """Ultralytics' ``BOTrack`` with its box properties in scalar arithmetic (they are read per track every frame).
 
     ``tlwh``, ``xyxy`` and ``xywh`` of a track with a state are computed from ``mean[:4]`` in Python floats, the same
     IEEE double operations in the same order as ``BOTrack``'s slice arithmetic, so the values are identical; they cost
@@ -251,7 +251,7 @@ class PipelineHooks:
         return dists
 
     def _first_association(self, strack_pool, detections, activated, refind):
-        """First stage; sparse (grid-gated) for large pools, tracked-first with ``lost_cascade`` (issues 10, 11).
+        """First stage; sparse (grid-gated) for large pools, tracked-first with ``lost_cascade``.
 
         Otherwise the stock stage. The sparse stage scores only the pairs that can cost less than 1
         (:func:`akkf_plugin.association.first_stage_assignment`); it finds the same matches as the dense matrix.
@@ -372,7 +372,7 @@ class AKKF(PipelineHooks, BOTSORT):
 
     def _merge_pools(self, activated: list, refind: list, lost: list, removed: list, removed_buffer: int = 1000,
                      dup_thresh: float = 0.15) -> None:
-        """Ultralytics' ``merge_track_pools``, its duplicate test scored on overlapping pairs only (issue 11).
+        """Ultralytics' ``merge_track_pools``, its duplicate test scored on overlapping pairs only.
 
         The tracked pool gains this frame's activated and re-found tracks, the lost pool its newly lost ones and
         loses those tracked again or removed; a tracked and a lost track whose IoU exceeds ``1 - dup_thresh`` are one
@@ -405,11 +405,11 @@ class AKKF(PipelineHooks, BOTSORT):
             self.removed_stracks = self.removed_stracks[-removed_buffer:]
 
     def init_track(self, results, img: np.ndarray | None = None) -> list:
-        """Detections as :class:`AKKFTrack` objects, built in bulk (swarm scale, issue 11).
+        """Detections as :class:`AKKFTrack` objects, built in bulk (a constructor per row costs more than the maths).
 
-        The first one is built by ``BOTrack``'s constructor; the others (from 2 rows on: issue 29) copy its attributes
-        and take their own box, score, class and index, computed for all rows at once with ``BOTrack``'s arithmetic
-        (the same values).
+        The first one is built by ``BOTrack``'s constructor; the others (from 2 rows on) copy its attributes and take
+        their own box, score, class and index, computed for all rows at once with ``BOTrack``'s arithmetic (the same
+        values).
         Appearance features (``with_reid``) and rotated boxes take Ultralytics' own path.
         """
         if len(results) == 0:
@@ -469,7 +469,7 @@ class AKKF(PipelineHooks, BOTSORT):
         """``BOTrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter step stacked.
 
         ``mean`` (K, 8) and ``cov`` (K, 8, 8) are the tracks' states. The bookkeeping of those two methods for tracks
-        without features or angles, in one loop (swarm scale, issue 11): state Tracked and activated, this frame's
+        without features or angles, in one loop: state Tracked and activated, this frame's
         id, the detection's score, class and index; the tracklet length grows by one on an update and restarts at 0
         on a re-activation.
         """
@@ -502,7 +502,7 @@ class AKKF(PipelineHooks, BOTSORT):
 
         Each predicted track's state is a row of the prediction's arrays; camera-motion compensation and updates
         replace them (:meth:`_pre_first_associate`, :meth:`_apply_matches` drop the batch), which the check of the
-        first and last track's arrays also sees. Saves stacking the pool's states again (swarm scale, issue 11).
+        first and last track's arrays also sees. Saves stacking the pool's states again.
         """
         return predicted_states(getattr(self, "_predicted", None), tracks)
 
