@@ -1,13 +1,15 @@
-"""Dense thermal swarm videos rendered from real MultiUAV layouts: the pipeline, two box calibrations, two trackers.
+"""Dense thermal swarm videos rendered from real MultiUAV layouts: the pipeline, two box calibrations, three trackers.
 
-Renders (``akkf_plugin.eval.render``) the ``multiuav_layouts`` sequences with at least ``--min-targets`` drones a
-frame, their first ``--frames`` frames, under a clear sky and under clouds with a camera pan and shake: the ``val``
-ones to score, a few ``train`` ones to fit the box calibration on (``akkf calibrate``'s
+Renders (``akkf_plugin.eval.render``) the ``multiuav_layouts`` sequences with at least ``--min-targets`` drones a frame,
+their first ``--frames`` frames, under a clear sky and under clouds with a camera pan and shake: the ``val`` ones to
+score, a few ``train`` ones to fit the box calibration on (``akkf calibrate``'s
 :func:`~akkf_plugin.eval.calibrate.fit_calibration`). The thermal detector runs once per calibration (the shipped
-default: none; fitted on train), then ``akkf.yaml`` and stock BoT-SORT track the same detections, scored by TrackEval
-against the layouts (track states of a baseline tracker taken as ground truth: the identity scores reward
-fragmenting, ``multiuav_layouts/README.md``; HOTA and MOTA rest mostly on the positions). The last line is
-``akkf.yaml`` - BoT-SORT in HOTA with its 95 % paired bootstrap interval over the sequences. Nothing is typed by hand.
+default: none; fitted on train), then ``akkf.yaml``, stock BoT-SORT and BoT-SORT with its camera-motion compensation off
+(``gmc_method: none``: its sparse optical flow finds its corners on the drones over a bare sky) track the same
+detections, scored by TrackEval against the layouts (track states of a baseline tracker taken as ground truth: the
+identity scores reward fragmenting, ``multiuav_layouts/README.md``; HOTA and MOTA rest mostly on the positions). Then
+each tracker's HOTA per video, and the last lines are ``akkf.yaml`` - each BoT-SORT in HOTA with its 95 % paired
+bootstrap interval over the sequences. Nothing is typed by hand.
 
     python benchmarks/swarm_video_table.py [--frames 120] [--train 3] [--workers 2] [--keep DIR]
         [--detector-args '{"fine_kernel": 9}']   # other detector settings, in both rows and in the fit
@@ -35,12 +37,14 @@ from akkf_plugin.eval.video import prepare_detections  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 LAYOUTS = REPO.parent / "shared" / "data" / "multiuav_layouts"
+FRAMES = 120  # frames per sequence by default (the sequences have 710-750)
+BOTSORT_NO_GMC = "botsort.yaml gmc none"
 
 
 def add_render_args(ap: argparse.ArgumentParser) -> None:
     """The rendering, fitting and detector options (this script's and ``coasting_check.py``'s)."""
     ap.add_argument("--layouts", type=Path, default=LAYOUTS)
-    ap.add_argument("--frames", type=int, default=120, help="frames per sequence (default: %(default)s)")
+    ap.add_argument("--frames", type=int, default=FRAMES, help="frames per sequence (default: %(default)s)")
     ap.add_argument("--min-targets", type=float, default=30.0)
     ap.add_argument("--backgrounds", nargs="+", default=["sky", "clouds-pan"])
     ap.add_argument("--train", type=int, default=3, help="train layouts rendered to fit the calibration on")
@@ -79,7 +83,8 @@ def main() -> None:
     try:
         bgs = tuple(args.backgrounds)
         val, train, base, fitted = render_and_fit(root, args)
-        settings = [TrackerSetting.of("akkf.yaml"), TrackerSetting.of("botsort.yaml")]
+        settings = [TrackerSetting.of("akkf.yaml"), TrackerSetting.of("botsort.yaml"),
+                    TrackerSetting.of("botsort.yaml", BOTSORT_NO_GMC, gmc_method="none")]
         results = {}
         for name, kwargs in (("default (none)", base), ("fitted on train", fitted["args"])):
             det = prepare_detections(root / "val", root / "det" / name.split()[0], "hotspot", detector_kwargs=kwargs,
@@ -90,6 +95,7 @@ def main() -> None:
                  f"rendered from multiuav_layouts val (>= {args.min_targets:g} drones a frame), backgrounds "
                  f"{', '.join(bgs)}; box calibration fitted on {len(train)} rendered train sequences "
                  f"({provenance(time.perf_counter() - t0)}). `python benchmarks/swarm_video_table.py"
+                 f"{' --frames ' + str(args.frames) if args.frames != FRAMES else ''}"
                  f"{' --detector-args ' + repr(args.detector_args) if args.detector_args else ''}`.", "",
                  "| box calibration | tracker | HOTA | HOTA0 | MOTA | IDF1 | IDSW | FP | FN |",
                  "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
@@ -97,10 +103,19 @@ def main() -> None:
             for tracker, r in res.items():
                 lines.append(f"| {cal} | {tracker} | {100 * r['HOTA']:.1f} | {100 * r['HOTA0']:.1f} | "
                              f"{100 * r['MOTA']:.1f} | {100 * r['IDF1']:.1f} | {r['IDSW']} | {r['FP']} | {r['FN']} |")
+        seqs = sorted(next(iter(results.values()))["akkf.yaml"]["per_sequence"])
+        lines += ["", "HOTA per video:", "",
+                  "| box calibration | tracker | " + " | ".join(s.removeprefix("MultiUAV-") for s in seqs) + " |",
+                  "|---|---|" + "---:|" * len(seqs)]
+        for cal, res in results.items():
+            for tracker, r in res.items():
+                lines.append(f"| {cal} | {tracker} | "
+                             + " | ".join(f"{100 * r['per_sequence'][s]['HOTA']:.1f}" for s in seqs) + " |")
         lines.append("")
         for cal, res in results.items():
-            diff = paired_bootstrap(res["akkf.yaml"], res["botsort.yaml"])
-            lines.append(f"HOTA akkf.yaml - botsort.yaml, {cal} calibration, same detections: {diff}")
+            for baseline in ("botsort.yaml", BOTSORT_NO_GMC):
+                diff = paired_bootstrap(res["akkf.yaml"], res[baseline])
+                lines.append(f"HOTA akkf.yaml - {baseline}, {cal} calibration, same detections: {diff}")
         print("\n".join(lines))
     finally:
         if args.keep is None:
