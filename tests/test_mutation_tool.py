@@ -6,6 +6,7 @@ The scratch repository holds the real ``akkf_plugin/association.py`` and ``tools
 
 from __future__ import annotations
 
+import importlib.util
 import shutil
 import subprocess
 import sys
@@ -36,6 +37,7 @@ def test_fuse():
     assert np.allclose(fuse_score_entries(np.array([0.25, 0.5]), np.array([0.5, 0.8])), [0.625, 0.6])
 """
 FUSED = "    return 1 - (1 - cost) * scores\n"
+FUSE_DOC = "Score fusion"  # the start of fuse_score_entries' docstring
 BRANCH = """\
     if np.max(scores) > 1:  # scores given in percent
         scores = scores / 100
@@ -65,6 +67,41 @@ def quick(repo: Path, base: str) -> subprocess.CompletedProcess:
                           text=True, capture_output=True, timeout=300, check=False)
 
 
+def load_tool():
+    """tools/mutation.py as a module (tools/ is not a package)."""
+    spec = importlib.util.spec_from_file_location("mutation_tool", ROOT / "tools" / "mutation.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+PROSE = '''\
+"""Module docstring."""
+import numpy as np
+
+
+def f(x):
+    """One line
+    and another."""
+    # a comment
+    y = x + 1  # a trailing comment
+
+    return np.sqrt(y)
+'''
+
+
+def test_code_lines_leave_out_docstrings_comments_and_blank_lines():
+    assert load_tool().code_lines(PROSE) == {2, 5, 9, 11}
+
+
+def test_changed_lines_count_code_and_the_neighbours_of_a_deletion():
+    tool = load_tool()
+    # lines 6-8 changed (docstring and comment), line 9 changed (code), a deletion after line 7
+    diff = "@@ -6,3 +6,3 @@\n@@ -10 +9 @@\n@@ -12,2 +7,0 @@\n"
+    assert tool.changed_lines(diff, PROSE) == {7, 8, 9}  # code line 9; 7 and 8 beside the deletion
+    assert tool.changed_lines(diff) == {6, 7, 8, 9}  # without the source every added or changed line counts
+
+
 def test_quick_mode_fails_on_an_untested_branch_and_passes_with_its_test(tmp_path):
     repo = tmp_path / "repo"
     for sub in ("akkf_plugin", "tools", "tests"):
@@ -82,6 +119,15 @@ def test_quick_mode_fails_on_an_untested_branch_and_passes_with_its_test(tmp_pat
     unchanged = quick(repo, "HEAD")
     assert unchanged.returncode == 0, unchanged.stdout + unchanged.stderr
     assert "no mutated function changed" in unchanged.stdout
+
+    module = repo / "akkf_plugin" / "association.py"
+    source = module.read_text()
+    assert source.count(FUSE_DOC) == 1 and source.count(FUSED) == 1
+    module.write_text(source.replace(FUSE_DOC, "The score fusion").replace(FUSED, "    # both libraries'\n" + FUSED))
+    git(repo, "commit", "-q", "-am", "prose only")
+    prose = quick(repo, "HEAD~1")  # a docstring and a comment: mutmut makes the same mutants, nothing to run
+    assert prose.returncode == 0, prose.stdout + prose.stderr
+    assert "no mutated function changed" in prose.stdout
 
     module = repo / "akkf_plugin" / "association.py"
     source = module.read_text()

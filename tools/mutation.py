@@ -19,10 +19,10 @@ survivor or "no tests" mutant is not listed; it writes the README's table betwee
 markers with the commit and date, and, when clean, records that commit in ``tools/mutation_base.txt``.
 
 The quick mode (``--changed BASE``) maps the lines ``git diff BASE`` changes in the mutated modules (working tree
-included) to the functions and methods that hold them, runs mutmut on those functions' mutants only, and exits 1
-when any of them survives or has no test and is not listed in :data:`EQUIVALENT`: new core code cannot land
-without tests that kill its mutants. ``last-full`` reads the base from ``tools/mutation_base.txt``. It writes
-neither the README nor the base file.
+included; docstrings, comments and blank lines do not count) to the functions and methods that hold them, runs
+mutmut on those functions' mutants only, and exits 1 when any of them survives or has no test and is not listed in
+:data:`EQUIVALENT`: new core code cannot land without tests that kill its mutants. ``last-full`` reads the base
+from ``tools/mutation_base.txt``. It writes neither the README nor the base file.
 """
 
 from __future__ import annotations
@@ -30,11 +30,13 @@ from __future__ import annotations
 import argparse
 import ast
 import datetime
+import io
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tokenize
 from collections import Counter, defaultdict
 from pathlib import Path
 
@@ -511,12 +513,38 @@ def function_spans(source: str) -> list[tuple[int, int, str]]:
 HUNK = re.compile(r"^@@ -\d+(?:,\d+)? \+(\d+)(?:,(\d+))? @@", re.MULTILINE)
 
 
-def changed_lines(diff: str) -> set[int]:
-    """Line numbers of the new file that a unified ``-U0`` diff adds or changes, and those beside a deletion."""
+def changed_lines(diff: str, source: str | None = None) -> set[int]:
+    """Line numbers of the new file that a unified ``-U0`` diff adds or changes, and those beside a deletion.
+
+    With the new file's ``source``, added or changed lines that hold no code (:func:`code_lines`: docstrings,
+    comments, blank lines) are left out, since mutmut makes the same mutants without them; the lines beside a
+    deletion always count (what was deleted may have been code).
+    """
     lines: set[int] = set()
+    code = None if source is None else code_lines(source)
     for m in HUNK.finditer(diff):
         start, count = int(m.group(1)), int(m.group(2) if m.group(2) is not None else 1)
-        lines.update(range(start, start + count) if count else (start, start + 1))
+        if not count:
+            lines.update((start, start + 1))
+        else:
+            lines.update(n for n in range(start, start + count) if code is None or n in code)
+    return lines
+
+
+def code_lines(source: str) -> set[int]:
+    """The lines of ``source`` that hold code: any token but comments and line breaks, docstrings left out."""
+    lines: set[int] = set()
+    prose = {tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT, tokenize.ENCODING,
+             tokenize.ENDMARKER}
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type not in prose:
+            lines.update(range(tok.start[0], tok.end[0] + 1))
+    for node in ast.walk(ast.parse(source)):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            lines.difference_update(range(body[0].lineno, body[0].end_lineno + 1))
     return lines
 
 
@@ -545,11 +573,12 @@ def changed_functions(base: str) -> list[str]:
     """The mutmut names (``akkf_plugin.association.x_f``) of the mutated functions changed since ``base``."""
     names = []
     for path in mutated_files():
-        lines = changed_lines(git("diff", "-U0", "--no-color", base, "--", path))
+        source = (REPO / path).read_text()
+        lines = changed_lines(git("diff", "-U0", "--no-color", base, "--", path), source)
         if not lines:
             continue
         module = path.removesuffix(".py").replace("/", ".").removesuffix(".__init__")
-        spans = function_spans((REPO / path).read_text())
+        spans = function_spans(source)
         names += [f"{module}.{name}" for first, last, name in spans if any(first <= n <= last for n in lines)]
     return names
 
