@@ -87,11 +87,15 @@ def f(x):
     y = x + 1  # a trailing comment
 
     return np.sqrt(y)
+
+
+def g():
+    """A docstring and code on one line."""; return 1
 '''
 
 
 def test_code_lines_leave_out_docstrings_comments_and_blank_lines():
-    assert load_tool().code_lines(PROSE) == {2, 5, 9, 11}
+    assert load_tool().code_lines(PROSE) == {2, 5, 9, 11, 14, 15}
 
 
 def test_changed_lines_count_code_and_the_neighbours_of_a_deletion():

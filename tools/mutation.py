@@ -532,19 +532,27 @@ def changed_lines(diff: str, source: str | None = None) -> set[int]:
 
 
 def code_lines(source: str) -> set[int]:
-    """The lines of ``source`` that hold code: any token but comments and line breaks, docstrings left out."""
-    lines: set[int] = set()
-    prose = {tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT, tokenize.ENCODING,
-             tokenize.ENDMARKER}
-    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
-        if tok.type not in prose:
-            lines.update(range(tok.start[0], tok.end[0] + 1))
+    """The lines of ``source`` that hold code: those of any token but comments, line breaks and docstrings.
+
+    A line that holds a docstring and code (a one-line docstring, then ``; x = 1``) counts: only the docstring's own
+    tokens are left out, found by their position in the docstring's span.
+    """
+    docstrings = []
     for node in ast.walk(ast.parse(source)):
         body = getattr(node, "body", None)
         if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
                 and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
                 and isinstance(body[0].value.value, str)):
-            lines.difference_update(range(body[0].lineno, body[0].end_lineno + 1))
+            doc = body[0].value
+            docstrings.append(((doc.lineno, doc.col_offset), (doc.end_lineno, doc.end_col_offset)))
+    prose = {tokenize.COMMENT, tokenize.NL, tokenize.NEWLINE, tokenize.INDENT, tokenize.DEDENT, tokenize.ENCODING,
+             tokenize.ENDMARKER}
+    lines: set[int] = set()
+    for tok in tokenize.generate_tokens(io.StringIO(source).readline):
+        if tok.type in prose or (tok.type == tokenize.STRING
+                                 and any(first <= tok.start and tok.end <= last for first, last in docstrings)):
+            continue
+        lines.update(range(tok.start[0], tok.end[0] + 1))
     return lines
 
 
