@@ -21,6 +21,7 @@ import cv2
 import numpy as np
 
 from .motion import translate
+from .scratch import FrameScratch
 
 __all__ = ("DwellMap", "RegisteredBackground")
 
@@ -38,6 +39,7 @@ class RegisteredBackground:
         self._var: np.ndarray | None = None
         self._n = 0
         self._kernel = np.ones((3, 3), np.uint8)
+        self._scratch = FrameScratch()  # Z and the update's intermediates, and the spare B and V a warp writes into
 
     def reset(self) -> None:
         """Forget the background."""
@@ -54,26 +56,39 @@ class RegisteredBackground:
         if dx == 0.0 and dy == 0.0:
             return
         h, w = gray.shape
-        self._bg, self._var = translate(self._bg, dx, dy), translate(self._var, dx, dy)
+        ws = self._scratch
+        # each warp writes into the arrays the one before left (no new frame-size arrays, scratch.py)
+        bg = translate(self._bg, dx, dy, ws.get("spare_bg", gray.shape))
+        var = translate(self._var, dx, dy, ws.get("spare_var", gray.shape))
+        ws.put("spare_bg", self._bg)
+        ws.put("spare_var", self._var)
+        self._bg, self._var = bg, var
         for cols, rows in _new_strips(dx, dy, h, w):
             self._bg[rows, cols] = gray[rows, cols]
 
     def update(self, gray: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
-        """Register the model to this (H, W) float32 frame, return its motion z-score ``Z``, then learn the frame."""
+        """Register the model to this (H, W) float32 frame, return its motion z-score ``Z``, then learn the frame.
+
+        The returned ``Z`` is this model's array: the next ``update`` writes the next frame's into it.
+        """
         if self._bg is None or self._bg.shape != gray.shape:
             self._bg, self._n = gray.copy(), 1
             self._var = np.full_like(gray, self.floor**2)
             return np.zeros_like(gray)
         self._warp(shift, gray)
-        # Z by OpenCV's elementwise ops: the same IEEE float32 results as the NumPy expression, without temporaries
-        den = cv2.sqrt(cv2.dilate(self._var, self._kernel))
+        ws, shape = self._scratch, gray.shape
+        # Z by OpenCV's elementwise ops, in place: the same IEEE float32 results as the NumPy expression
+        den = cv2.dilate(self._var, self._kernel, dst=ws.get("den", shape))
+        cv2.sqrt(den, dst=den)
         den += self.floor
-        z = cv2.divide(cv2.subtract(gray, cv2.dilate(self._bg, self._kernel)), den)
+        z = cv2.dilate(self._bg, self._kernel, dst=ws.get("z", shape))
+        cv2.subtract(gray, z, dst=z)
+        cv2.divide(z, den, dst=z)
         self._n += 1
         a = max(self.rate, 1.0 / self._n)
-        dev = cv2.subtract(gray, self._bg)
-        background = cv2.compare(z, self.fg_z, cv2.CMP_LT)  # 255 where the frame is background
-        cv2.accumulateWeighted(cv2.multiply(dev, dev), self._var, a, mask=background)
+        dev = cv2.subtract(gray, self._bg, dst=den)
+        background = cv2.compare(z, self.fg_z, cv2.CMP_LT, dst=ws.get("background", shape, np.uint8))  # 255: not fg
+        cv2.accumulateWeighted(cv2.multiply(dev, dev, dst=dev), self._var, a, mask=background)
         cv2.accumulateWeighted(gray, self._bg, a)
         return z
 
@@ -105,11 +120,12 @@ class DwellMap:
     def __init__(self, start: float = 0.0) -> None:
         self.start = float(start)
         self._map: np.ndarray | None = None
+        self._spare: np.ndarray | None = None  # the map before the last warp, which the next one writes into
         self._any = False  # whether the map holds any nonzero count (an empty one needs no warp)
 
     def reset(self) -> None:
         """Forget the map."""
-        self._map, self._any = None, False
+        self._map, self._spare, self._any = None, None, False
 
     def update(self, mask: np.ndarray, shift: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
         """Register to this frame's (dx, dy) ``shift``, count the (H, W) bool ``mask``; returns the (H, W) map."""
@@ -117,7 +133,8 @@ class DwellMap:
             self._map = np.full(mask.shape, self.start, np.float32)
         elif shift != (0.0, 0.0) and self._any:
             h, w = mask.shape
-            self._map = translate(self._map, *shift)
+            moved = translate(self._map, *shift, out=self._spare)
+            self._map, self._spare = moved, self._map  # the next warp writes into this one (scratch.py)
             for cols, rows in _new_strips(*shift, h, w):
                 self._map[rows, cols] = 0.0
         self._map += 1.0

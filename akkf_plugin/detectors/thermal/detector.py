@@ -65,6 +65,7 @@ from .background import DwellMap, RegisteredBackground
 from .calibration import BoxCalibration
 from .motion import PhaseCorrelationMotion
 from .normalize import FrameNormalizer, block_levels
+from .scratch import FrameScratch
 
 __all__ = ("ThermalDetector", "ThermalParams")
 
@@ -168,6 +169,7 @@ class ThermalDetector:
         self.last_shift = (0.0, 0.0)
         self._pool: ThreadPoolExecutor | None = None
         self._pool_pid = 0
+        self._scratch = FrameScratch()  # the frame-size arrays of candidates(), kept for the next frame
 
     @classmethod
     def from_kwargs(cls, **kwargs) -> ThermalDetector:
@@ -188,17 +190,25 @@ class ThermalDetector:
         self.background.reset()
         self.dwell.reset()
 
-    def spatial_contrast(self, gray: np.ndarray) -> np.ndarray:
-        """White top-hat ``S = I - open(I)``, the opening on a 2x min-pooled frame upsampled back."""
-        h, w = gray.shape
-        small = cv2.erode(gray, np.ones((2, 2), np.uint8))[::2, ::2]
-        opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, self._kernel)
-        opened = cv2.resize(opened, (w, h), interpolation=cv2.INTER_LINEAR)
-        return gray - np.minimum(opened, gray)
+    def spatial_contrast(self, gray: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """White top-hat ``S = I - open(I)``, the opening on a 2x min-pooled frame upsampled back.
 
-    def fine_contrast(self, gray: np.ndarray) -> np.ndarray:
-        """White top-hat at full resolution with the ``fine_kernel`` square: only structures narrower than it stay."""
-        return gray - np.minimum(cv2.morphologyEx(gray, cv2.MORPH_OPEN, self._fine_kernel), gray)
+        ``out``: a (H, W) float32 array to write ``S`` into (and to use on the way), else a new one.
+        """
+        h, w = gray.shape
+        out = np.empty_like(gray) if out is None else out
+        small = cv2.erode(gray, np.ones((2, 2), np.uint8), dst=out)[::2, ::2]
+        opened = cv2.morphologyEx(small, cv2.MORPH_OPEN, self._kernel)
+        out = cv2.resize(opened, (w, h), dst=out, interpolation=cv2.INTER_LINEAR)
+        return np.subtract(gray, np.minimum(out, gray, out=out), out=out)
+
+    def fine_contrast(self, gray: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """White top-hat at full resolution with the ``fine_kernel`` square: only structures narrower than it stay.
+
+        ``out``: a (H, W) float32 array to write it into, else a new one.
+        """
+        opened = cv2.morphologyEx(gray, cv2.MORPH_OPEN, self._fine_kernel, dst=out)
+        return np.subtract(gray, np.minimum(opened, gray, out=opened), out=opened)
 
     def local_noise(self, spatial: np.ndarray, tile: int | None = None, floor: float | None = None) -> np.ndarray:
         """Robust noise sigma of ``S`` per ``tile`` x ``tile`` block, (ceil(H / tile), ceil(W / tile)).
@@ -215,13 +225,14 @@ class ThermalDetector:
         return block_levels(spatial, tile or self.params.tile, self.params.noise_floor if floor is None else floor)
 
     def noise_sigma(self, spatial: np.ndarray, tile_sigma: np.ndarray | None = None,
-                    floor: float | None = None) -> np.ndarray:
+                    floor: float | None = None, out: np.ndarray | None = None) -> np.ndarray:
         """Per pixel, the smaller of the ``tile`` and ``fine_tile`` block sigmas (:meth:`local_noise`), (H, W).
 
         Each block sigma covers its block's pixels as ``cv2.resize`` with ``INTER_NEAREST`` maps them. Where both
         tiles are powers of two that divide the frame, that mapping is exactly tile membership, so the minimum is
         taken on the fine block grid and resized once. ``tile_sigma``: the ``tile`` block sigmas of ``spatial``
-        when the caller has them already (:meth:`noise_levels`), so they are not computed again.
+        when the caller has them already (:meth:`noise_levels`), so they are not computed again. ``out``: a (H, W)
+        float32 array to write the sigmas into, else a new one.
         """
         p = self.params
         h, w = spatial.shape
@@ -232,22 +243,25 @@ class ThermalDetector:
             (coarse, tc), (fine, tf) = sorted(zip(maps, tiles, strict=True), key=lambda m: -m[1])
             r = tc // tf
             grid = np.minimum(fine, np.repeat(np.repeat(coarse, r, axis=0), r, axis=1))
-            return cv2.resize(grid, (w, h), interpolation=cv2.INTER_NEAREST)
-        return np.minimum.reduce([cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in maps])
+            return cv2.resize(grid, (w, h), dst=out, interpolation=cv2.INTER_NEAREST)
+        return np.minimum.reduce([cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in maps], out=out)
 
-    def noise_levels(self, spatial: np.ndarray, floor: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    def noise_levels(self, spatial: np.ndarray, floor: float | None = None,
+                     out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Per pixel ``(level, sigma)``, (H, W) each: the local median of ``S`` and its noise (:meth:`noise_sigma`).
 
         Components grow and seed on ``(S - level) / sigma`` (``snr_centre``): the top-hat of pure noise is positive,
         its median about as large as its spread, so on ``S / sigma`` a noisy sky scores near ``k_grow`` everywhere and
         its components merge into one frame-wide component with the drones in it.
         The level is the smallest median of ``S`` over the ``tile`` block and its 8 neighbours: a large target that
-        fills a block does not lift the level it is measured from.
+        fills a block does not lift the level it is measured from. ``out``: two (H, W) float32 arrays to write the
+        level and the sigma into, else new ones.
         """
         h, w = spatial.shape
+        level_out, sigma_out = out or (None, None)
         median, tile_sigma = self._block_levels(spatial, self.params.tile, floor)  # one pass over the blocks for both
-        level = cv2.resize(median, (w, h), interpolation=cv2.INTER_NEAREST)
-        return level, self.noise_sigma(spatial, tile_sigma, floor)
+        level = cv2.resize(median, (w, h), dst=level_out, interpolation=cv2.INTER_NEAREST)
+        return level, self.noise_sigma(spatial, tile_sigma, floor, sigma_out)
 
     def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
         """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
@@ -268,6 +282,7 @@ class ThermalDetector:
         """Pickle without the worker thread (a copy starts its own)."""
         state = self.__dict__.copy()
         state["_pool"] = None
+        state["_scratch"] = FrameScratch()
         return state
 
     def candidates(self, frame: np.ndarray) -> dict[str, np.ndarray]:
@@ -287,7 +302,8 @@ class ThermalDetector:
         pending = self._worker().submit(self._register, gray, smooth) if p.overlap else None
         try:
             z = self._register(gray, smooth) if pending is None else None
-            spatial = self.spatial_contrast(smooth)
+            ws, shape = self._scratch, gray.shape
+            spatial = self.spatial_contrast(smooth, ws.get("spatial", shape))
             # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
             # components and seeds on the contrast above the local level (snr_centre); the confidence's feature is
             # the peak of S / sigma, as the logistic was fitted
@@ -296,31 +312,38 @@ class ThermalDetector:
             # one-level speck of codec ringing would score as a drone (16-bit frames: far below noise_floor)
             floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
             if p.snr_centre:
-                level, sigma = self.noise_levels(spatial, floor)
-                snr_map = cv2.divide(spatial, sigma)
-                grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma))
+                level, sigma = self.noise_levels(spatial, floor, (ws.get("level", shape), ws.get("sigma", shape)))
+                snr_map = cv2.divide(spatial, sigma, dst=ws.get("snr", shape))
+                grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma, dst=level), dst=ws.get("grow", shape))
             else:
-                snr_map = grow_map = spatial / self.noise_sigma(spatial, None, floor)
+                sigma = self.noise_sigma(spatial, None, floor, ws.get("sigma", shape))
+                snr_map = grow_map = np.divide(spatial, sigma, out=ws.get("snr", shape))
             if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
-                fine = self.fine_contrast(smooth)
-                fine_level, fine_sigma = self.noise_levels(fine, floor)
-                fine_snr = cv2.divide(fine, fine_sigma)
-                grow_map = np.maximum(grow_map, cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma)))
-                snr_map = np.maximum(snr_map, fine_snr)
-            n, labels, stats, _ = cv2.connectedComponentsWithStats((grow_map > p.k_grow).astype(np.uint8),
+                if grow_map is snr_map:  # they part from here
+                    grow_map = ws.get("grow", shape)
+                    np.copyto(grow_map, snr_map)
+                fine = self.fine_contrast(smooth, ws.get("fine", shape))
+                fine_level, fine_sigma = self.noise_levels(fine, floor, (ws.get("fine_level", shape),
+                                                                         ws.get("fine_sigma", shape)))
+                fine_snr = cv2.divide(fine, fine_sigma, dst=fine)
+                fine_grow = cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma, dst=fine_level), dst=fine_level)
+                np.maximum(grow_map, fine_grow, out=grow_map)
+                np.maximum(snr_map, fine_snr, out=snr_map)
+            grown = cv2.compare(grow_map, p.k_grow, cv2.CMP_GT, dst=ws.get("grown", shape, np.uint8))
+            n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, labels=ws.get("labels", shape, np.int32),
                                                                    connectivity=8)
         finally:  # the models are never left mid-update, also when this thread raised
             if pending is not None:
                 z = pending.result()
+        # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
+        seed = grow_map > p.k_seed
         if p.split > 0 and n > 1:
-            n, labels, stats = split_components(labels, stats, snr_map, grow_map > p.k_seed, p.split)
+            n, labels, stats = split_components(labels, stats, snr_map, seed, p.split, out=ws.get("peaks", shape))
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
                  "dwell": np.zeros(0)}
         if n <= 1:
             self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
-        # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
-        seed = grow_map > p.k_seed
         peak = np.zeros(n)
         np.maximum.at(peak, labels[seed], snr_map[seed])
         x, y, w, h, area = (stats[:, i] for i in range(5))
@@ -439,7 +462,7 @@ def moment_box(contrast: np.ndarray, core: np.ndarray, level: float, box_level: 
 
 
 def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray, seed: np.ndarray,
-                     prominence: float) -> tuple[int, np.ndarray, np.ndarray]:
+                     prominence: float, out: np.ndarray | None = None) -> tuple[int, np.ndarray, np.ndarray]:
     """Split the components that hold several prominent peaks between them; returns ``(n, labels, stats)``.
 
     A peak is a seed pixel (``seed``: above ``k_seed``) that is a 3x3 maximum of ``snr_map``. Taken from the highest
@@ -447,9 +470,9 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
     more than ``prominence`` below it (two drones, not two noise maxima on one blob). A component with two or more
     kept peaks is cut between them, each pixel to its nearest kept peak: the highest keeps the component's label,
     the others get new ones. ``labels`` and ``stats`` are those of ``cv2.connectedComponentsWithStats`` (new arrays
-    are returned when anything is split).
+    are returned when anything is split). ``out``: an array like ``snr_map`` to hold its 3x3 maxima on the way.
     """
-    peaks = seed & (snr_map >= cv2.dilate(snr_map, np.ones((3, 3), np.uint8)))
+    peaks = seed & (snr_map >= cv2.dilate(snr_map, np.ones((3, 3), np.uint8), dst=out))
     ys, xs = np.nonzero(peaks)
     comp = labels[ys, xs]
     n = len(stats)

@@ -252,19 +252,21 @@ def _gaussian_offset(v: np.ndarray) -> float | None:
     return float(np.clip(0.5 * (a - c) / den, -0.5, 0.5)) if den < 0 else None
 
 
-def translate(image: np.ndarray, dx: float, dy: float) -> np.ndarray:
+def translate(image: np.ndarray, dx: float, dy: float, out: np.ndarray | None = None) -> np.ndarray:
     """(H, W) float32 ``image`` moved by (dx, dy) px: ``out(x, y) = image(x - dx, y - dy)``, bilinear, edges replicated.
 
     The same result as ``cv2.warpAffine`` with a translation, ``INTER_LINEAR`` and ``BORDER_REPLICATE``, but with
     exact weights (``warpAffine`` rounds them to 1/32 px) and about 6x faster: one 2x2 ``filter2D`` with the four
     bilinear weights, on a whole-pixel crop of the edge-padded image when the shift reaches a pixel or more.
+    ``out``: an array like ``image`` (not ``image`` itself) to write the result into under a pixel each way; else,
+    and for larger shifts, the result is a new array.
     """
     h, w = image.shape
     ix, iy = math.floor(-dx), math.floor(-dy)
     fx, fy = -dx - ix, -dy - iy
     weights = np.float32([[(1 - fx) * (1 - fy), fx * (1 - fy)], [(1 - fx) * fy, fx * fy]])
     if ix in (-1, 0) and iy in (-1, 0):  # under a pixel each way: one filter2D, its replicated border is the edge's
-        return cv2.filter2D(image, -1, weights, anchor=(-ix, -iy), borderType=cv2.BORDER_REPLICATE)
+        return cv2.filter2D(image, -1, weights, dst=out, anchor=(-ix, -iy), borderType=cv2.BORDER_REPLICATE)
     px, py = abs(ix) + 1, abs(iy) + 1
     padded = cv2.copyMakeBorder(image, py, py, px, px, cv2.BORDER_REPLICATE)
     window = padded[py + iy: py + iy + h + 1, px + ix: px + ix + w + 1]
