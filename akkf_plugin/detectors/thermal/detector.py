@@ -263,6 +263,17 @@ class ThermalDetector:
         level = cv2.resize(median, (w, h), dst=level_out, interpolation=cv2.INTER_NEAREST)
         return level, self.noise_sigma(spatial, tile_sigma, floor, sigma_out)
 
+    def _fine_channel(self, smooth: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ``fine_kernel`` top-hat's ``snr`` and its contrast above the local level, as :meth:`candidates` uses them.
+
+        Its arrays are kept for the next frame's (:class:`FrameScratch`).
+        """
+        ws, shape = self._scratch, smooth.shape
+        fine = self.fine_contrast(smooth, ws.get("fine", shape))
+        level, sigma = self.noise_levels(fine, floor, (ws.get("fine_level", shape), ws.get("fine_sigma", shape)))
+        fine_snr = cv2.divide(fine, sigma, dst=fine)
+        return fine_snr, cv2.subtract(fine_snr, cv2.divide(level, sigma, dst=level), dst=level)
+
     def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
         """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
         self.last_shift = self.motion(gray)
@@ -298,6 +309,10 @@ class ThermalDetector:
             self.background.reset()
             self.dwell.reset()
         smooth = cv2.GaussianBlur(gray, (0, 0), p.blur) if p.blur > 0 else gray
+        # every channel's sigma is at least the rounding noise of the input's grey levels (a level / sqrt 12): on a
+        # flat, quantised (8-bit, compressed) sky the contrast is mostly exactly 0, its MAD 0, and every one-level
+        # speck of codec ringing would score as a drone (16-bit frames: far below noise_floor)
+        floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
         # the camera motion and the background (one chain, reading the frames only) run beside the spatial contrast
         pending = self._worker().submit(self._register, gray, smooth) if p.overlap else None
         try:
@@ -307,10 +322,6 @@ class ThermalDetector:
             # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
             # components and seeds on the contrast above the local level (snr_centre); the confidence's feature is
             # the peak of S / sigma, as the logistic was fitted
-            # every channel's sigma is at least the rounding noise of the input's grey levels (a level / sqrt 12): on
-            # a flat, quantised (8-bit, compressed) sky the contrast is mostly exactly 0, its MAD 0, and every
-            # one-level speck of codec ringing would score as a drone (16-bit frames: far below noise_floor)
-            floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
             if p.snr_centre:
                 level, sigma = self.noise_levels(spatial, floor, (ws.get("level", shape), ws.get("sigma", shape)))
                 snr_map = cv2.divide(spatial, sigma, dst=ws.get("snr", shape))
@@ -322,21 +333,19 @@ class ThermalDetector:
                 if grow_map is snr_map:  # they part from here
                     grow_map = ws.get("grow", shape)
                     np.copyto(grow_map, snr_map)
-                fine = self.fine_contrast(smooth, ws.get("fine", shape))
-                fine_level, fine_sigma = self.noise_levels(fine, floor, (ws.get("fine_level", shape),
-                                                                         ws.get("fine_sigma", shape)))
-                fine_snr = cv2.divide(fine, fine_sigma, dst=fine)
-                fine_grow = cv2.subtract(fine_snr, cv2.divide(fine_level, fine_sigma, dst=fine_level), dst=fine_level)
+                fine_snr, fine_grow = self._fine_channel(smooth, floor)
                 np.maximum(grow_map, fine_grow, out=grow_map)
                 np.maximum(snr_map, fine_snr, out=snr_map)
             grown = cv2.compare(grow_map, p.k_grow, cv2.CMP_GT, dst=ws.get("grown", shape, np.uint8))
-            n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, labels=ws.get("labels", shape, np.int32),
-                                                                   connectivity=8)
+            # Grana's block-based labelling (BBDT): the same labels and stats as OpenCV's default (Spaghetti) one, in
+            # about half its time on one thread (the default's own stats pass is slower)
+            n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
+                grown, 8, cv2.CV_32S, cv2.CCL_BBDT, labels=ws.get("labels", shape, np.int32))
         finally:  # the models are never left mid-update, also when this thread raised
             if pending is not None:
                 z = pending.result()
         # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
-        seed = grow_map > p.k_seed
+        seed = np.flatnonzero(grow_map > p.k_seed)  # (flat indices: a 2-D np.nonzero is 15x as slow)
         if p.split > 0 and n > 1:
             n, labels, stats = split_components(labels, stats, snr_map, seed, p.split, out=ws.get("peaks", shape))
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
@@ -345,7 +354,7 @@ class ThermalDetector:
             self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
         peak = np.zeros(n)
-        np.maximum.at(peak, labels[seed], snr_map[seed])
+        np.maximum.at(peak, labels.take(seed), snr_map.take(seed).astype(peak.dtype))  # (one dtype: 20x as fast)
         x, y, w, h, area = (stats[:, i] for i in range(5))
         ok = (area >= p.min_area) & (w <= p.max_side) & (h <= p.max_side) & (peak > p.k_seed)
         ok[0] = False
@@ -356,28 +365,37 @@ class ThermalDetector:
         xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         peak_z = np.full(n, -np.inf)  # the peak motion z-score of each kept component
         # each kept component's core (its pixels above box_level of its peak) counts towards its dwell
-        if p.box_level > 0 or len(idx) <= 32:  # within each one's box (few: cheaper than the whole label image)
-            core_mask = np.zeros(labels.shape, bool)
-            cores = []
-            for k, i in enumerate(idx):
-                box = (slice(y[i], y[i] + h[i]), slice(x[i], x[i] + w[i]))
-                own = labels[box] == i
-                peak_z[i] = z[box][own].max()
-                core = own
-                if p.box_level > 0:  # the box: from the core, on the contrast (the noise varies by block)
-                    contrast = spatial[box]
-                    level = p.box_level * contrast[own].max()
-                    core = own & (contrast >= level)
-                    local = (moment_box(contrast, core, level, p.box_level, p.blur) if p.box_moments
-                             else core_extent(core))
-                    xyxy[k] = local + np.float32([x[i], y[i]] * 2)
-                core_mask[box] |= core
-                cores.append((box, core))
+        if p.box_level > 0 or len(idx) <= 32:  # over the kept components' own pixels (cheaper than the label image)
+            pix = np.flatnonzero(grown)  # every component's pixels in raster order (labels > 0, also after a split)
+            lab = labels.take(pix)
+            mine = ok[lab]
+            pix, lab = pix[mine], lab[mine]
+            np.maximum.at(peak_z, lab, z.take(pix).astype(peak_z.dtype))
+            if p.box_level > 0:  # the box: from the core, on the contrast (the noise varies by block)
+                contrast = spatial.take(pix)
+                top = np.full(n, -np.inf, np.float32)
+                np.maximum.at(top, lab, contrast)
+                level = (p.box_level * top)[lab]
+                core = contrast >= level
+                pix, lab = pix[core], lab[core]
+                rows, cols = np.divmod(pix, labels.shape[1])
+                rank = np.zeros(n, np.intp)
+                rank[idx] = np.arange(len(idx))
+                blob, rows, cols = rank[lab], rows - y[lab], cols - x[lab]  # each one's place in idx, its own box
+                local = (moment_boxes(blob, rows, cols, contrast[core] - level[core], np.column_stack([w[idx], h[idx]]),
+                                      p.box_level, p.blur) if p.box_moments else core_extents(blob, rows, cols, len(idx)))
+                xyxy = local + np.column_stack([x[idx], y[idx]] * 2).astype(np.float32)
+            core_mask = ws.get("core", shape, bool)
+            core_mask.fill(False)
+            core_mask.ravel()[pix] = True
             dwell_map = self.dwell.update(core_mask, self.last_shift)
-            dwell = np.array([dwell_map[box][core].mean() for box, core in cores])
+            # per blob, np.mean over its core in raster order (one sum over all blobs would round differently)
+            values = dwell_map.take(pix[np.argsort(lab, kind="stable")])
+            ends = np.cumsum(np.bincount(lab, minlength=n)[idx]).tolist()
+            dwell = np.array([values[a:b].mean() for a, b in zip([0, *ends[:-1]], ends, strict=True)])
         else:  # many components, whole blobs: over the label image
             kept = ok[labels]
-            np.maximum.at(peak_z, labels[kept], z[kept])
+            np.maximum.at(peak_z, labels[kept], z[kept].astype(peak_z.dtype))
             dwell_map = self.dwell.update(kept, self.last_shift)
             dwell = np.bincount(labels[kept], dwell_map[kept], n)[idx] / area[idx]
         return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float), "dwell": dwell}
@@ -422,10 +440,13 @@ class ThermalDetector:
         return out
 
 
-def core_extent(core: np.ndarray) -> np.ndarray:
-    """The pixel-edge box (x1, y1, x2, y2, float32) of the set pixels of the 2-D bool mask ``core``."""
-    rows, cols = np.flatnonzero(core.any(1)), np.flatnonzero(core.any(0))
-    return np.float32([cols[0], rows[0], cols[-1] + 1, rows[-1] + 1])
+def core_extents(blob: np.ndarray, rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
+    """The pixel-edge boxes (n, 4) float32 ``x1, y1, x2, y2`` of ``n`` blobs' pixels ``(rows, cols)``, ``blob`` each's."""
+    lo, hi = np.full((2, n), np.iinfo(np.intp).max), np.full((2, n), -1)
+    for axis, v in enumerate((cols, rows)):
+        np.minimum.at(lo[axis], blob, v)
+        np.maximum.at(hi[axis], blob, v)
+    return np.column_stack([lo[0], lo[1], hi[0] + 1, hi[1] + 1]).astype(np.float32)
 
 
 def moment_variance(level: float) -> float:
@@ -438,42 +459,54 @@ def moment_variance(level: float) -> float:
     return (2.0 - (r2 + 2.0) * level - level * r2 * r2 / 4.0) / (2.0 * (1.0 - level - level * r2 / 2.0))
 
 
-def moment_box(contrast: np.ndarray, core: np.ndarray, level: float, box_level: float, blur: float) -> np.ndarray:
-    """The box (x1, y1, x2, y2, float32, in ``contrast``'s pixel-edge coordinates) of a blob's core by its moments.
+def moment_boxes(blob: np.ndarray, rows: np.ndarray, cols: np.ndarray, weight: np.ndarray, sizes: np.ndarray,
+                 box_level: float, blur: float) -> np.ndarray:
+    """The boxes (n, 4) float32 ``x1, y1, x2, y2`` of ``n`` blobs' cores by their moments, each in its own box.
 
-    The weights are the contrast above ``level`` (``box_level`` of the peak) over the ``core`` mask; their centroid
-    is the box centre (pixel centres at ``i + 0.5``), their variance per axis that of a Gaussian blob
-    (:func:`moment_variance`), less the pre-smoothing ``blur`` squared (a blob narrower than the blur keeps half
-    its measured sigma), and the side the blob's extent above ``box_level`` of its peak, ``2 sqrt(2 ln(1 /
-    box_level)) sigma``: the extent a tight label of a Gaussian-looking drone has.
+    Per core pixel: its blob ``blob`` (0 .. n - 1), its ``rows`` and ``cols`` within the blob's box and its
+    ``weight``, the contrast above ``level`` (``box_level`` of the blob's peak); ``sizes`` (n, 2) the boxes' widths
+    and heights. The weights' centroid is the box centre (pixel centres at ``i + 0.5``), their variance per axis that
+    of a Gaussian blob (:func:`moment_variance`), less the pre-smoothing ``blur`` squared (a blob narrower than the
+    blur keeps half its measured sigma), and the side the blob's extent above ``box_level`` of its peak, ``2 sqrt(2
+    ln(1 / box_level)) sigma``: the extent a tight label of a Gaussian-looking drone has. A flat core (weights all 0)
+    gets its pixel extent (:func:`core_extents`).
+
+    The weights of a core are whole multiples of its level's float32 spacing, so their float64 sums per row and
+    column, and the centroids, are exact in any order; the spread about the centroid is summed per blob.
     """
-    weight = np.where(core, contrast - np.float32(level), np.float32(0))
-    wx, wy = weight.sum(0, dtype=np.float64), weight.sum(1, dtype=np.float64)
-    total = wx.sum()
-    if not total > 0:  # a flat core (all at the level): its pixel extent
-        return core_extent(core)
-    xs, ys = np.arange(len(wx)) + 0.5, np.arange(len(wy)) + 0.5
-    cx, cy = wx @ xs / total, wy @ ys / total
-    scale = 1.0 / moment_variance(box_level)
-    var = np.array([wx @ (xs - cx) ** 2, wy @ (ys - cy) ** 2]) / total * scale
-    sigma = np.sqrt(np.maximum(var - blur * blur, var / 4.0))
-    half = math.sqrt(2.0 * math.log(1.0 / box_level)) * sigma
-    return np.float32([cx - half[0], cy - half[1], cx + half[0], cy + half[1]])
+    n, side = len(sizes), int(sizes.max())
+    weight = weight.astype(np.float64)
+    wx = np.bincount(blob * side + cols, weight, n * side).reshape(n, side)  # per blob, its weight in each column
+    wy = np.bincount(blob * side + rows, weight, n * side).reshape(n, side)  # ... and in each row
+    total = np.bincount(blob, weight, n)
+    flat = ~(total > 0)
+    total[flat] = 1.0
+    at = np.arange(side) + 0.5
+    cx, cy = wx @ at / total, wy @ at / total
+    var = np.array([(wx[i, :w] @ (at[:w] - cx[i]) ** 2, wy[i, :h] @ (at[:h] - cy[i]) ** 2)
+                    for i, (w, h) in enumerate(sizes.tolist())]).reshape(n, 2)
+    var = var / total[:, None] * (1.0 / moment_variance(box_level))
+    half = math.sqrt(2.0 * math.log(1.0 / box_level)) * np.sqrt(np.maximum(var - blur * blur, var / 4.0))
+    boxes = np.column_stack([cx - half[:, 0], cy - half[:, 1], cx + half[:, 0], cy + half[:, 1]]).astype(np.float32)
+    if flat.any():
+        boxes[flat] = core_extents(blob, rows, cols, n)[flat]
+    return boxes
 
 
 def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray, seed: np.ndarray,
                      prominence: float, out: np.ndarray | None = None) -> tuple[int, np.ndarray, np.ndarray]:
     """Split the components that hold several prominent peaks between them; returns ``(n, labels, stats)``.
 
-    A peak is a seed pixel (``seed``: above ``k_seed``) that is a 3x3 maximum of ``snr_map``. Taken from the highest
+    A peak is a seed pixel (``seed``: the flat indices of the pixels above ``k_seed``, ascending) that is a 3x3
+    maximum of ``snr_map``. Taken from the highest
     down, a peak is kept when, on the straight line to every higher kept peak of its component, ``snr_map`` dips
     more than ``prominence`` below it (two drones, not two noise maxima on one blob). A component with two or more
     kept peaks is cut between them, each pixel to its nearest kept peak: the highest keeps the component's label,
     the others get new ones. ``labels`` and ``stats`` are those of ``cv2.connectedComponentsWithStats`` (new arrays
     are returned when anything is split). ``out``: an array like ``snr_map`` to hold its 3x3 maxima on the way.
     """
-    peaks = seed & (snr_map >= cv2.dilate(snr_map, np.ones((3, 3), np.uint8), dst=out))
-    ys, xs = np.nonzero(peaks)
+    dilated = cv2.dilate(snr_map, np.ones((3, 3), np.uint8), dst=out)
+    ys, xs = np.divmod(seed[snr_map.take(seed) >= dilated.take(seed)], snr_map.shape[1])
     comp = labels[ys, xs]
     n = len(stats)
     several = np.flatnonzero(np.bincount(comp, minlength=n)[1:] >= 2) + 1
