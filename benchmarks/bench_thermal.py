@@ -12,10 +12,15 @@ formation and crossing streams over a panning, cloudy sky with sensor noise, 16-
 ``--detector-args`` times another detector setting (a JSON object, a preset such as ``swarm_sky`` or a ``.json``
 file, as ``akkf track`` takes it) in both settings instead of the default.
 
+``--cv-threads N`` sets OpenCV's own threads first (``cv2.setNumThreads``). ``akkf track`` and ``akkf eval`` import
+Ultralytics, which sets them to 0 (OpenCV runs its functions on the calling thread) at import: ``--cv-threads 0``
+times the detector as they run it. Left out, OpenCV keeps its default (one thread per core).
+
 ``--processes N`` runs the same measurement in N processes at once (as a process-pool ``akkf eval`` runs detectors)
 and prints each process's figures: what the second thread gives when the cores are already busy.
 
     python benchmarks/bench_thermal.py [--frames 300] [--repeat 3] [--processes 1] [--swarm 50] [--detector-args X]
+        [--cv-threads N]
 """
 
 from __future__ import annotations
@@ -53,11 +58,15 @@ def swarm_frames(n_drones: int, n_frames: int) -> list[np.ndarray]:
     return list(render_frames(np.array(rows), n_frames, 640, 512, model, rng))
 
 
-def measure(n_frames: int, repeat: int, swarm: int = 0, config: str | None = None) -> list[str]:
+def measure(n_frames: int, repeat: int, swarm: int = 0, config: str | None = None,
+            cv_threads: int | None = None) -> list[str]:
     """The report lines of one process: FPS of both settings at both frame sizes (and on the swarm frames).
 
-    ``config``: a detector config (``--detector-args``) timed instead of the default detector.
+    ``config``: a detector config (``--detector-args``) timed instead of the default detector; ``cv_threads``:
+    OpenCV's own threads (None: its default).
     """
+    if cv_threads is not None:
+        cv2.setNumThreads(cv_threads)
     frames = [f for _, f in zip(range(n_frames), read_frames(find_labelled_videos(REAL_CLIPS)[0]), strict=False)]
     lines = []
     sets = [(f"real clip x{scale}", [cv2.resize(f, None, fx=scale, fy=scale, interpolation=cv2.INTER_LINEAR)
@@ -87,15 +96,20 @@ def main() -> None:
     ap.add_argument("--processes", type=int, default=1, help="measure in this many processes at once")
     ap.add_argument("--swarm", type=int, default=50, help="drones in view on the swarm frames (0: skip them)")
     ap.add_argument("--detector-args", default=None, help="detector config to time (JSON object, preset or file)")
+    ap.add_argument("--cv-threads", type=int, default=None,
+                    help="OpenCV's own threads (0: none, as under akkf track; default: OpenCV's)")
     args = ap.parse_args()
+    if args.cv_threads is not None:
+        cv2.setNumThreads(args.cv_threads)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, OpenCV threads "
           f"{cv2.getNumThreads()}; detector: {args.detector_args or 'default'}")
     if args.processes <= 1:
-        print("\n".join(measure(args.frames, args.repeat, args.swarm, args.detector_args)))
+        print("\n".join(measure(args.frames, args.repeat, args.swarm, args.detector_args, args.cv_threads)))
         return
     with ProcessPoolExecutor(args.processes) as pool:
         reports = list(pool.map(measure, [args.frames] * args.processes, [args.repeat] * args.processes,
-                                [args.swarm] * args.processes, [args.detector_args] * args.processes))
+                                [args.swarm] * args.processes, [args.detector_args] * args.processes,
+                                [args.cv_threads] * args.processes))
     for k, lines in enumerate(reports):
         print(f"process {k + 1} of {args.processes} (all at once):")
         print("\n".join(f"  {line}" for line in lines))

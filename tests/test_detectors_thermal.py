@@ -475,11 +475,13 @@ def test_dwell_map_counts_frames_in_place_registered_to_the_camera():
     assert dwell.update(edge, (3.0, 0.0))[10, :3].tolist() == [1.0, 1.0, 1.0]
 
 
-def test_overlap_thread_gives_the_same_detections_and_state():
-    """Camera motion and background on the second thread (the default) or on the caller's: the same detections, shifts
-    and models frame by frame through a pan; a bad frame mid-stream raises before either model moves."""
+@pytest.mark.parametrize("args", [{}, {"fine_kernel": 9, "split": 2.0, "dwell_start": 0.0}])
+def test_overlap_thread_gives_the_same_detections_and_state(args):
+    """Camera motion and background (and the full-resolution top-hat, with ``fine_kernel``) on the second thread (the
+    default) or on the caller's: the same detections, shifts and models frame by frame through a pan; a bad frame
+    mid-stream raises before either model moves."""
     rng = np.random.default_rng(21)
-    both, clean = ThermalDetector(), ThermalDetector(ThermalParams(overlap=False))
+    both, clean = ThermalDetector(ThermalParams(**args)), ThermalDetector(ThermalParams(**args, overlap=False))
     assert both.params.overlap
     for t in range(30):
         f = add_target(scene(rng, pan=1.5, t=t), 40 + 3 * t, 80, 8, 6).clip(0, 255).astype(np.uint8)
@@ -609,3 +611,118 @@ def test_on_8bit_compressed_video_no_channel_reports_codec_specks_as_drones():
         counts[fine] = [len(det(f, conf=0.25)) for f in frames][-1]
     assert det.normalizer.quantum == pytest.approx(det.normalizer.scale) and det.normalizer.quantum > 1
     assert drones == 35 and 0.4 * drones <= counts[0] < counts[9] <= drones
+
+
+def test_frame_scratch_keeps_one_array_per_name_shape_and_dtype():
+    from akkf_plugin.detectors.thermal.scratch import FrameScratch
+
+    ws = FrameScratch()
+    a = ws.get("a", (4, 5))
+    assert a.dtype == np.float32 and ws.get("a", (4, 5)) is a  # the same memory next frame
+    assert ws.get("b", (4, 5)) is not a  # another name
+    b = ws.get("a", (4, 6))
+    assert b.shape == (4, 6) and ws.get("a", (4, 6)) is b  # another size: a new array, kept from then on
+    c = ws.get("a", (4, 6), np.uint8)
+    assert c.dtype == np.uint8 and c is not b
+    spare = np.zeros((2, 2), np.float32)
+    ws.put("spare", spare)
+    assert ws.get("spare", (2, 2)) is spare
+
+
+def test_intermediates_written_into_given_arrays_equal_new_ones():
+    """``spatial_contrast``, ``fine_contrast``, ``noise_levels`` and ``translate`` with ``out``: the same values as
+    without, written into the arrays given (no new frame-size arrays per frame)."""
+    rng = np.random.default_rng(3)
+    frame = (scene(rng) + 0).astype(np.float32)
+    add_target(frame, 100, 60, 6, 5)
+    det = ThermalDetector(ThermalParams(fine_kernel=9))
+    out = np.full_like(frame, np.nan)
+    assert det.spatial_contrast(frame, out) is out and np.array_equal(out, det.spatial_contrast(frame))
+    fine = np.full_like(frame, np.nan)
+    assert det.fine_contrast(frame, fine) is fine and np.array_equal(fine, det.fine_contrast(frame))
+    level, sigma = np.full_like(frame, np.nan), np.full_like(frame, np.nan)
+    got = det.noise_levels(out, 1.5, (level, sigma))
+    want = det.noise_levels(out, 1.5)
+    assert got[0] is level and got[1] is sigma
+    assert np.array_equal(level, want[0]) and np.array_equal(sigma, want[1])
+    moved = np.full_like(frame, np.nan)
+    assert translate(frame, 0.3, -0.6, moved) is moved and np.array_equal(moved, translate(frame, 0.3, -0.6))
+    assert np.array_equal(translate(frame, 2.5, 1.0, moved), translate(frame, 2.5, 1.0))  # a new array past 1 px
+
+
+@pytest.mark.parametrize("args", [{}, {"fine_kernel": 9, "split": 2.0}])
+def test_a_new_frame_size_mid_stream_detects_as_a_new_detector(args):
+    """The kept arrays follow the frame size: after a stream at 320x256, one at 256x192 gives a fresh detector's
+    detections and candidates, and so does a third stream at the first size again."""
+    rng = np.random.default_rng(8)
+    streams = []
+    for h, w in ((H, W), (192, 256), (H, W)):
+        frames = []
+        for t in range(8):
+            f = rng.normal(60, 2, (h, w)).astype(np.float32)
+            add_target(f, 40 + 3 * t, 60, 7, 5)
+            add_target(f, 120 - 2 * t, 90, 5, 5, heat=40.0)
+            frames.append(f.clip(0, 255).astype(np.uint8))
+        streams.append(frames)
+    det = ThermalDetector(ThermalParams(**args))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the size-change warning
+        for frames in streams:
+            fresh = ThermalDetector(ThermalParams(**args))
+            for f in frames[:-1]:
+                assert np.array_equal(det(f), fresh(f))
+            got, want = det.candidates(frames[-1]), fresh.candidates(frames[-1])
+            assert len(want["xyxy"]) == 2 and all(np.array_equal(got[k], want[k]) for k in want)
+
+
+def test_core_extents_hand_computed():
+    from akkf_plugin.detectors.thermal.detector import core_extents
+
+    blob, rows, cols = np.array([0, 0, 1, 0, 1]), np.array([2, 3, 0, 5, 1]), np.array([4, 1, 0, 2, 7])
+    assert core_extents(blob, rows, cols, 2).tolist() == [[1, 2, 5, 6], [0, 0, 8, 2]]
+
+
+def test_moment_boxes_of_several_blobs_equal_each_alone():
+    """The row and column sums of a core's weights (multiples of its level's float32 spacing) are exact in any order:
+    blobs measured together give each one's box alone to the bit; a flat core (all weights 0) gets its pixel extent,
+    and a Gaussian blob's centre is its centroid."""
+    from akkf_plugin.detectors.thermal.detector import moment_boxes
+
+    rng = np.random.default_rng(5)
+    blobs = []
+    for w, h in ((7, 5), (12, 9), (3, 3), (20, 14)):
+        yy, xx = np.mgrid[:h, :w]
+        contrast = (40 * np.exp(-((xx - w / 2 + 0.3) ** 2 + (yy - h / 2) ** 2) / 6) + rng.normal(0, 1, (h, w)))
+        contrast = np.abs(contrast).astype(np.float32)
+        level = np.float32(0.4) * contrast.max()
+        rows, cols = np.nonzero(contrast >= level)
+        blobs.append((rows, cols, contrast[rows, cols] - level, (w, h)))
+    blobs.append((np.array([1, 1, 2]), np.array([0, 3, 2]), np.zeros(3, np.float32), (4, 3)))  # flat
+    alone = np.vstack([moment_boxes(np.zeros(len(r), np.intp), r, c, v, np.array([s]), 0.4, 0.8)
+                       for r, c, v, s in blobs])
+    cat = [np.concatenate(parts) for parts in zip(*[b[:3] for b in blobs], strict=True)]
+    blob = np.repeat(np.arange(len(blobs)), [len(b[0]) for b in blobs])
+    order = rng.permutation(len(blob))  # any order of the pixels
+    together = moment_boxes(blob[order], *(a[order] for a in cat), np.array([b[3] for b in blobs]), 0.4, 0.8)
+    assert together.dtype == np.float32 and np.array_equal(together, alone)
+    assert together[-1].tolist() == [0, 1, 4, 3]
+    b = together[1]
+    assert abs((b[0] + b[2]) / 2 - (12 / 2 - 0.3 + 0.5)) < 0.3 and abs((b[1] + b[3]) / 2 - (9 / 2 + 0.5)) < 0.3
+
+
+def test_split_components_relabels_in_place():
+    """Two touching drones: the split writes the new label into the caller's label image (no frame-size copy)."""
+    from akkf_plugin.detectors.thermal.detector import split_components
+
+    snr = np.zeros((20, 30), np.float32)
+    yy, xx = np.mgrid[:20, :30]
+    for cx in (10, 15):
+        snr += 20 * np.exp(-((xx - cx) ** 2 + (yy - 10) ** 2) / 4).astype(np.float32)
+    grown = (snr > 3).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
+    assert n == 2
+    seed = np.flatnonzero(snr > 6)
+    n2, labels2, stats2 = split_components(labels, stats, snr, seed, 2.0)
+    assert n2 == 3 and labels2 is labels
+    assert labels[10, 10] == 1 and labels[10, 15] == 2 and stats2[1, 4] + stats2[2, 4] == stats[1, 4]
+

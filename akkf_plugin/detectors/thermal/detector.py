@@ -54,7 +54,7 @@ from __future__ import annotations
 
 import math
 import os
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass, field
 
 import cv2
@@ -263,13 +263,12 @@ class ThermalDetector:
         level = cv2.resize(median, (w, h), dst=level_out, interpolation=cv2.INTER_NEAREST)
         return level, self.noise_sigma(spatial, tile_sigma, floor, sigma_out)
 
-    def _fine_channel(self, smooth: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
-        """The ``fine_kernel`` top-hat's ``snr`` and its contrast above the local level, as :meth:`candidates` uses them.
+    def _fine_channel(self, fine: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ``snr`` of the ``fine_kernel`` top-hat ``fine`` and its contrast above its local level.
 
-        Its arrays are kept for the next frame's (:class:`FrameScratch`).
+        ``snr`` is written into ``fine``; the arrays are kept for the next frame's (:class:`FrameScratch`).
         """
-        ws, shape = self._scratch, smooth.shape
-        fine = self.fine_contrast(smooth, ws.get("fine", shape))
+        ws, shape = self._scratch, fine.shape
         level, sigma = self.noise_levels(fine, floor, (ws.get("fine_level", shape), ws.get("fine_sigma", shape)))
         fine_snr = cv2.divide(fine, sigma, dst=fine)
         return fine_snr, cv2.subtract(fine_snr, cv2.divide(level, sigma, dst=level), dst=level)
@@ -313,39 +312,29 @@ class ThermalDetector:
         # flat, quantised (8-bit, compressed) sky the contrast is mostly exactly 0, its MAD 0, and every one-level
         # speck of codec ringing would score as a drone (16-bit frames: far below noise_floor)
         floor = max(p.noise_floor, self.normalizer.quantum / math.sqrt(12.0))
-        # the camera motion and the background (one chain, reading the frames only) run beside the spatial contrast
-        pending = self._worker().submit(self._register, gray, smooth) if p.overlap else None
+        ws, shape = self._scratch, gray.shape
+        pool = self._worker() if p.overlap else None
+        # on the second thread, beside the spatial contrast: the full-resolution top-hat, then the camera motion and
+        # the background (one chain); both read the frames only
+        fine_job = (pool.submit(self.fine_contrast, smooth, ws.get("fine", shape))
+                    if pool is not None and self._fine_kernel is not None else None)
+        pending = pool.submit(self._register, gray, smooth) if pool is not None else None
         try:
             z = self._register(gray, smooth) if pending is None else None
-            ws, shape = self._scratch, gray.shape
-            spatial = self.spatial_contrast(smooth, ws.get("spatial", shape))
-            # per pixel, the smaller of the two scales' noise: texture counts only when it is within a fine block
-            # components and seeds on the contrast above the local level (snr_centre); the confidence's feature is
-            # the peak of S / sigma, as the logistic was fitted
-            if p.snr_centre:
-                level, sigma = self.noise_levels(spatial, floor, (ws.get("level", shape), ws.get("sigma", shape)))
-                snr_map = cv2.divide(spatial, sigma, dst=ws.get("snr", shape))
-                grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma, dst=level), dst=ws.get("grow", shape))
-            else:
-                sigma = self.noise_sigma(spatial, None, floor, ws.get("sigma", shape))
-                snr_map = grow_map = np.divide(spatial, sigma, out=ws.get("snr", shape))
-            if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
-                if grow_map is snr_map:  # they part from here
-                    grow_map = ws.get("grow", shape)
-                    np.copyto(grow_map, snr_map)
-                fine_snr, fine_grow = self._fine_channel(smooth, floor)
-                np.maximum(grow_map, fine_grow, out=grow_map)
-                np.maximum(snr_map, fine_snr, out=snr_map)
+            spatial, snr_map, grow_map = self._contrast_maps(smooth, floor, fine_job)
             grown = cv2.compare(grow_map, p.k_grow, cv2.CMP_GT, dst=ws.get("grown", shape, np.uint8))
             # Grana's block-based labelling (BBDT): the same labels and stats as OpenCV's default (Spaghetti) one, in
             # about half its time on one thread (the default's own stats pass is slower)
             n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
                 grown, 8, cv2.CV_32S, cv2.CCL_BBDT, labels=ws.get("labels", shape, np.int32))
-        finally:  # the models are never left mid-update, also when this thread raised
+        finally:  # the models and the arrays are never left mid-update, also when this thread raised
             if pending is not None:
-                z = pending.result()
+                wait([job for job in (fine_job, pending) if job is not None])
+        if pending is not None:
+            z = pending.result()
         # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
-        seed = np.flatnonzero(grow_map > p.k_seed)  # (flat indices: a 2-D np.nonzero is 15x as slow)
+        pix = np.flatnonzero(grown)  # every component's pixels in raster order (flat: a 2-D np.nonzero is 15x slower)
+        seed = pix[grow_map.take(pix) > p.k_seed]  # the seed pixels among them (k_seed >= k_grow)
         if p.split > 0 and n > 1:
             n, labels, stats = split_components(labels, stats, snr_map, seed, p.split, out=ws.get("peaks", shape))
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
@@ -354,7 +343,7 @@ class ThermalDetector:
             self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
         peak = np.zeros(n)
-        np.maximum.at(peak, labels.take(seed), snr_map.take(seed).astype(peak.dtype))  # (one dtype: 20x as fast)
+        np.maximum.at(peak, labels.take(seed), snr_map.take(seed).astype(peak.dtype))
         x, y, w, h, area = (stats[:, i] for i in range(5))
         ok = (area >= p.min_area) & (w <= p.max_side) & (h <= p.max_side) & (peak > p.k_seed)
         ok[0] = False
@@ -362,43 +351,88 @@ class ThermalDetector:
         if not len(idx):
             self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
-        xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
-        peak_z = np.full(n, -np.inf)  # the peak motion z-score of each kept component
         # each kept component's core (its pixels above box_level of its peak) counts towards its dwell
         if p.box_level > 0 or len(idx) <= 32:  # over the kept components' own pixels (cheaper than the label image)
-            pix = np.flatnonzero(grown)  # every component's pixels in raster order (labels > 0, also after a split)
-            lab = labels.take(pix)
-            mine = ok[lab]
-            pix, lab = pix[mine], lab[mine]
-            np.maximum.at(peak_z, lab, z.take(pix).astype(peak_z.dtype))
-            if p.box_level > 0:  # the box: from the core, on the contrast (the noise varies by block)
-                contrast = spatial.take(pix)
-                top = np.full(n, -np.inf, np.float32)
-                np.maximum.at(top, lab, contrast)
-                level = (p.box_level * top)[lab]
-                core = contrast >= level
-                pix, lab = pix[core], lab[core]
-                rows, cols = np.divmod(pix, labels.shape[1])
-                rank = np.zeros(n, np.intp)
-                rank[idx] = np.arange(len(idx))
-                blob, rows, cols = rank[lab], rows - y[lab], cols - x[lab]  # each one's place in idx, its own box
-                local = (moment_boxes(blob, rows, cols, contrast[core] - level[core], np.column_stack([w[idx], h[idx]]),
-                                      p.box_level, p.blur) if p.box_moments else core_extents(blob, rows, cols, len(idx)))
-                xyxy = local + np.column_stack([x[idx], y[idx]] * 2).astype(np.float32)
-            core_mask = ws.get("core", shape, bool)
-            core_mask.fill(False)
-            core_mask.ravel()[pix] = True
-            dwell_map = self.dwell.update(core_mask, self.last_shift)
-            # per blob, np.mean over its core in raster order (one sum over all blobs would round differently)
-            values = dwell_map.take(pix[np.argsort(lab, kind="stable")])
-            ends = np.cumsum(np.bincount(lab, minlength=n)[idx]).tolist()
-            dwell = np.array([values[a:b].mean() for a, b in zip([0, *ends[:-1]], ends, strict=True)])
+            xyxy, peak_z, dwell = self._cores(labels, stats, ok, idx, pix, spatial, z)
         else:  # many components, whole blobs: over the label image
+            xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
             kept = ok[labels]
+            peak_z = np.full(n, -np.inf)
             np.maximum.at(peak_z, labels[kept], z[kept].astype(peak_z.dtype))
             dwell_map = self.dwell.update(kept, self.last_shift)
             dwell = np.bincount(labels[kept], dwell_map[kept], n)[idx] / area[idx]
         return {"xyxy": xyxy, "snr": peak[idx], "z": peak_z[idx], "area": area[idx].astype(float), "dwell": dwell}
+
+    def _contrast_maps(self, smooth: np.ndarray, floor: float,
+                       fine_job: Future | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(S, snr, grow)`` of the smoothed frame: its spatial contrast, local ``snr`` and the map components grow on.
+
+        Per pixel the smaller of the two scales' noise: texture counts only when it is within a fine block.
+        Components grow and seed on the contrast above the local level (``snr_centre``); the confidence's feature is
+        the peak of ``S / sigma``, as the logistic was fitted. With ``fine_kernel``, the larger of both channels'
+        (``fine_job``: the second thread computing the full-resolution top-hat).
+        """
+        p, ws, shape = self.params, self._scratch, smooth.shape
+        spatial = self.spatial_contrast(smooth, ws.get("spatial", shape))
+        if p.snr_centre:
+            level, sigma = self.noise_levels(spatial, floor, (ws.get("level", shape), ws.get("sigma", shape)))
+            snr_map = cv2.divide(spatial, sigma, dst=ws.get("snr", shape))
+            grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma, dst=level), dst=ws.get("grow", shape))
+        else:
+            sigma = self.noise_sigma(spatial, None, floor, ws.get("sigma", shape))
+            snr_map = grow_map = np.divide(spatial, sigma, out=ws.get("snr", shape))
+        if self._fine_kernel is not None:  # a component may seed and grow on either scale's contrast
+            if grow_map is snr_map:  # they part from here
+                grow_map = ws.get("grow", shape)
+                np.copyto(grow_map, snr_map)
+            fine = fine_job.result() if fine_job is not None else self.fine_contrast(smooth, ws.get("fine", shape))
+            fine_snr, fine_grow = self._fine_channel(fine, floor)
+            np.maximum(grow_map, fine_grow, out=grow_map)
+            np.maximum(snr_map, fine_snr, out=snr_map)
+        return spatial, snr_map, grow_map
+
+    def _cores(self, labels: np.ndarray, stats: np.ndarray, ok: np.ndarray, idx: np.ndarray, pix: np.ndarray,
+               spatial: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(xyxy, peak_z, dwell)`` of the kept components ``idx`` from their pixels (``pix``, flat, raster order).
+
+        The box from each one's core, its pixels above ``box_level`` of its peak contrast ``S`` (with ``box_level``
+        0, the whole component and its stats box); its peak motion z-score (per component, ``-inf`` for the others);
+        its dwell, the mean of the registered dwell map over the core after this frame's cores counted.
+        """
+        p, n = self.params, len(stats)
+        x, y, w, h = (stats[:, i] for i in range(4))
+        xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
+        lab = labels.take(pix)
+        mine = ok[lab]
+        pix, lab = pix[mine], lab[mine]
+        peak_z = np.full(n, -np.inf)
+        np.maximum.at(peak_z, lab, z.take(pix).astype(peak_z.dtype))  # (one dtype: 20x as fast)
+        if p.box_level > 0:  # the box: from the core, on the contrast (the noise varies by block)
+            contrast = spatial.take(pix)
+            top = np.full(n, -np.inf, np.float32)
+            np.maximum.at(top, lab, contrast)
+            level = (p.box_level * top)[lab]
+            core = contrast >= level
+            pix, lab = pix[core], lab[core]
+            rows, cols = np.divmod(pix, labels.shape[1])
+            rank = np.zeros(n, np.intp)
+            rank[idx] = np.arange(len(idx))
+            blob, rows, cols = rank[lab], rows - y[lab], cols - x[lab]  # each one's place in idx, its own box
+            if p.box_moments:
+                local = moment_boxes(blob, rows, cols, contrast[core] - level[core], np.column_stack([w[idx], h[idx]]),
+                                     p.box_level, p.blur)
+            else:
+                local = core_extents(blob, rows, cols, len(idx))
+            xyxy = local + np.column_stack([x[idx], y[idx]] * 2).astype(np.float32)
+        core_mask = self._scratch.get("core", labels.shape, bool)
+        core_mask.fill(False)
+        core_mask.ravel()[pix] = True
+        dwell_map = self.dwell.update(core_mask, self.last_shift)
+        # per blob, np.mean over its core in raster order (one sum over all blobs would round differently)
+        values = dwell_map.take(pix[np.argsort(lab, kind="stable")])
+        ends = np.cumsum(np.bincount(lab, minlength=n)[idx]).tolist()
+        dwell = np.array([values[a:b].mean() for a, b in zip([0, *ends[:-1]], ends, strict=True)])
+        return xyxy, peak_z, dwell
 
     def confidence(self, snr: np.ndarray, z: np.ndarray, dwell: np.ndarray | float = 0.0) -> np.ndarray:
         """``sigmoid(c0 + c_s log(snr) + c_m clip(z, -m_cap, m_cap) + c_d dwell_excess(dwell))`` per candidate."""
@@ -441,7 +475,7 @@ class ThermalDetector:
 
 
 def core_extents(blob: np.ndarray, rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
-    """The pixel-edge boxes (n, 4) float32 ``x1, y1, x2, y2`` of ``n`` blobs' pixels ``(rows, cols)``, ``blob`` each's."""
+    """The pixel-edge boxes (n, 4) float32 ``x1, y1, x2, y2`` of ``n`` blobs' pixels ``(rows, cols)``, by ``blob``."""
     lo, hi = np.full((2, n), np.iinfo(np.intp).max), np.full((2, n), -1)
     for axis, v in enumerate((cols, rows)):
         np.minimum.at(lo[axis], blob, v)
@@ -498,29 +532,33 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
     """Split the components that hold several prominent peaks between them; returns ``(n, labels, stats)``.
 
     A peak is a seed pixel (``seed``: the flat indices of the pixels above ``k_seed``, ascending) that is a 3x3
-    maximum of ``snr_map``. Taken from the highest
-    down, a peak is kept when, on the straight line to every higher kept peak of its component, ``snr_map`` dips
-    more than ``prominence`` below it (two drones, not two noise maxima on one blob). A component with two or more
-    kept peaks is cut between them, each pixel to its nearest kept peak: the highest keeps the component's label,
-    the others get new ones. ``labels`` and ``stats`` are those of ``cv2.connectedComponentsWithStats`` (new arrays
-    are returned when anything is split). ``out``: an array like ``snr_map`` to hold its 3x3 maxima on the way.
+    maximum of ``snr_map``. Taken from the highest down, a peak is kept when, on the straight line to every higher
+    kept peak of its component, ``snr_map`` dips more than ``prominence`` below it (two drones, not two noise maxima
+    on one blob). A component with two or more kept peaks is cut between them, each pixel to its nearest kept peak:
+    the highest keeps the component's label, the others get new ones. ``labels`` and ``stats`` are those of
+    ``cv2.connectedComponentsWithStats``; ``labels`` is relabelled in place, and ``stats`` returned new when anything
+    is split. ``out``: an array like ``snr_map`` to hold its 3x3 maxima on the way.
     """
     dilated = cv2.dilate(snr_map, np.ones((3, 3), np.uint8), dst=out)
     ys, xs = np.divmod(seed[snr_map.take(seed) >= dilated.take(seed)], snr_map.shape[1])
     comp = labels[ys, xs]
     n = len(stats)
-    several = np.flatnonzero(np.bincount(comp, minlength=n)[1:] >= 2) + 1
+    count = np.bincount(comp, minlength=n)
+    several = np.flatnonzero(count[1:] >= 2) + 1
     if not len(several):
         return n, labels, stats
-    labels, stats, extra = labels.copy(), stats.copy(), []
-    steps = np.linspace(0.0, 1.0, 12)
-    for c in several:
-        py, px = ys[comp == c], xs[comp == c]
+    order = np.argsort(comp, kind="stable")  # the peaks of each component together, in raster order
+    ends = np.cumsum(count)
+    extra = []
+    for c in several.tolist():
+        mine = order[ends[c] - count[c]: ends[c]]
+        py, px = ys[mine], xs[mine]
         value = snr_map[py, px]
-        kept: list[int] = []
-        for i in np.argsort(-value, kind="stable"):  # all lines from peak i to the kept ones at once
-            ly = np.rint(py[i] + steps[:, None] * (py[kept] - py[i])).astype(np.intp)
-            lx = np.rint(px[i] + steps[:, None] * (px[kept] - px[i])).astype(np.intp)
+        rank = np.argsort(-value, kind="stable")
+        kept = rank[:1].tolist()  # the highest peak is kept
+        for i in rank[1:].tolist():  # all lines from peak i to the kept ones at once
+            ly = np.rint(py[i] + _LINE[:, None] * (py[kept] - py[i])).astype(np.intp)
+            lx = np.rint(px[i] + _LINE[:, None] * (px[kept] - px[i])).astype(np.intp)
             if (snr_map[ly, lx].min(0) < value[i] - prominence).all():
                 kept.append(i)
         if len(kept) < 2:
@@ -535,6 +573,8 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
             r, q = rr[nearest == m], cc[nearest == m]
             row = [x + q.min(), y + r.min(), q.max() - q.min() + 1, r.max() - r.min() + 1, len(r)]
             if m == 0:  # the highest peak keeps the component's label
+                if not extra:
+                    stats = stats.copy()
                 stats[c] = row
             else:
                 sub[r, q] = n + len(extra)
@@ -542,3 +582,6 @@ def split_components(labels: np.ndarray, stats: np.ndarray, snr_map: np.ndarray,
     if extra:
         stats = np.vstack([stats, np.asarray(extra, stats.dtype)])
     return len(stats), labels, stats
+
+
+_LINE = np.linspace(0.0, 1.0, 12)  # split_components: the points of the line between two peaks it looks at
