@@ -726,3 +726,20 @@ def test_split_components_relabels_in_place():
     assert n2 == 3 and labels2 is labels
     assert labels[10, 10] == 1 and labels[10, 15] == 2 and stats2[1, 4] + stats2[2, 4] == stats[1, 4]
 
+
+
+@pytest.mark.parametrize("shape", [(256, 320), (250, 300)])
+def test_snr_maps_on_the_block_grid_equal_the_per_pixel_maps(shape):
+    """Frames that the tiles divide take the block-grid path, others the per-pixel maps: both give ``S / sigma`` and
+    ``S / sigma - level / sigma`` of :meth:`noise_levels` to the bit, written into the arrays given."""
+    rng = np.random.default_rng(11)
+    image = np.abs(rng.normal(0, 3, shape)).astype(np.float32)
+    image[40:60, 50:80] += 30  # a target that fills blocks
+    det = ThermalDetector()
+    level, sigma = det.noise_levels(image, 1.5)
+    snr, grow = np.full_like(image, np.nan), np.full_like(image, np.nan)
+    got = det._snr_maps(image, 1.5, "test", (snr, grow))
+    assert got[0] is snr and got[1] is grow
+    assert np.array_equal(snr, image / sigma) and np.array_equal(grow, image / sigma - level / sigma)
+    inplace = image.copy()
+    assert np.array_equal(det._snr_maps(inplace, 1.5, "test", (inplace, np.empty_like(image)))[0], snr)

@@ -263,15 +263,36 @@ class ThermalDetector:
         level = cv2.resize(median, (w, h), dst=level_out, interpolation=cv2.INTER_NEAREST)
         return level, self.noise_sigma(spatial, tile_sigma, floor, sigma_out)
 
-    def _fine_channel(self, fine: np.ndarray, floor: float) -> tuple[np.ndarray, np.ndarray]:
-        """The ``snr`` of the ``fine_kernel`` top-hat ``fine`` and its contrast above its local level.
+    def _snr_maps(self, image: np.ndarray, floor: float, key: str,
+                  out: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """``(snr, grow)``, (H, W) each, written into ``out``: ``image / sigma`` and ``snr - level / sigma``.
 
-        ``snr`` is written into ``fine``; the arrays are kept for the next frame's (:class:`FrameScratch`).
+        ``level`` and ``sigma`` as :meth:`noise_levels` gives them. Where both tiles are powers of two that divide
+        the frame, both are constant over each block of the smaller tile (``noise_sigma``), so they stay on that
+        block grid: ``level / sigma`` is taken per block and the image divided and shifted block by block, the same
+        float32 values without two per-pixel maps. ``out[0]`` may be ``image`` (divided in place); ``key`` names the
+        per-pixel maps kept for other frame sizes (:class:`FrameScratch`).
         """
-        ws, shape = self._scratch, fine.shape
-        level, sigma = self.noise_levels(fine, floor, (ws.get("fine_level", shape), ws.get("fine_sigma", shape)))
-        fine_snr = cv2.divide(fine, sigma, dst=fine)
-        return fine_snr, cv2.subtract(fine_snr, cv2.divide(level, sigma, dst=level), dst=level)
+        p, ws = self.params, self._scratch
+        (h, w), (snr, grow) = image.shape, out
+        tiles = (p.tile, p.fine_tile)
+        if p.fine_tile and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles):
+            median, tile_sigma = self._block_levels(image, p.tile, floor)
+            side = min(tiles)
+
+            def grid(blocks: np.ndarray, tile: int) -> np.ndarray:  # a tile block grid on the smaller tile's
+                return np.repeat(np.repeat(blocks, tile // side, axis=0), tile // side, axis=1)
+
+            sigma = np.minimum(grid(tile_sigma, p.tile), grid(self.local_noise(image, p.fine_tile, floor), p.fine_tile))
+            shift = (grid(median, p.tile) / sigma)[:, None, :, None]
+            blocks = (h // side, side, w // side, side)
+            np.divide(image.reshape(blocks), sigma[:, None, :, None], out=snr.reshape(blocks))
+            np.subtract(snr.reshape(blocks), shift, out=grow.reshape(blocks))
+            return snr, grow
+        level, sigma = self.noise_levels(image, floor, (ws.get(f"{key}_level", image.shape),
+                                                        ws.get(f"{key}_sigma", image.shape)))
+        snr = cv2.divide(image, sigma, dst=snr)
+        return snr, cv2.subtract(snr, cv2.divide(level, sigma, dst=level), dst=grow)
 
     def _register(self, gray: np.ndarray, smooth: np.ndarray) -> np.ndarray:
         """Camera shift of ``gray`` against the previous frame, then the background's motion z-score of ``smooth``."""
@@ -375,9 +396,7 @@ class ThermalDetector:
         p, ws, shape = self.params, self._scratch, smooth.shape
         spatial = self.spatial_contrast(smooth, ws.get("spatial", shape))
         if p.snr_centre:
-            level, sigma = self.noise_levels(spatial, floor, (ws.get("level", shape), ws.get("sigma", shape)))
-            snr_map = cv2.divide(spatial, sigma, dst=ws.get("snr", shape))
-            grow_map = cv2.subtract(snr_map, cv2.divide(level, sigma, dst=level), dst=ws.get("grow", shape))
+            snr_map, grow_map = self._snr_maps(spatial, floor, "coarse", (ws.get("snr", shape), ws.get("grow", shape)))
         else:
             sigma = self.noise_sigma(spatial, None, floor, ws.get("sigma", shape))
             snr_map = grow_map = np.divide(spatial, sigma, out=ws.get("snr", shape))
@@ -386,7 +405,7 @@ class ThermalDetector:
                 grow_map = ws.get("grow", shape)
                 np.copyto(grow_map, snr_map)
             fine = fine_job.result() if fine_job is not None else self.fine_contrast(smooth, ws.get("fine", shape))
-            fine_snr, fine_grow = self._fine_channel(fine, floor)
+            fine_snr, fine_grow = self._snr_maps(fine, floor, "fine", (fine, ws.get("fine_grow", shape)))
             np.maximum(grow_map, fine_grow, out=grow_map)
             np.maximum(snr_map, fine_snr, out=snr_map)
         return spatial, snr_map, grow_map
