@@ -343,18 +343,20 @@ class ThermalDetector:
         try:
             z = self._register(gray, smooth) if pending is None else None
             spatial, snr_map, grow_map = self._contrast_maps(smooth, floor, fine_job)
-            grown = cv2.compare(grow_map, p.k_grow, cv2.CMP_GT, dst=ws.get("grown", shape, np.uint8))
+            grown = np.greater(grow_map, p.k_grow, out=ws.get("grown", shape, bool))
             # Grana's block-based labelling (BBDT): the same labels and stats as OpenCV's default (Spaghetti) one, in
             # about half its time on one thread (the default's own stats pass is slower)
             n, labels, stats, _ = cv2.connectedComponentsWithStatsWithAlgorithm(
-                grown, 8, cv2.CV_32S, cv2.CCL_BBDT, labels=ws.get("labels", shape, np.int32))
+                grown.view(np.uint8), 8, cv2.CV_32S, cv2.CCL_BBDT, labels=ws.get("labels", shape, np.int32))
         finally:  # the models and the arrays are never left mid-update, also when this thread raised
             if pending is not None:
                 wait([job for job in (fine_job, pending) if job is not None])
         if pending is not None:
             z = pending.result()
         # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
-        pix = np.flatnonzero(grown)  # every component's pixels in raster order (flat: a 2-D np.nonzero is 15x slower)
+        # every component's pixels in raster order (flat, of a bool mask: a 2-D np.nonzero, or one of uint8, is 5-15x
+        # as slow)
+        pix = np.flatnonzero(grown)
         seed = pix[grow_map.take(pix) > p.k_seed]  # the seed pixels among them (k_seed >= k_grow)
         if p.split > 0 and n > 1:
             n, labels, stats = split_components(labels, stats, snr_map, seed, p.split, out=ws.get("peaks", shape))
