@@ -35,7 +35,7 @@ Per frame (OpenCV and NumPy, no weights):
    rather than ``snr``, whose noise differs between the blocks a wide target covers). By default (``box_moments``)
    the box is the extent a Gaussian blob of the core's weighted moments has above ``box_level`` of its peak: the
    centre and side to a fraction of a pixel, with the detector's own pre-smoothing (``blur``) taken out of the side
-   (:func:`moment_box`). A 5 px drone's box is then no longer a whole number of pixels that the noise at its edge
+   (:func:`moment_boxes`). A 5 px drone's box is then no longer a whole number of pixels that the noise at its edge
    pixels moves by one; with ``box_moments`` off it is the pixel extent of the core, as before. With ``split``
    (off by default) a component holding several peaks, each more prominent than ``split`` sigmas against the
    saddle towards a higher one, is split between them, each pixel to its nearest peak (:func:`split_components`):
@@ -353,11 +353,10 @@ class ThermalDetector:
                 wait([job for job in (fine_job, pending) if job is not None])
         if pending is not None:
             z = pending.result()
-        # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
         # every component's pixels in raster order (flat, of a bool mask: a 2-D np.nonzero, or one of uint8, is 5-15x
-        # as slow)
+        # as slow), and the seed pixels among them (k_seed >= k_grow)
         pix = np.flatnonzero(grown)
-        seed = pix[grow_map.take(pix) > p.k_seed]  # the seed pixels among them (k_seed >= k_grow)
+        seed = pix[grow_map.take(pix) > p.k_seed]
         if p.split > 0 and n > 1:
             n, labels, stats = split_components(labels, stats, snr_map, seed, p.split, out=ws.get("peaks", shape))
         empty = {"xyxy": np.zeros((0, 4), np.float32), "snr": np.zeros(0), "z": np.zeros(0), "area": np.zeros(0),
@@ -365,6 +364,7 @@ class ThermalDetector:
         if n <= 1:
             self.dwell.update(np.zeros(labels.shape, bool), self.last_shift)
             return empty
+        # peak snr over the seed pixels only: a component without one is dropped whatever its peak below k_seed
         peak = np.zeros(n)
         np.maximum.at(peak, labels.take(seed), snr_map.take(seed).astype(peak.dtype))
         x, y, w, h, area = (stats[:, i] for i in range(5))
