@@ -236,15 +236,33 @@ class ThermalDetector:
         """
         p = self.params
         h, w = spatial.shape
+        side = self._grid_side(spatial.shape)
+        if side:
+            grid = self._sigma_grid(spatial, tile_sigma, floor, side)
+            return cv2.resize(grid, (w, h), dst=out, interpolation=cv2.INTER_NEAREST)
         tiles = [t for t in (p.tile, p.fine_tile) if t]
         maps = [tile_sigma if t == p.tile and tile_sigma is not None else self.local_noise(spatial, t, floor)
                 for t in tiles]
-        if len(maps) == 2 and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles):
-            (coarse, tc), (fine, tf) = sorted(zip(maps, tiles, strict=True), key=lambda m: -m[1])
-            r = tc // tf
-            grid = np.minimum(fine, np.repeat(np.repeat(coarse, r, axis=0), r, axis=1))
-            return cv2.resize(grid, (w, h), dst=out, interpolation=cv2.INTER_NEAREST)
         return np.minimum.reduce([cv2.resize(m, (w, h), interpolation=cv2.INTER_NEAREST) for m in maps], out=out)
+
+    def _grid_side(self, shape: tuple[int, int]) -> int:
+        """The smaller tile where both tiles are powers of two that divide a frame of ``shape``, else 0.
+
+        There ``cv2.resize`` with ``INTER_NEAREST`` maps each block value to exactly its block's pixels, so every
+        block of the smaller tile has one level and one sigma (:meth:`noise_levels`).
+        """
+        p, (h, w) = self.params, shape
+        tiles = (p.tile, p.fine_tile)
+        ok = p.fine_tile and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles)
+        return min(tiles) if ok else 0
+
+    def _sigma_grid(self, spatial: np.ndarray, tile_sigma: np.ndarray | None, floor: float | None,
+                    side: int) -> np.ndarray:
+        """:meth:`noise_sigma` on the block grid of the smaller tile ``side`` (:meth:`_grid_side`)."""
+        p = self.params
+        tile_sigma = self.local_noise(spatial, p.tile, floor) if tile_sigma is None else tile_sigma
+        return np.minimum(_repeat_blocks(tile_sigma, p.tile // side),
+                          _repeat_blocks(self.local_noise(spatial, p.fine_tile, floor), p.fine_tile // side))
 
     def noise_levels(self, spatial: np.ndarray, floor: float | None = None,
                      out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -267,24 +285,19 @@ class ThermalDetector:
                   out: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
         """``(snr, grow)``, (H, W) each, written into ``out``: ``image / sigma`` and ``snr - level / sigma``.
 
-        ``level`` and ``sigma`` as :meth:`noise_levels` gives them. Where both tiles are powers of two that divide
-        the frame, both are constant over each block of the smaller tile (``noise_sigma``), so they stay on that
-        block grid: ``level / sigma`` is taken per block and the image divided and shifted block by block, the same
-        float32 values without two per-pixel maps. ``out[0]`` may be ``image`` (divided in place); ``key`` names the
-        per-pixel maps kept for other frame sizes (:class:`FrameScratch`).
+        ``level`` and ``sigma`` as :meth:`noise_levels` gives them. Where both are constant over each block of the
+        smaller tile (:meth:`_grid_side`), they stay on that block grid: ``level / sigma`` is taken per block and the
+        image divided and shifted block by block, the same float32 values without two per-pixel maps. ``out[0]`` may
+        be ``image`` (divided in place); ``key`` names the per-pixel maps kept for other frame sizes
+        (:class:`FrameScratch`).
         """
         p, ws = self.params, self._scratch
         (h, w), (snr, grow) = image.shape, out
-        tiles = (p.tile, p.fine_tile)
-        if p.fine_tile and all(t & (t - 1) == 0 and h % t == 0 and w % t == 0 for t in tiles):
+        side = self._grid_side(image.shape)
+        if side:
             median, tile_sigma = self._block_levels(image, p.tile, floor)
-            side = min(tiles)
-
-            def grid(blocks: np.ndarray, tile: int) -> np.ndarray:  # a tile block grid on the smaller tile's
-                return np.repeat(np.repeat(blocks, tile // side, axis=0), tile // side, axis=1)
-
-            sigma = np.minimum(grid(tile_sigma, p.tile), grid(self.local_noise(image, p.fine_tile, floor), p.fine_tile))
-            shift = (grid(median, p.tile) / sigma)[:, None, :, None]
+            sigma = self._sigma_grid(image, tile_sigma, floor, side)
+            shift = (_repeat_blocks(median, p.tile // side) / sigma)[:, None, :, None]
             blocks = (h // side, side, w // side, side)
             np.divide(image.reshape(blocks), sigma[:, None, :, None], out=snr.reshape(blocks))
             np.subtract(snr.reshape(blocks), shift, out=grow.reshape(blocks))
@@ -422,7 +435,6 @@ class ThermalDetector:
         """
         p, n = self.params, len(stats)
         x, y, w, h = (stats[:, i] for i in range(4))
-        xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         lab = labels.take(pix)
         mine = ok[lab]
         pix, lab = pix[mine], lab[mine]
@@ -445,6 +457,8 @@ class ThermalDetector:
             else:
                 local = core_extents(blob, rows, cols, len(idx))
             xyxy = local + np.column_stack([x[idx], y[idx]] * 2).astype(np.float32)
+        else:  # the whole component: its stats box
+            xyxy = np.column_stack([x[idx], y[idx], x[idx] + w[idx], y[idx] + h[idx]]).astype(np.float32)
         core_mask = self._scratch.get("core", labels.shape, bool)
         core_mask.fill(False)
         core_mask.ravel()[pix] = True
@@ -493,6 +507,11 @@ class ThermalDetector:
         if len(out) > self.params.max_detections:
             out = out[np.argsort(-out[:, 4], kind="stable")[: self.params.max_detections]]
         return out
+
+
+def _repeat_blocks(blocks: np.ndarray, r: int) -> np.ndarray:
+    """A block grid with each block repeated ``r`` x ``r`` times: the same values on a grid ``r`` times finer."""
+    return np.repeat(np.repeat(blocks, r, axis=0), r, axis=1)
 
 
 def core_extents(blob: np.ndarray, rows: np.ndarray, cols: np.ndarray, n: int) -> np.ndarray:
