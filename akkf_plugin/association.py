@@ -422,7 +422,10 @@ def linear_assignment(cost: np.ndarray, thresh: float) -> tuple[np.ndarray, np.n
         return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
     _, x, y = lap.lapjv(cost, extend_cost=True, cost_limit=thresh)
     rows = np.flatnonzero(x >= 0)
-    return np.column_stack([rows, x[rows]]).astype(int), np.flatnonzero(x < 0), np.flatnonzero(y < 0)
+    matches = np.empty((len(rows), 2), dtype=int)
+    matches[:, 0] = rows
+    matches[:, 1] = x[rows]
+    return matches, np.flatnonzero(x < 0), np.flatnonzero(y < 0)
 
 
 def sparse_assignment(

@@ -34,6 +34,7 @@ __all__ = ("AKKFKalmanFilter", "predict_pool", "predicted_states", "update_match
 NDIM = 4  # measured box: xc, yc, w, h
 STD_WEIGHT_POSITION = 1.0 / 20
 STD_WEIGHT_VELOCITY = 1.0 / 160
+_WH_TWICE_TWICE = np.array([2, 3, 2, 3, 2, 3, 2, 3])  # state columns w, h, w, h, w, h, w, h (_process_noise)
 CHI2INV95 = {1: 3.8415, 2: 5.9915, 3: 7.8147, 4: 9.4877}  # 0.95 quantile of chi^2 with N degrees of freedom
 
 
@@ -79,6 +80,8 @@ class AKKFKalmanFilter:
         self._update_mat = np.eye(n, 2 * n)
         self._std_weight_position = STD_WEIGHT_POSITION
         self._std_weight_velocity = STD_WEIGHT_VELOCITY
+        # Q's standard deviations per unit of w, h, w, h (position), then w, h, w, h (velocity): see _process_noise
+        self._process_weights = np.repeat([STD_WEIGHT_POSITION, STD_WEIGHT_VELOCITY], 4)
 
     def __repr__(self) -> str:
         return f"AKKFKalmanFilter({self.params})"
@@ -103,17 +106,15 @@ class AKKFKalmanFilter:
         of the velocity's sign), so the same ``F_k`` serves mean and covariance and growth drift is braked too.
         """
         r = np.ones((mean.shape[0], self.ndim))  # a measured dimension after the box keeps its velocity
-        w, h = mean[:, 2], mean[:, 3]
-        if self.aamd:
-            area = np.maximum(1.0, w * h)
+        unobserved_only = self.params.aamd_mode == "unobserved"
+        if self.aamd and not (unobserved_only and (unobserved is None or not unobserved.any())):  # else r = 1
+            area = np.maximum(1.0, mean[:, 2] * mean[:, 3])
             damping = self.alpha * area / (area + self.beta)
-            if self.params.aamd_mode == "unobserved":
-                damping = damping * (np.zeros(len(mean), bool) if unobserved is None else unobserved)
-            r[:, :2] = (1.0 - damping)[:, None]
-        if self.pavb:
-            r[:, 2] = 1.0 - self.gamma / np.maximum(w, self.eps)
-            r[:, 3] = 1.0 - self.gamma / np.maximum(h, self.eps)
-            np.maximum(r[:, 2:], 0.0, out=r[:, 2:])  # at most 1 already: gamma >= 0
+            if unobserved_only:
+                damping *= unobserved
+            np.subtract(1.0, damping[:, None], out=r[:, :2])
+        if self.pavb:  # at most 1 already (gamma >= 0), floored at 0
+            np.maximum(1.0 - self.gamma / np.maximum(mean[:, 2:4], self.eps), 0.0, out=r[:, 2:4])
         return r
 
     def noise_scale(self, mean: np.ndarray, measurement: np.ndarray) -> np.ndarray | float:
@@ -141,8 +142,7 @@ class AKKFKalmanFilter:
 
     def _process_noise(self, mean: np.ndarray) -> np.ndarray:
         """Diagonal of the process noise ``Q`` for states (N, 8); returns (N, 8)."""
-        wh = np.concatenate([mean[:, 2:4], mean[:, 2:4]], axis=1)
-        return np.square(np.concatenate([self._std_weight_position * wh, self._std_weight_velocity * wh], axis=1))
+        return np.square(np.take(mean, _WH_TWICE_TWICE, axis=1) * self._process_weights)
 
     def multi_predict(
         self, mean: np.ndarray, covariance: np.ndarray, unobserved: np.ndarray | None = None

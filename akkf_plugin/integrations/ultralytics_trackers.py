@@ -15,6 +15,7 @@ summary inside the ``akkf`` commands.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import cv2
@@ -32,7 +33,7 @@ from ultralytics.trackers.utils.stracks import (
 )
 from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
-from ultralytics.utils.ops import xywh2ltwh
+from ultralytics.utils.ops import xywh2ltwh, xyxy2xywh
 
 from ..association import (
     drop_duplicates,
@@ -88,6 +89,15 @@ class AKKFTrack(BOTrack):
             return super().xywh
         left, top, w, h = self._corner_box()
         return np.array((left + w / 2, top + h / 2, w, h))
+
+
+@functools.cache
+def _detection_template() -> dict:
+    """The attributes of a detection as ``BOTrack``'s constructor sets them (its box, score, class, index replaced).
+
+    Built once: every value but those four is a constant (``None``, ``False``, ``0``, the New state, ``alpha``).
+    """
+    return vars(AKKFTrack(np.array([0.0, 0.0, 1.0, 1.0, 0.0]), 0.0, 0.0)).copy()
 
 
 def _corners(xywh: np.ndarray) -> np.ndarray:
@@ -169,17 +179,23 @@ class PipelineHooks:
         """
         self._oriented = hasattr(results, "xywhr")  # OBB detections: see _plain_iou
         high, low, mask_high, mask_low = super()._split_detections(results)
-        data = np.asarray(results.data)  # Boxes / OBB rows: coordinates, (track id,) score, class
+        finite = self._finite_rows(np.asarray(results.data))  # Boxes / OBB rows: coordinates, (track id,) score, class
+        if finite is None:
+            return high, low, mask_high, mask_low
+        mask_high, mask_low = mask_high & finite, mask_low & finite
+        return results[mask_high], results[mask_low], mask_high, mask_low
+
+    def _finite_rows(self, data: np.ndarray) -> np.ndarray | None:
+        """None when every detection row is finite; else the (N,) mask of the finite ones, with a (counted) warning."""
         finite = np.isfinite(data).all(axis=1)
         if finite.all():
-            return high, low, mask_high, mask_low
+            return None
         with self.warning_tally:  # one line and a count, not one per frame (akkf_plugin.console)
             LOGGER.warning(
                 f"{type(self).__name__}: dropped {int((~finite).sum())} detection(s) with NaN/inf coordinates or "
                 f"score at rows {np.flatnonzero(~finite).tolist()}"
             )
-        mask_high, mask_low = mask_high & finite, mask_low & finite
-        return results[mask_high], results[mask_low], mask_high, mask_low
+        return finite
 
     def _pre_first_associate(self, strack_pool: list, unconfirmed: list, img, results_high) -> None:
         """The stock step (camera-motion compensation), its per-frame GMC warnings counted in ``warning_tally``."""
@@ -211,14 +227,32 @@ class PipelineHooks:
         A detection (no state) has ``tlwh`` = a copy of its ``_tlwh``: read without the copies; for a list that the
         bulk :meth:`init_track` built this frame, from its array.
         """
-        for built, boxes in getattr(self, "_built", ()):
-            if built is detections:
-                return boxes.copy() if rows is None else np.take(boxes, rows, axis=0)
+        built = self._built_arrays(detections)
+        if built is not None:
+            return built[0].copy() if rows is None else np.take(built[0], rows, axis=0)
         if rows is not None:
             detections = [detections[j] for j in rows.tolist()]
         d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64).reshape(-1, 4)
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
         return d_xywh
+
+    def _built_arrays(self, detections: list) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """``(boxes, scores)`` of a detection list that the bulk :meth:`init_track` built this frame, else None.
+
+        ``boxes`` (M, 4) are their centre boxes as :meth:`_detection_boxes` forms them, ``scores`` (M,) their ``score``
+        values as one array (None where the scores were not a NumPy array).
+        """
+        for built, boxes, scores in getattr(self, "_built", ()):
+            if built is detections:
+                return boxes, scores
+        return None
+
+    def _detection_scores(self, detections: list) -> np.ndarray:
+        """The detections' ``score`` values (M,), as ``np.array`` of them; from the built array when there is one."""
+        built = self._built_arrays(detections)
+        if built is not None and built[1] is not None:
+            return built[1]
+        return np.array([d.score for d in detections])
 
     def _track_boxes(self, tracks: list) -> np.ndarray:
         """Centre boxes ``xc, yc, w, h`` (N, 4) of tracks."""
@@ -240,10 +274,11 @@ class PipelineHooks:
         if self._plain_iou:
             return super().get_dists(tracks, detections)
         dists = self._cost(tracks, detections)
-        far = dists > (1 - getattr(self, "proximity_thresh", 0.0))
-        if self.args.fuse_score:
-            dists = matching.fuse_score(dists, detections)
-        if getattr(self.args, "with_reid", False) and getattr(self, "encoder", None) is not None:
+        reid = getattr(self.args, "with_reid", False) and getattr(self, "encoder", None) is not None
+        far = dists > (1 - getattr(self, "proximity_thresh", 0.0)) if reid else None
+        if self.args.fuse_score and dists.size:  # Ultralytics' fuse_score: 1 - (1 - cost) * score, per column
+            dists = 1 - (1 - dists) * self._detection_scores(detections)
+        if reid:
             emb = matching.embedding_distance(tracks, detections) / 2.0
             emb[emb > (1 - self.appearance_thresh)] = 1.0
             emb[far] = 1.0
@@ -265,7 +300,7 @@ class PipelineHooks:
                 strack_pool, m, c, TrackState.Tracked, c.match_thresh, gated=gated,
                 boxes=lambda: self._boxes(strack_pool, detections),
                 dense_cost=lambda: self.get_dists(strack_pool, detections),
-                scores=(lambda: np.array([d.score for d in detections])) if self.args.fuse_score else None,
+                scores=(lambda: self._detection_scores(detections)) if self.args.fuse_score else None,
             )
         else:  # the stock stage: the same solver as Ultralytics' linear_assignment, its matches as an array
             matches, u_track, u_detection = linear_assignment(self.get_dists(strack_pool, detections), c.match_thresh)
@@ -349,13 +384,7 @@ class AKKF(PipelineHooks, BOTSORT):
         self.frame_id += 1
         self._built = []  # the detection lists init_track builds in bulk this frame, with their boxes
         activated, refind, lost, removed = [], [], [], []
-        results_high, results_low, mask_high, mask_low = self._split_detections(results)
-        detections = self.init_track(results_high, self._input_for(img, feats, mask_high))
-        detections_second = self.init_track(results_low, self._input_for(img, feats, mask_low))
-        next_id = self._ids.__next__  # IDs are per tracker
-        for tracks, mask in ((detections, mask_high), (detections_second, mask_low)):
-            for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=True):
-                track.idx, track.next_id = i, next_id  # idx in the full detection set
+        results_high, detections, detections_second = self._frame_detections(results, img, feats)
         unconfirmed, tracked = self._split_tracked()
         pool = joint_stracks(tracked, self.lost_stracks)
         self.multi_predict(pool)
@@ -404,12 +433,50 @@ class AKKF(PipelineHooks, BOTSORT):
         if len(self.removed_stracks) > removed_buffer:
             self.removed_stracks = self.removed_stracks[-removed_buffer:]
 
-    def init_track(self, results, img: np.ndarray | None = None) -> list:
-        """Detections as :class:`AKKFTrack` objects, built in bulk (a constructor per row costs more than the maths).
+    def _frame_detections(self, results, img: np.ndarray | None, feats: np.ndarray | None) -> tuple[Any, list, list]:
+        """This frame's high-score and low-score detections as track objects: ``(results_high, high, low)``.
 
-        The first one is built by ``BOTrack``'s constructor; the others (from 2 rows on) copy its attributes and take
-        their own box, score, class and index, computed for all rows at once with ``BOTrack``'s arithmetic (the same
-        values).
+        Each detection's ``idx`` is its row in ``results`` and ``next_id`` the tracker's id allocator. Ultralytics'
+        steps are :meth:`_split_detections`, then :meth:`init_track` of each part. For axis-aligned NumPy rows without
+        ReID (what ``model.track`` passes) the same split and the same objects come from the rows' array in one pass:
+        no per-part ``Boxes``. ``results_high`` is then built only for Ultralytics' own GMC, which reads it.
+        """
+        data = getattr(results, "data", None)
+        if (hasattr(results, "xywhr") or not isinstance(data, np.ndarray) or data.ndim != 2 or data.shape[1] < 6
+                or getattr(self.args, "with_reid", False)
+                or type(self)._split_detections is not PipelineHooks._split_detections
+                or type(self).init_track is not AKKF.init_track):  # a subclass's own steps run
+            results_high, results_low, mask_high, mask_low = self._split_detections(results)
+            detections = self.init_track(results_high, self._input_for(img, feats, mask_high))
+            detections_second = self.init_track(results_low, self._input_for(img, feats, mask_low))
+            next_id = self._ids.__next__  # IDs are per tracker
+            for tracks, mask in ((detections, mask_high), (detections_second, mask_low)):
+                for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=True):
+                    track.idx, track.next_id = i, next_id  # idx in the full detection set
+            return results_high, detections, detections_second
+        self._oriented = False
+        xywh, conf, cls = xyxy2xywh(data[:, :4]), data[:, -2], data[:, -1]  # Boxes.xywh, .conf, .cls
+        # the stock split (_split_detections): positive sizes, score thresholds; then only finite rows
+        valid = (xywh[:, 2] > 0) & (xywh[:, 3] > 0)
+        mask_high = valid & (conf >= self.args.track_high_thresh)
+        mask_low = valid & (conf > self.args.track_low_thresh) & (conf < self.args.track_high_thresh)
+        finite = self._finite_rows(data)
+        if finite is not None:
+            mask_high, mask_low = mask_high & finite, mask_low & finite
+        parts = []
+        for mask in (mask_high, mask_low):
+            rows = np.flatnonzero(mask)
+            bboxes = np.empty((len(rows), 5))  # parse_bboxes of the part: its float64 centre boxes and indices
+            bboxes[:, :4] = np.take(xywh, rows, axis=0)
+            bboxes[:, 4] = rows
+            parts.append(self._bulk_tracks(bboxes, np.take(conf, rows), np.take(cls, rows), rows.tolist()))
+        gmc = getattr(self, "gmc", None)
+        results_high = results[mask_high] if getattr(gmc, "method", None) is not None else None
+        return results_high, *parts
+
+    def init_track(self, results, img: np.ndarray | None = None) -> list:
+        """Detections as :class:`AKKFTrack` objects, built in bulk (:meth:`_bulk_tracks`).
+
         Appearance features (``with_reid``) and rotated boxes take Ultralytics' own path.
         """
         if len(results) == 0:
@@ -417,21 +484,35 @@ class AKKF(PipelineHooks, BOTSORT):
         bboxes = parse_bboxes(results)  # (M, 5) xc, yc, w, h, idx; (M, 6) for rotated boxes
         if bboxes.shape[1] != 5 or (self.args.with_reid and self.encoder is not None and img is not None):
             return super().init_track(results, img)
-        conf, cls = results.conf, results.cls
-        first = AKKFTrack(bboxes[0], conf[0], cls[0])
-        if len(bboxes) == 1:  # one (often the low-score stage's): its constructor alone
-            return [first]
+        return self._bulk_tracks(bboxes, results.conf, results.cls)
+
+    def _bulk_tracks(self, bboxes: np.ndarray, conf: Any, cls: Any, index: list | None = None) -> list:
+        """:class:`AKKFTrack` objects of (M, 5) rows ``xc, yc, w, h, idx`` (float64), their scores and classes.
+
+        A constructor per row costs more than the maths: each object copies the attributes of one that ``BOTrack``'s
+        constructor built (:func:`_detection_template`) and takes its own box, score, class and index, computed for all
+        rows at once with ``BOTrack``'s arithmetic (the same values). ``index``: each one's ``idx`` (row in the frame's
+        detections), and ``next_id`` the tracker's id allocator; without it ``idx`` is the rows' last column.
+        """
+        if not len(bboxes):
+            return []
+        template = _detection_template()
+        if index is None:
+            index = bboxes[:, 4]
+        else:
+            template = {**template, "next_id": self._ids.__next__}
         tlwh = np.asarray(xywh2ltwh(bboxes[:, :4]), dtype=np.float32)  # STrack's _tlwh of every row
-        template, new = vars(first), AKKFTrack.__new__
-        tracks = [first]
-        for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=True):
+        tracks, new = [], AKKFTrack.__new__
+        for box, score, c, i in zip(tlwh, conf, cls, index, strict=True):
             track, attrs = new(AKKFTrack), template.copy()
-            attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, idx
+            attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, i
             track.__dict__ = attrs
             tracks.append(track)
         boxes = tlwh.astype(np.float64)
         boxes[:, :2] += boxes[:, 2:] / 2
-        self._built = [*getattr(self, "_built", ())[-1:], (tracks, boxes)]  # read by _detection_boxes this frame
+        scores = conf if isinstance(conf, np.ndarray) else None
+        # read by _detection_boxes and _detection_scores this frame
+        self._built = [*getattr(self, "_built", ())[-1:], (tracks, boxes, scores)]
         return tracks
 
     def _apply_matches(self, matches, pool, detections, activated, refind) -> None:
@@ -515,6 +596,8 @@ class AKKF(PipelineHooks, BOTSORT):
         flow finds its corners on the drones over a clear sky and moves every track with the swarm
         (docs/results_swarm_video.md).
         """
+        if self.camera_motion is None and getattr(getattr(self, "gmc", None), "method", None) is None:
+            return  # no camera motion to compensate (gmc_method: none)
         if self.camera_motion is not None:
             if img is not None:  # Ultralytics' BGR frame, as its own GMC reads it
                 dx, dy = self.camera_motion(cv2.cvtColor(img, cv2.COLOR_BGR2GRAY).astype(np.float32))
