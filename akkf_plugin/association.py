@@ -356,9 +356,14 @@ def nearest_other(centres: np.ndarray, idx: np.ndarray) -> np.ndarray:
     return np.where(nearest[:, 0] == idx, dist[:, 1], dist[:, 0])
 
 
-def _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state, lost_buffer_reach):
-    """Lost mask (N,), per-track buffer (N,) and the covariances (``maha`` only) of a pool of track objects."""
-    lost = np.fromiter((t.state != tracked_state for t in tracks), bool, len(tracks))
+def _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state, lost_buffer_reach,
+                lost=None):
+    """Lost mask (N,), per-track buffer (N,) and the covariances (``maha`` only) of a pool of track objects.
+
+    ``lost``: the mask when the caller has it (the tracks whose ``state`` is not ``tracked_state``).
+    """
+    if lost is None:
+        lost = np.fromiter((t.state != tracked_state for t in tracks), bool, len(tracks))
     buffer = lost_buffers(tracks_xywh, lost, iou_buffer, iou_buffer_lost, lost_buffer_reach)
     cov = np.asarray([t.covariance for t in tracks]) if metric == "maha" else None
     return lost, buffer, cov
@@ -374,16 +379,18 @@ def pool_cost(
     gate: float,
     tracked_state: Any,
     lost_buffer_reach: float = 0.0,
+    lost: np.ndarray | None = None,
 ) -> np.ndarray:
     """:func:`match_cost` for a pool of track objects (any library's, with ``state`` and ``covariance``).
 
     Tracks whose ``state`` is not ``tracked_state`` (lost ones, being recovered) use ``iou_buffer_lost``, the others
     ``iou_buffer``, bounded by the spacing to the nearest other track when ``lost_buffer_reach > 0``
     (:func:`lost_buffers`); the Mahalanobis gate reads each track's (8, 8) ``covariance``. The caller supplies the
-    boxes (N, 4) and (M, 4) ``xc, yc, w, h``, since each library stores them differently.
+    boxes (N, 4) and (M, 4) ``xc, yc, w, h``, since each library stores them differently, and may supply the (N,)
+    ``lost`` mask of those tracks when it has it.
     """
     _, buffer, cov = _pool_terms(tracks, tracks_xywh, metric, iou_buffer, iou_buffer_lost, tracked_state,
-                                 lost_buffer_reach)
+                                 lost_buffer_reach, lost)
     return match_cost(metric, tracks_xywh, dets_xywh, buffer, gate, cov)
 
 
@@ -421,11 +428,11 @@ def linear_assignment(cost: np.ndarray, thresh: float) -> tuple[np.ndarray, np.n
     if n == 0 or m == 0:
         return np.empty((0, 2), dtype=int), np.arange(n), np.arange(m)
     _, x, y = lap.lapjv(cost, extend_cost=True, cost_limit=thresh)
-    rows = np.flatnonzero(x >= 0)
+    rows = (x >= 0).nonzero()[0]
     matches = np.empty((len(rows), 2), dtype=int)
     matches[:, 0] = rows
     matches[:, 1] = x[rows]
-    return matches, np.flatnonzero(x < 0), np.flatnonzero(y < 0)
+    return matches, (x < 0).nonzero()[0], (y < 0).nonzero()[0]
 
 
 def sparse_assignment(

@@ -82,6 +82,8 @@ class AKKFKalmanFilter:
         self._std_weight_velocity = STD_WEIGHT_VELOCITY
         # Q's standard deviations per unit of w, h, w, h (position), then w, h, w, h (velocity): see _process_noise
         self._process_weights = np.repeat([STD_WEIGHT_POSITION, STD_WEIGHT_VELOCITY], 4)
+        # R's standard deviations per unit of w, h (centre), then w, h (size): see _measurement_noise
+        self._measurement_weights = np.repeat([STD_WEIGHT_POSITION, p.size_noise], 2)
 
     def __repr__(self) -> str:
         return f"AKKFKalmanFilter({self.params})"
@@ -191,10 +193,14 @@ class AKKFKalmanFilter:
         _add_to_diagonal(s[None], self._scaled_noise(mean[None], np.array([rho])))  # add rho R on the diagonal
         return s
 
-    def _scaled_noise(self, mean: np.ndarray, rho: np.ndarray) -> np.ndarray:
-        """Diagonal of ``rho R`` (K, ndim) for states (K, 2 ndim) and factors (K,): rho scales the box's terms."""
+    def _scaled_noise(self, mean: np.ndarray, rho: np.ndarray | None) -> np.ndarray:
+        """Diagonal of ``rho R`` (K, ndim) for states (K, 2 ndim) and factors (K,): rho scales the box's terms.
+
+        ``rho`` None stands for 1 for every state: ``R`` itself.
+        """
         noise = self._measurement_noise(mean)
-        noise[:, :NDIM] *= rho[:, None]
+        if rho is not None:
+            noise[:, :NDIM] *= rho[:, None]
         return noise
 
     def _measurement_noise(self, mean: np.ndarray) -> np.ndarray:
@@ -203,8 +209,7 @@ class AKKFKalmanFilter:
         ``(w/20)^2, (h/20)^2`` for the centre and ``(size_noise w)^2, (size_noise h)^2`` for the size; ``size_noise``
         0.05 is BoT-SORT's 1/20 for all four.
         """
-        wh = mean[:, 2:4]
-        return np.square(np.concatenate([self._std_weight_position * wh, self.params.size_noise * wh], axis=1))
+        return np.square(np.take(mean, _WH_TWICE_TWICE[:4], axis=1) * self._measurement_weights)
 
     def project(
         self, mean: np.ndarray, covariance: np.ndarray, confidence: float | None = None, rho: float = 1.0
@@ -237,9 +242,10 @@ class AKKFKalmanFilter:
         mean = np.asarray(mean, dtype=np.float64)
         covariance = np.asarray(covariance, dtype=np.float64)
         measurement = np.asarray(measurement, dtype=np.float64)
-        rho = self.noise_scale(mean, measurement)
+        rho = self.noise_scale(mean, measurement) if self.dmne else None  # None: 1 for every track, not applied
         if confidence is not None:
-            rho = rho * np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
+            nsa = np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
+            rho = nsa if rho is None else rho * nsa
         n = self.ndim
         s = covariance[:, :n, :n].copy()  # a new C-ordered array
         _add_to_diagonal(s, self._scaled_noise(mean, rho))  # add rho R on the diagonal

@@ -266,8 +266,10 @@ class PipelineHooks:
         c = self.config
         if not tracks or not detections:
             return np.zeros((len(tracks), len(detections)))
+        pool_lost = getattr(self, "_pool_lost", None)  # the predicted pool's lost mask (multi_predict)
+        lost = pool_lost[1] if pool_lost is not None and pool_lost[0] is tracks else None
         return pool_cost(tracks, *self._boxes(tracks, detections), c.match_metric, c.iou_buffer, c.iou_buffer_lost,
-                         c.gate_thresh, TrackState.Tracked, c.lost_buffer_reach)
+                         c.gate_thresh, TrackState.Tracked, c.lost_buffer_reach, lost)
 
     def get_dists(self, tracks: list, detections: list) -> np.ndarray:
         """First and unconfirmed association costs: the configured metric, then score fusion and ReID as stock."""
@@ -331,11 +333,15 @@ class PipelineHooks:
             tfps=self.config.tfps, coast_frames=self.config.coast_frames, lost_state=TrackState.Lost,
             coast_min_hit_rate=self.config.coast_min_hit_rate,
         )
-        # a shrinking target's prediction can reach a non-positive size: not a box, not output (as on the BoxMOT side)
-        coasted = [t for t in coasted if (t.tlwh[2:] > 0).all()]
         tracks = shown + coasted
         if self.xywh_state and tracks and tracks[0].angle is None:  # axis-aligned centre-box states: vectorized
             mean = np.asarray([t.mean for t in tracks])[:, :4]
+            if coasted:  # a coasted track's w, h (its tlwh[2:]) must be positive, as below
+                size = mean[len(shown):, 2:4]
+                box = (size[:, 0] > 0) & (size[:, 1] > 0)
+                if not box.all():
+                    coasted = [t for t, keep in zip(coasted, box.tolist(), strict=True) if keep]
+                    tracks, mean = shown + coasted, np.concatenate([mean[:len(shown)], mean[len(shown):][box]])
             top_left = mean[:, :2] - mean[:, 2:] / 2  # the arithmetic of BOTrack.tlwh / .xyxy
             meta = np.empty((len(tracks), 4))  # each column in its own dtype first: NumPy converts a list of float32
             for k, column in enumerate(([t.track_id for t in tracks], [t.score for t in tracks],  # scalars to float64
@@ -343,6 +349,8 @@ class PipelineHooks:
                 meta[:, k] = np.array(column)
             meta[len(shown):, 3] = -1
             return np.concatenate([top_left, mean[:, 2:] + top_left, meta], axis=1).astype(np.float32)
+        # a shrinking target's prediction can reach a non-positive size: not a box, not output (as on the BoxMOT side)
+        coasted = [t for t in coasted if (t.tlwh[2:] > 0).all()]
         rows = [t.result for t in shown] + [[*t.result[:-1], -1] for t in coasted]
         return np.asarray(rows, dtype=np.float32).reshape(-1, 8 if not rows else len(rows[0]))
 
@@ -522,7 +530,7 @@ class AKKF(PipelineHooks, BOTSORT):
         :meth:`_apply_plain_matches`; otherwise Ultralytics' per-track update.
         """
         batch = self._predicted_batch(pool)
-        self._predicted = None  # the matched tracks' states change now
+        self._predicted = self._pool_lost = None  # the matched tracks' states change now
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
         rows, cols = (np.asarray(matches, dtype=np.intp).reshape(-1, 2)[:, k] for k in (0, 1))
@@ -572,10 +580,15 @@ class AKKF(PipelineHooks, BOTSORT):
 
         As Ultralytics' BoT-SORT, the scale velocity of tracks that are not in the Tracked state is zeroed first.
         """
+        self._pool_lost = None
         if not tracks:
             return
-        mean, cov = predict_pool(tracks, TrackState.Tracked,
-                                 lambda m, c, untracked: self.kalman_filter.multi_predict(m, c, unobserved=untracked))
+
+        def predict(mean: np.ndarray, cov: np.ndarray, untracked: np.ndarray):
+            self._pool_lost = (tracks, untracked)  # the pool's lost mask, read by its first-stage cost (_cost)
+            return self.kalman_filter.multi_predict(mean, cov, unobserved=untracked)
+
+        mean, cov = predict_pool(tracks, TrackState.Tracked, predict)
         self._predicted = (tracks, mean, cov)  # read by the first association until a state changes
 
     def _predicted_batch(self, tracks: list) -> tuple[np.ndarray, np.ndarray] | None:
