@@ -33,7 +33,6 @@ from ultralytics.trackers.utils.stracks import (
 )
 from ultralytics.utils import LOGGER
 from ultralytics.utils.metrics import bbox_ioa
-from ultralytics.utils.ops import xywh2ltwh, xyxy2xywh
 
 from ..association import (
     drop_duplicates,
@@ -463,9 +462,10 @@ class AKKF(PipelineHooks, BOTSORT):
                     track.idx, track.next_id = i, next_id  # idx in the full detection set
             return results_high, detections, detections_second
         self._oriented = False
-        xywh, conf, cls = xyxy2xywh(data[:, :4]), data[:, -2], data[:, -1]  # Boxes.xywh, .conf, .cls
+        xyxy, conf, cls = data[:, :4], data[:, -2], data[:, -1]  # Boxes.xyxy, .conf, .cls
+        wh = xyxy[:, 2:] - xyxy[:, :2]  # Boxes.xywh's w, h
         # the stock split (_split_detections): positive sizes, score thresholds; then only finite rows
-        valid = (xywh[:, 2] > 0) & (xywh[:, 3] > 0)
+        valid = (wh[:, 0] > 0) & (wh[:, 1] > 0)
         mask_high = valid & (conf >= self.args.track_high_thresh)
         mask_low = valid & (conf > self.args.track_low_thresh) & (conf < self.args.track_high_thresh)
         finite = self._finite_rows(data)
@@ -473,11 +473,16 @@ class AKKF(PipelineHooks, BOTSORT):
             mask_high, mask_low = mask_high & finite, mask_low & finite
         parts = []
         for mask in (mask_high, mask_low):
-            rows = np.flatnonzero(mask)
+            rows = mask.nonzero()[0]
+            if not len(rows):
+                parts.append([])
+                continue
+            corners = xyxy[rows]
             bboxes = np.empty((len(rows), 5))  # parse_bboxes of the part: its float64 centre boxes and indices
-            bboxes[:, :4] = np.take(xywh, rows, axis=0)
+            bboxes[:, :2] = (corners[:, :2] + corners[:, 2:]) / 2  # Boxes.xywh's centre, in the rows' dtype
+            bboxes[:, 2:4] = wh[rows]
             bboxes[:, 4] = rows
-            parts.append(self._bulk_tracks(bboxes, np.take(conf, rows), np.take(cls, rows), rows.tolist()))
+            parts.append(self._bulk_tracks(bboxes, conf[rows], cls[rows], rows.tolist()))
         gmc = getattr(self, "gmc", None)
         results_high = results[mask_high] if getattr(gmc, "method", None) is not None else None
         return results_high, *parts
@@ -509,7 +514,9 @@ class AKKF(PipelineHooks, BOTSORT):
             index = bboxes[:, 4]
         else:
             template = {**template, "next_id": self._ids.__next__}
-        tlwh = np.asarray(xywh2ltwh(bboxes[:, :4]), dtype=np.float32)  # STrack's _tlwh of every row
+        tlwh = np.empty((len(bboxes), 4), dtype=np.float32)  # STrack's _tlwh of every row (xywh2ltwh, float32)
+        tlwh[:, :2] = bboxes[:, :2] - bboxes[:, 2:4] / 2
+        tlwh[:, 2:] = bboxes[:, 2:4]
         tracks, new = [], AKKFTrack.__new__
         for box, score, c, i in zip(tlwh, conf, cls, index, strict=True):
             track, attrs = new(AKKFTrack), template.copy()
