@@ -393,6 +393,55 @@ class AKKFBotSort(BotSort):
         """This tracker's own filter (the OBB one for oriented boxes); its tracks predict and update with it."""
         return (BoxMOTAKKFOBBFilter if self.is_obb else BoxMOTAKKFFilter)(**vars(self.filter_params))
 
+    def _track_detections(self, dets: np.ndarray, img: np.ndarray, embs: np.ndarray | None = None,
+                          masks: np.ndarray | None = None) -> np.ndarray:
+        """BotSort's kernel: its stages in its order, for the kernel's (N, 6) rows ``x1, y1, x2, y2, conf, cls``.
+
+        Without embeddings or oriented boxes the rows are split by score directly (:meth:`_split_rows`) and the pool
+        joined by id (:func:`_join`), without BoxMOT's detection batches (their rows are the same); otherwise, or for
+        rows BoxMOT's batch would refuse, BotSort's own method.
+        """
+        rows = self._split_rows(dets) if embs is None and masks is None else None
+        if rows is None:
+            return super()._track_detections(dets, img, embs, masks)
+        dets, dets_first, dets_second = rows
+        self.frame_count += 1
+        activated, refind, lost, removed = [], [], [], []
+        detections = self._create_detections(dets_first, None)  # no appearance features on this path
+        unconfirmed, active_tracks = self._separate_tracks()
+        strack_pool = _join(active_tracks, self.lost_stracks)
+        _, u_track, u_detection = self._first_association(dets, dets_first, active_tracks, unconfirmed, img,
+                                                          detections, activated, refind, strack_pool)
+        self._second_association(dets_second, activated, lost, refind, u_track, strack_pool)
+        _, _, u_new = self._handle_unconfirmed_tracks(u_detection, detections, activated, removed, unconfirmed)
+        self._initialize_new_tracks(u_new, activated, [detections[i] for i in u_detection])
+        self._update_track_states(removed)
+        return self._prepare_output(activated, refind, lost, removed)
+
+    def _split_rows(self, dets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """BotSort's ``_split_detections`` of (N, 6) rows: all, first-stage and low-score rows with their indices.
+
+        The rows BoxMOT's detection batch reconstructs (``as_indexed_detections``: box, score, the class as int32,
+        the row index; in the rows' dtype): first stage ``conf > track_high_thresh``, low-score
+        ``track_low_thresh < conf < track_high_thresh``. None where BotSort's own split runs: embeddings, oriented
+        boxes, other layouts, class ids that are not integers (BoxMOT's batch refuses them).
+        """
+        dets = np.asarray(dets)
+        if (self.use_embeddings or self.is_obb or _STRACK_BOX_OVERRIDES or dets.ndim != 2 or dets.shape[1] != 6
+                or dets.dtype.kind != "f"):
+            return None
+        cls = dets[:, 5]
+        if not np.equal(cls, np.floor(cls)).all():
+            return None
+        indexed = np.empty((len(dets), 7), dtype=dets.dtype)
+        indexed[:, :5] = dets[:, :5]
+        indexed[:, 5] = cls.astype(np.int32)
+        indexed[:, 6] = np.arange(len(dets))
+        conf = indexed[:, 4]
+        first = conf > self.track_high_thresh
+        second = (conf > self.track_low_thresh) & (conf < self.track_high_thresh)
+        return indexed, indexed[first], indexed[second]
+
     def _first_association(
         self, dets, dets_first, active_tracks, unconfirmed, img, detections, activated_stracks, refind_stracks,
         strack_pool,
@@ -768,10 +817,14 @@ class AKKFBotSort(BotSort):
         class_ids, frame = kwargs["class_ids"], kwargs["frame"]
         # BoxMOT's class checks and codes, once per class: the catalog checks a set of ids, and the codes are
         # allocated in the order the classes first appear, as BoxMOT's pass over every row allocates them
-        classes, first, inverse = np.unique(class_ids, return_index=True, return_inverse=True)
-        self.class_catalog.validate_ids(classes.tolist())
-        code_of = {k: self._encode_kernel_class_id(int(classes[k])) for k in np.argsort(first).tolist()}
-        codes = np.array([code_of[k] for k in range(len(classes))])[inverse]  # ints: int64, as BoxMOT's list
+        if len(class_ids) and (class_ids == class_ids[0]).all():  # one class (the usual drone detector)
+            self.class_catalog.validate_ids([int(class_ids[0])])
+            codes = np.full(len(class_ids), self._encode_kernel_class_id(int(class_ids[0])))  # int64
+        else:
+            classes, first, inverse = np.unique(class_ids, return_index=True, return_inverse=True)
+            self.class_catalog.validate_ids(classes.tolist())
+            code_of = {k: self._encode_kernel_class_id(int(classes[k])) for k in np.argsort(first).tolist()}
+            codes = np.array([code_of[k] for k in range(len(classes))])[inverse]  # ints: int64, as BoxMOT's list
         dets = np.column_stack((kwargs["geometry"], kwargs["scores"], codes))  # the kernel reads them as float32
         if frame is not None:
             height, width = frame_image_size(frame)
@@ -784,7 +837,9 @@ class AKKFBotSort(BotSort):
         for k, col in enumerate((schema.track_id_index, schema.track_conf_index, schema.track_class_index,
                                  schema.track_detection_index), start=4):
             rows[:, k] = raw[:, col]
-        if len(rows):
+        if len(rows) and (rows[:, 6] == rows[0, 6]).all():  # one class
+            rows[:, 6] = self._decode_kernel_class_id(int(rows[0, 6]))
+        elif len(rows):
             codes, inverse = np.unique(rows[:, 6], return_inverse=True)
             rows[:, 6] = np.array([self._decode_kernel_class_id(int(c)) for c in codes.tolist()])[inverse]
         return rows
