@@ -55,6 +55,7 @@ _FILTER_DEFAULTS = FilterParams()  # constructor defaults come from the one vali
 _HOOK_DEFAULTS = AKKFConfig()  # the AKKF tracker's pipeline and association defaults, as Ultralytics akkf.yaml
 MIN_BOX_SIZE = 1e-4  # BoxMOT's KalmanFilterXYWH keeps w, h >= 1e-4 after every step; we keep its invariant
 # BoxMOT's output formatting reads the first of these a track has before ``xyxy``; STrack has none of them
+_PLAIN_TRACK = {STrack}  # the track type whose box is its state's (_plain_boxes)
 _STRACK_BOX_OVERRIDES = [name for name in ("output_box", "box", "bbox") if hasattr(STrack, name)]
 # BoxMOT's OBB state [xc, yc, w, h, angle, vxc, vyc, vw, vh, vangle]: the AKKF box block and the angle block
 OBB_BOX = np.array([0, 1, 2, 3, 5, 6, 7, 8])
@@ -66,6 +67,11 @@ def _xyxy(xywh: np.ndarray) -> np.ndarray:
     """BoxMOT's ``xywh2xyxy`` of (K, 4) centre boxes, the same float operations for all rows at once."""
     half = xywh[:, 2:4] / 2
     return np.concatenate([xywh[:, :2] - half, xywh[:, :2] + half], axis=1)
+
+
+def _state_boxes(tracks: list) -> np.ndarray:
+    """``xc, yc, w, h`` (K, 4) float64 of K >= 1 tracks' states (stacked whole, then sliced: half the cost)."""
+    return np.asarray([t.mean for t in tracks], dtype=np.float64)[:, :4]
 
 
 def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -704,20 +710,20 @@ class AKKFBotSort(BotSort):
         if not self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):
             self.active_tracks, self.lost_stracks = remove_duplicate_stracks(tracked, lost_pool)
             return
-        a, b = (np.asarray([t.mean[:4] for t in ts], dtype=np.float64) for ts in (tracked, lost_pool))
+        a, b = (_state_boxes(ts) for ts in (tracked, lost_pool))
         if len(a) * len(b) <= 4096:  # every pair, as BoxMOT scores them
             rows, cols = np.divmod(np.arange(len(a) * len(b)), len(b))
         else:
             rows, cols = overlapping_pairs(a, b)
-        xa, xb = (_xyxy(np.take(x, k, axis=0)) for x, k in ((a, rows), (b, cols)))
+        xa, xb = (np.take(_xyxy(x), k, axis=0) for x, k in ((a, rows), (b, cols)))  # per box, then per pair
         cost = 1 - _pair_iou(xa, xb)  # iou_distance's float64 cost of each pair
         self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, cols, cost < dup_thresh,
                                                                 track_duration)
 
     def _plain_boxes(self, tracks: list) -> bool:
         """Whether ``tracks`` are BoxMOT ``STrack`` objects whose box is their state's ``xyxy`` (no OBB, override)."""
-        return not self.is_obb and not _STRACK_BOX_OVERRIDES and all(
-            type(t) is STrack and t.mean is not None for t in tracks)
+        return (not self.is_obb and not _STRACK_BOX_OVERRIDES and set(map(type, tracks)) <= _PLAIN_TRACK
+                and all(t.mean is not None for t in tracks))
 
     def format_outputs(self, tracks, dtype=np.float32) -> np.ndarray:
         """BoxMOT's output rows ``x1, y1, x2, y2, id, conf, cls, det_ind`` of ``tracks``, built for all at once.
@@ -730,7 +736,7 @@ class AKKFBotSort(BotSort):
         if not tracks or not self._plain_boxes(tracks):
             return super().format_outputs(tracks, dtype=dtype)
         rows = np.empty((len(tracks), 8))  # float64, each column cast to dtype once, by format_output_rows
-        rows[:, :4] = _xyxy(np.asarray([t.mean[:4] for t in tracks]))
+        rows[:, :4] = _xyxy(_state_boxes(tracks))
         # int(id), float(conf), int(cls), int(det_ind): each column in its own dtype first (NumPy converts a list of
         # float32 scalars to float64 slowly), int() as trunc (+ 0.0: int(-0.5) is 0, not -0.0)
         rows[:, 4] = [t.id for t in tracks]
@@ -781,7 +787,7 @@ class AKKFBotSort(BotSort):
         """
         if self.is_obb:
             return np.asarray([np.float32(t.xywha) for t in tracks])
-        return _xyxy(np.asarray([t.mean[:4] for t in tracks])).astype(np.float32)
+        return _xyxy(_state_boxes(tracks)).astype(np.float32)
 
     def _output_tracks(self, shown: bool = True) -> tuple[list, list, np.ndarray | None]:
         """This frame's shown tracks (TFPS; ``shown=False``: none), its coasted ones and their float32 output boxes.
