@@ -661,7 +661,7 @@ def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
         tracker.fuse_first_associate = fuse
         fresh = _Detections(rows, tracker.id_allocator, tracker.max_obs)
         costs[fuse] = tracker._first_association_cost(pool, fresh)
-        assert sum(d is not None for d in fresh._objects) == 1  # boxes and scores came from the rows
+        assert sum(d is not None for d in fresh._objects) == 0  # boxes and scores came from the rows: no object built
         want = BotSort._first_association_cost(tracker, pool, list(fresh))
         assert costs[fuse].dtype == want.dtype and np.array_equal(costs[fuse], want), fuse
     assert not np.array_equal(costs[True], costs[False])  # the scores fused

@@ -29,7 +29,6 @@ from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
-from boxmot.trackers.common.geometry import xyxy2xywh
 from boxmot.trackers.common.input import frame_image_size
 from boxmot.trackers.common.tracking.lifecycle import (
     remove_duplicate_stracks,
@@ -89,17 +88,20 @@ class _Detections(Sequence):
     and index, which :meth:`AKKFBotSort._apply_matches` takes from the rows.
 
     ``rows`` are the float32 rows ``x1, y1, x2, y2, conf, cls, det_ind``; ``xywh`` their centre boxes (BoxMOT's
-    ``xyxy2xywh`` of all rows at once, float32 as per row). Object ``k`` is the ``STrack`` of row ``k`` as BoxMOT's
-    constructor builds it (row 0 by the constructor, the others from its attributes with their own box, score, class,
-    index, class histogram and history and feature deques); once built it is kept, so every reader sees one object.
+    ``xyxy2xywh`` arithmetic for all rows at once, float32 as per row). Object ``k`` is the ``STrack`` of row ``k`` as
+    BoxMOT's constructor builds it: the attributes of one the constructor built (``template``: :func:`_strack_template`
+    unless given) with its own box, score, class, index, class histogram and history and feature deques; once built it
+    is kept, so every reader sees one object.
     """
 
-    def __init__(self, rows: np.ndarray, id_allocator: Any, max_obs: int) -> None:
-        self.rows, self.xywh = rows, xyxy2xywh(rows[:, :4])
-        first = STrack(rows[0], id_allocator=id_allocator, max_obs=max_obs)
-        self._template = vars(first).copy()
-        self._hist_len, self._feat_len = first.history_observations.maxlen, first.features.maxlen
-        self._objects: list[STrack | None] = [first] + [None] * (len(rows) - 1)
+    def __init__(self, rows: np.ndarray, id_allocator: Any, max_obs: int, template: dict | None = None) -> None:
+        corners = rows[:, :4]
+        self.rows = rows
+        self.xywh = np.concatenate(((corners[:, :2] + corners[:, 2:]) / 2, corners[:, 2:] - corners[:, :2]), axis=1)
+        self._template = _strack_template(id_allocator, max_obs) if template is None else template
+        self._hist_len = self._template["history_observations"].maxlen
+        self._feat_len = self._template["features"].maxlen
+        self._objects: list[STrack | None] = [None] * len(rows)
 
     def __len__(self) -> int:
         return len(self._objects)
@@ -117,6 +119,15 @@ class _Detections(Sequence):
             det.__dict__ = attrs
             self._objects[k] = det
         return det
+
+
+def _strack_template(id_allocator: Any, max_obs: int) -> dict:
+    """The attributes of a detection as BotSort's ``STrack`` constructor sets them, for :class:`_Detections`.
+
+    Its box, score, class, index, class histogram and deques are replaced per detection; the rest is constant (the id
+    allocator, ``max_obs``, no state, no features).
+    """
+    return vars(STrack(np.array([0, 0, 1, 1, 0, 0, 0], np.float32), id_allocator=id_allocator, max_obs=max_obs)).copy()
 
 
 def _join(a: list, b: list) -> list:
@@ -542,7 +553,8 @@ class AKKFBotSort(BotSort):
         if self.is_obb or not len(dets_second) or _STRACK_BOX_OVERRIDES:
             return [STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb)
                     for det in dets_second]
-        return _Detections(np.asarray(dets_second, dtype=np.float32), self.id_allocator, self.max_obs)
+        return _Detections(np.asarray(dets_second, dtype=np.float32), self.id_allocator, self.max_obs,
+                           self._detection_template())
 
     def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
@@ -650,7 +662,15 @@ class AKKFBotSort(BotSort):
         """
         if self.use_embeddings or self.is_obb or not len(dets_first) or _STRACK_BOX_OVERRIDES:
             return super()._create_detections(dets_first, features_high)
-        return _Detections(np.asarray(dets_first, dtype=np.float32), self.id_allocator, self.max_obs)
+        return _Detections(np.asarray(dets_first, dtype=np.float32), self.id_allocator, self.max_obs,
+                           self._detection_template())
+
+    def _detection_template(self) -> dict:
+        """:func:`_strack_template` of this tracker's id allocator and ``max_obs``, built once (again on a change)."""
+        template = self.__dict__.get("_strack_template")
+        if template is None or template["id_allocator"] is not self.id_allocator or template["max_obs"] != self.max_obs:
+            template = self._strack_template = _strack_template(self.id_allocator, self.max_obs)
+        return template
 
     def _boxes(self, tracks, dets) -> tuple[np.ndarray, np.ndarray]:
         """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and detections (M, 4), each ``_current_aabb_xywh``.
