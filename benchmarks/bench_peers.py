@@ -5,8 +5,9 @@ native C++ ``botsort`` and ``bytetrack`` (``TrackerSpec(name, backend="cpp")``; 
 cmake, OpenCV and Eigen: ``apt-get install cmake libopencv-dev libeigen3-dev``; without them those columns are
 skipped with a note). Every tracker gets the same seeded swarm detections (``bench_tracker.swarm_scene``: a fixed
 density of 90 targets per 640 x 512 on a frame that grows with the swarm, 6-16 px boxes, 10 % misses), GMC/CMC and
-ReID off. Each tracker runs each scene alone (the order rotating pass by pass); the median of the timed frames
-(after 10 untimed ones) is reported.
+ReID off. Each tracker runs each scene alone, once per pass (the order rotating pass by pass); each pass gives the
+median of its timed frames (after 10 untimed ones), and the best pass is reported: a shared machine's speed changes
+within minutes (on the 2-core VM by up to 40 %), and a slow spell then lands on whichever tracker ran in it.
 
 ``--profile N [N ...]``: for those sizes, where the time of one Ultralytics and one BoxMOT ``akkf`` update goes
 (cProfile, the top functions by own time), to see what per-track Python work remains on the hot path, and how much
@@ -15,7 +16,7 @@ of BoxMOT ``akkf``'s ``update()`` is BoxMOT's own ``BaseTracker.update`` around 
 The run's output is written into docs/speed.md between its ``<!-- peers -->`` markers (not with ``--no-docs``), and
 the README's small table of the compiled peers is cut from it.
 
-Run: ``python benchmarks/bench_peers.py [--sizes 5 20 50 90 300 1000] [--frames 60] [--passes 3] [--profile 5 50]
+Run: ``python benchmarks/bench_peers.py [--sizes 5 20 50 90 300 1000] [--frames 60] [--passes 5] [--profile 5 50]
 [--no-docs]``.
 """
 
@@ -131,8 +132,8 @@ def measure(args: argparse.Namespace) -> None:
     start = time.time()
     cols, notes = makers()
     scenes = {}
-    print(f"ms per update(), median of {args.passes} x {args.frames} frames; swarm detections (6-16 px, 10 % misses), "
-          "GMC and ReID off")
+    print(f"ms per update(), the best of {args.passes} passes' medians of {args.frames} frames; swarm detections "
+          "(6-16 px, 10 % misses), GMC and ReID off")
     print("| targets | " + " | ".join(COLUMNS) + " | UL akkf / C++ botsort | BoxMOT akkf / UL akkf |")
     print("|---:|" + "---:|" * (len(COLUMNS) + 2), flush=True)
     for n in args.sizes:  # a row as soon as its size is done; the tracker order rotates pass by pass
@@ -141,8 +142,8 @@ def measure(args: argparse.Namespace) -> None:
         for p in range(args.passes):
             names = list(cols)
             for c in names[p % len(names):] + names[: p % len(names)]:
-                times[c] += run_one(*cols[c], frames, shape)
-        med = {c: 1e3 * float(np.median(t)) for c, t in times.items()}
+                times[c].append(float(np.median(run_one(*cols[c], frames, shape))))
+        med = {c: 1e3 * min(t) for c, t in times.items()}  # the best pass's median
         cells = [f"{med[c]:.2f}" if c in med else "-" for c in COLUMNS]
         cpp = med.get("BoxMOT C++ botsort")
         ratio_cpp = f"{med['UL akkf.yaml'] / cpp:.2f}x" if cpp else "-"
@@ -164,7 +165,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90, 300, 1000])
     ap.add_argument("--frames", type=int, default=60, help="timed frames per pass (10 more run first, untimed)")
-    ap.add_argument("--passes", type=int, default=3)
+    ap.add_argument("--passes", type=int, default=5)
     ap.add_argument("--profile", type=int, nargs="*", default=[], help="sizes to profile")
     ap.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md and the README")
     args = ap.parse_args()
