@@ -68,9 +68,9 @@ def _xyxy(xywh: np.ndarray) -> np.ndarray:
     return np.concatenate([xywh[:, :2] - half, xywh[:, :2] + half], axis=1)
 
 
-def _state_boxes(tracks: list) -> np.ndarray:
-    """``xc, yc, w, h`` (K, 4) float64 of K >= 1 tracks' states (stacked whole, then sliced: half the cost)."""
-    return np.asarray([t.mean for t in tracks], dtype=np.float64)[:, :4]
+def _states(tracks: list) -> np.ndarray:
+    """The (K, 8) float64 states of K >= 1 tracks, their box in columns 0-3 (half the cost of stacking the boxes)."""
+    return np.asarray([t.mean for t in tracks])
 
 
 def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -98,7 +98,7 @@ class _Detections(Sequence):
         corners = rows[:, :4]
         self.rows = rows
         self.xywh = np.concatenate(((corners[:, :2] + corners[:, 2:]) / 2, corners[:, 2:] - corners[:, :2]), axis=1)
-        self._template = _strack_template(id_allocator, max_obs) if template is None else template
+        self._template = _strack_template(id_allocator, max_obs, rows[0]) if template is None else template
         self._hist_len = self._template["history_observations"].maxlen
         self._feat_len = self._template["features"].maxlen
         self._objects: list[STrack | None] = [None] * len(rows)
@@ -121,13 +121,13 @@ class _Detections(Sequence):
         return det
 
 
-def _strack_template(id_allocator: Any, max_obs: int) -> dict:
-    """The attributes of a detection as BotSort's ``STrack`` constructor sets them, for :class:`_Detections`.
+def _strack_template(id_allocator: Any, max_obs: int, row: np.ndarray) -> dict:
+    """A detection's attributes as BotSort's ``STrack`` constructor sets them from a ``row`` (:class:`_Detections`).
 
     Its box, score, class, index, class histogram and deques are replaced per detection; the rest is constant (the id
     allocator, ``max_obs``, no state, no features).
     """
-    return vars(STrack(np.array([0, 0, 1, 1, 0, 0, 0], np.float32), id_allocator=id_allocator, max_obs=max_obs)).copy()
+    return vars(STrack(row, id_allocator=id_allocator, max_obs=max_obs)).copy()
 
 
 def _join(a: list, b: list) -> list:
@@ -553,8 +553,8 @@ class AKKFBotSort(BotSort):
         if self.is_obb or not len(dets_second) or _STRACK_BOX_OVERRIDES:
             return [STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb)
                     for det in dets_second]
-        return _Detections(np.asarray(dets_second, dtype=np.float32), self.id_allocator, self.max_obs,
-                           self._detection_template())
+        rows = np.asarray(dets_second, dtype=np.float32)
+        return _Detections(rows, self.id_allocator, self.max_obs, self._detection_template(rows[0]))
 
     def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
@@ -662,14 +662,14 @@ class AKKFBotSort(BotSort):
         """
         if self.use_embeddings or self.is_obb or not len(dets_first) or _STRACK_BOX_OVERRIDES:
             return super()._create_detections(dets_first, features_high)
-        return _Detections(np.asarray(dets_first, dtype=np.float32), self.id_allocator, self.max_obs,
-                           self._detection_template())
+        rows = np.asarray(dets_first, dtype=np.float32)
+        return _Detections(rows, self.id_allocator, self.max_obs, self._detection_template(rows[0]))
 
-    def _detection_template(self) -> dict:
+    def _detection_template(self, row: np.ndarray) -> dict:
         """:func:`_strack_template` of this tracker's id allocator and ``max_obs``, built once (again on a change)."""
         template = self.__dict__.get("_strack_template")
         if template is None or template["id_allocator"] is not self.id_allocator or template["max_obs"] != self.max_obs:
-            template = self._strack_template = _strack_template(self.id_allocator, self.max_obs)
+            template = self._strack_template = _strack_template(self.id_allocator, self.max_obs, row)
         return template
 
     def _boxes(self, tracks, dets) -> tuple[np.ndarray, np.ndarray]:
@@ -730,7 +730,7 @@ class AKKFBotSort(BotSort):
         if not self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):
             self.active_tracks, self.lost_stracks = remove_duplicate_stracks(tracked, lost_pool)
             return
-        a, b = (_state_boxes(ts) for ts in (tracked, lost_pool))
+        a, b = (_states(ts) for ts in (tracked, lost_pool))
         if len(a) * len(b) <= 4096:  # every pair, as BoxMOT scores them
             rows, cols = np.divmod(np.arange(len(a) * len(b)), len(b))
         else:
@@ -756,7 +756,7 @@ class AKKFBotSort(BotSort):
         if not tracks or not self._plain_boxes(tracks):
             return super().format_outputs(tracks, dtype=dtype)
         rows = np.empty((len(tracks), 8))  # float64, each column cast to dtype once, by format_output_rows
-        rows[:, :4] = _xyxy(_state_boxes(tracks))
+        rows[:, :4] = _xyxy(_states(tracks))
         # int(id), float(conf), int(cls), int(det_ind): each column in its own dtype first (NumPy converts a list of
         # float32 scalars to float64 slowly), int() as trunc (+ 0.0: int(-0.5) is 0, not -0.0)
         rows[:, 4] = [t.id for t in tracks]
@@ -807,7 +807,7 @@ class AKKFBotSort(BotSort):
         """
         if self.is_obb:
             return np.asarray([np.float32(t.xywha) for t in tracks])
-        return _xyxy(_state_boxes(tracks)).astype(np.float32)
+        return _xyxy(_states(tracks)).astype(np.float32)
 
     def _output_tracks(self, shown: bool = True) -> tuple[list, list, np.ndarray | None]:
         """This frame's shown tracks (TFPS; ``shown=False``: none), its coasted ones and their float32 output boxes.

@@ -15,7 +15,6 @@ summary inside the ``akkf`` commands.
 
 from __future__ import annotations
 
-import functools
 from typing import Any
 
 import cv2
@@ -90,13 +89,14 @@ class AKKFTrack(BOTrack):
         return np.array((left + w / 2, top + h / 2, w, h))
 
 
-@functools.cache
-def _detection_template() -> dict:
-    """The attributes of a detection as ``BOTrack``'s constructor sets them (its box, score, class, index replaced).
+class BuiltDetections(list):
+    """A stage's detections that :meth:`AKKF.init_track` built in bulk, with two of their values as arrays.
 
-    Built once: every value but those four is a constant (``None``, ``False``, ``0``, the New state, ``alpha``).
+    ``boxes`` (M, 4): their centre boxes as :meth:`PipelineHooks._detection_boxes` forms them from ``_tlwh``;
+    ``scores`` (M,): their ``score`` values (None where the scores were not a NumPy array). Read-only: built once.
     """
-    return vars(AKKFTrack(np.array([0.0, 0.0, 1.0, 1.0, 0.0]), 0.0, 0.0)).copy()
+
+    __slots__ = ("boxes", "scores")
 
 
 def _corners(xywh: np.ndarray) -> np.ndarray:
@@ -223,35 +223,23 @@ class PipelineHooks:
     def _detection_boxes(self, detections: list, rows: np.ndarray | None = None) -> np.ndarray:
         """Centre boxes (M, 4) float64 of detections (or of their ``rows``), as ``BOTrack`` forms its measurement.
 
-        A detection (no state) has ``tlwh`` = a copy of its ``_tlwh``: read without the copies; for a list that the
-        bulk :meth:`init_track` built this frame, from its array.
+        A detection (no state) has ``tlwh`` = a copy of its ``_tlwh``: read without the copies; for
+        :class:`BuiltDetections`, their array (read-only).
         """
-        built = self._built_arrays(detections)
-        if built is not None:
-            return built[0].copy() if rows is None else np.take(built[0], rows, axis=0)
+        boxes = getattr(detections, "boxes", None)  # BuiltDetections: the array
+        if boxes is not None:
+            return boxes if rows is None else np.take(boxes, rows, axis=0)
         if rows is not None:
             detections = [detections[j] for j in rows.tolist()]
         d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64).reshape(-1, 4)
         d_xywh[:, :2] += d_xywh[:, 2:] / 2
         return d_xywh
 
-    def _built_arrays(self, detections: list) -> tuple[np.ndarray, np.ndarray | None] | None:
-        """``(boxes, scores)`` of a detection list that the bulk :meth:`init_track` built this frame, else None.
-
-        ``boxes`` (M, 4) are their centre boxes as :meth:`_detection_boxes` forms them, ``scores`` (M,) their ``score``
-        values as one array (None where the scores were not a NumPy array).
-        """
-        for built, boxes, scores in getattr(self, "_built", ()):
-            if built is detections:
-                return boxes, scores
-        return None
-
-    def _detection_scores(self, detections: list) -> np.ndarray:
-        """The detections' ``score`` values (M,), as ``np.array`` of them; from the built array when there is one."""
-        built = self._built_arrays(detections)
-        if built is not None and built[1] is not None:
-            return built[1]
-        return np.array([d.score for d in detections])
+    @staticmethod
+    def _detection_scores(detections: list) -> np.ndarray:
+        """The detections' ``score`` values (M,), as ``np.array`` of them; the array of :class:`BuiltDetections`."""
+        scores = getattr(detections, "scores", None)
+        return np.array([d.score for d in detections]) if scores is None else scores
 
     def _track_boxes(self, tracks: list) -> np.ndarray:
         """Centre boxes ``xc, yc, w, h`` (N, 4) of tracks."""
@@ -389,7 +377,6 @@ class AKKF(PipelineHooks, BOTSORT):
         Returns the (M, 8) rows ``[x1, y1, x2, y2, track_id, score, cls, det_idx]`` as Ultralytics' trackers do.
         """
         self.frame_id += 1
-        self._built = []  # the detection lists init_track builds in bulk this frame, with their boxes
         activated, refind, lost, removed = [], [], [], []
         results_high, detections, detections_second = self._frame_detections(results, img, feats)
         unconfirmed, tracked = self._split_tracked()
@@ -503,13 +490,14 @@ class AKKF(PipelineHooks, BOTSORT):
         """:class:`AKKFTrack` objects of (M, 5) rows ``xc, yc, w, h, idx`` (float64), their scores and classes.
 
         A constructor per row costs more than the maths: each object copies the attributes of one that ``BOTrack``'s
-        constructor built (:func:`_detection_template`) and takes its own box, score, class and index, computed for all
+        constructor built (:meth:`_detection_template`) and takes its own box, score, class and index, computed for all
         rows at once with ``BOTrack``'s arithmetic (the same values). ``index``: each one's ``idx`` (row in the frame's
-        detections), and ``next_id`` the tracker's id allocator; without it ``idx`` is the rows' last column.
+        detections), and ``next_id`` the tracker's id allocator; without it ``idx`` is the rows' last column. Returns
+        :class:`BuiltDetections`.
         """
         if not len(bboxes):
             return []
-        template = _detection_template()
+        template = self._detection_template(bboxes, conf, cls)
         if index is None:
             index = bboxes[:, 4]
         else:
@@ -517,18 +505,28 @@ class AKKF(PipelineHooks, BOTSORT):
         tlwh = np.empty((len(bboxes), 4), dtype=np.float32)  # STrack's _tlwh of every row (xywh2ltwh, float32)
         tlwh[:, :2] = bboxes[:, :2] - bboxes[:, 2:4] / 2
         tlwh[:, 2:] = bboxes[:, 2:4]
-        tracks, new = [], AKKFTrack.__new__
+        tracks, new = BuiltDetections(), AKKFTrack.__new__
         for box, score, c, i in zip(tlwh, conf, cls, index, strict=True):
             track, attrs = new(AKKFTrack), template.copy()
             attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, i
             track.__dict__ = attrs
             tracks.append(track)
-        boxes = tlwh.astype(np.float64)
-        boxes[:, :2] += boxes[:, 2:] / 2
-        scores = conf if isinstance(conf, np.ndarray) else None
-        # read by _detection_boxes and _detection_scores this frame
-        self._built = [*getattr(self, "_built", ())[-1:], (tracks, boxes, scores)]
+        tracks.boxes = np.empty((len(bboxes), 4))  # _detection_boxes' float64 centre boxes of the _tlwh
+        tracks.boxes[:, 2:] = tlwh[:, 2:]
+        tracks.boxes[:, :2] = tlwh[:, :2] + tracks.boxes[:, 2:] / 2
+        tracks.scores = conf if isinstance(conf, np.ndarray) else None
         return tracks
+
+    def _detection_template(self, bboxes: np.ndarray, conf: Any, cls: Any) -> dict:
+        """The attributes of a detection as ``BOTrack``'s constructor sets them, built once from the first row.
+
+        Every value but the box, score, class and index (which each detection replaces) is a constant (``None``,
+        ``False``, ``0``, the New state, ``alpha``).
+        """
+        template = self.__dict__.get("_template")
+        if template is None:
+            template = self._template = vars(AKKFTrack(bboxes[0], conf[0], cls[0])).copy()
+        return template
 
     def _apply_matches(self, matches, pool, detections, activated, refind) -> None:
         """Apply a stage's matches with one stacked filter update (:func:`akkf_plugin.kalman.update_matched`).
