@@ -181,7 +181,8 @@ def peers_summary(page: Path = DOCS / "speed.md") -> str:
     generated = block.split("\n", 1)[0]
     header, *rows = table_rows(block)
     picked = [[dict(zip(header, row, strict=True))[c] for c in PEERS_COLUMNS] for row in rows]
-    return (f"{generated.rstrip(':')}. Median ms per `update()` on the same seeded swarm detections, GMC and ReID "
+    return (f"{generated.rstrip(':')}. Ms per `update()`, each tracker's best pass (the median of its frames), on the "
+            "same seeded swarm detections, GMC and ReID "
             "off; BoxMOT's C++ BoT-SORT is its native backend (`TrackerSpec(name, backend=\"cpp\")`). Full table "
             "and profiles: [docs/speed.md](docs/speed.md#against-the-compiled-trackers).\n\n"
             + _table(list(PEERS_COLUMNS), picked, right_from=0))

@@ -18,12 +18,14 @@ from akkf_plugin.kalman import AKKFKalmanFilter
 from akkf_plugin.runner import to_boxes
 
 # rows x1, y1, x2, y2, conf, cls: high, low, the thresholds themselves (0.25 is high, 0.1 is dropped), a zero-width
-# and a zero-height box, a NaN box and an inf score, and a second class
+# and a zero-height box, a NaN box and an inf score, a second class, and boxes under a pixel
 ROWS = np.array([
     [10, 10, 20, 22, 0.9, 0], [40, 40, 51, 49, 0.2, 0], [70, 70, 80, 80, 0.25, 1], [90, 90, 99, 99, 0.1, 0],
     [100, 100, 100, 110, 0.9, 0], [120, 120, 130, 120, 0.9, 0], [np.nan, 5, 9, 9, 0.9, 0],
     [140, 140, 150, 152, np.inf, 0], [160, 160, 171.5, 169.25, 0.15, 0], [180, 180, 190, 190, 0.6, 0],
+    [200, 200, 200.5, 210, 0.9, 0], [220, 220, 230, 220.5, 0.9, 0],  # under a pixel wide or high: still boxes
 ])
+HIGH, LOW = [0, 2, 9, 10, 11], [1, 8]
 
 
 def _objects(tracks: list) -> list[dict]:
@@ -53,12 +55,12 @@ def test_frame_detections_are_ultralytics_split_and_init_track(make_tracker, dty
     assert high is None  # no GMC reads the high-score results
     assert tracker.warning_tally.as_dict() == {"counts": {"nonfinite": 1}, "rows": {"nonfinite": 2}}
     _, (host_high, host_low) = _host_detections(make_tracker("akkf.yaml"), results)
-    assert [t.idx for t in fast_high] == [0, 2, 9] and [t.idx for t in fast_low] == [1, 8]
+    assert [t.idx for t in fast_high] == HIGH and [t.idx for t in fast_low] == LOW
     assert _objects(fast_high) == _objects(host_high) and _objects(fast_low) == _objects(host_low)
     assert {t.next_id for t in fast_high + fast_low} == {tracker._ids.__next__}
     assert fast_high[1].next_id() == 1 and fast_low[0].next_id() == 2  # the tracker's own ids, from 1
     scores = fast_high.scores
-    assert scores.dtype == dtype and scores.tolist() == rows[[0, 2, 9], -2].astype(dtype).tolist()
+    assert scores.dtype == dtype and scores.tolist() == rows[HIGH, -2].astype(dtype).tolist()
     assert np.array_equal(fast_high.boxes, tracker._detection_boxes(list(fast_high)))  # a plain list: the objects'
     assert fast_high.boxes.dtype == np.float64
 
@@ -76,7 +78,7 @@ def test_frame_detections_build_the_high_results_for_ultralytics_gmc(make_tracke
     tracker = make_tracker("akkf.yaml", gmc_method="sparseOptFlow")
     results = to_boxes(ROWS)
     high, _, _ = tracker._frame_detections(results, None, None)
-    assert np.array_equal(high.data, results.data[[0, 2, 9]])
+    assert np.array_equal(high.data, results.data[HIGH])
 
 
 def test_frame_detections_take_the_host_steps_for_a_subclass_obb_and_reid(make_tracker, monkeypatch):
@@ -92,7 +94,7 @@ def test_frame_detections_take_the_host_steps_for_a_subclass_obb_and_reid(make_t
     tracker = make_tracker("akkf.yaml")
     tracker.__class__ = Mine
     _, high, low = tracker._frame_detections(to_boxes(ROWS), None, None)
-    assert calls == [3, 2] and [t.idx for t in high] == [0, 2, 9] and high[0].next_id == tracker._ids.__next__
+    assert calls == [5, 2] and [t.idx for t in high] == HIGH and high[0].next_id == tracker._ids.__next__
     reid = make_tracker("akkf.yaml")
     reid.args.with_reid = True
     monkeypatch.setattr(reid, "_split_detections", lambda r: calls.append("split") or AKKF._split_detections(reid, r))
@@ -137,7 +139,7 @@ def test_built_detections_are_read_from_their_arrays(make_tracker):
     assert np.array_equal(tracker._detection_boxes(high), boxes) and tracker._detection_scores(high) is high.scores
     assert np.array_equal(tracker._detection_boxes(high, np.array([2, 0])), boxes[[2, 0]])
     assert np.array_equal(high.scores, scores)
-    assert tracker._detection_scores(list(high)).tolist() == [np.float32(0.01)] * 3  # a plain list: its objects
+    assert tracker._detection_scores(list(high)).tolist() == [np.float32(0.01)] * 5  # a plain list: its objects
     tensor_built = tracker.init_track(Boxes(torch.tensor(ROWS[[0, 2]], dtype=torch.float32), (512, 640)))
     assert tensor_built.scores is None
     got = tracker._detection_scores(tensor_built)
@@ -207,10 +209,22 @@ def test_coasted_tracks_with_a_collapsed_size_are_not_output(make_tracker):
     assert coasted
     rows = tracker._format_output()
     assert (rows[:, 7] == -1).sum() == len(coasted)
-    coasted[0].mean[2] = -1.0  # a predicted width below zero: not a box
+    for w, h, shown in ((-1.0, 5.0, False), (5.0, 0.0, False), (5.0, 0.5, True), (0.5, 5.0, True)):
+        coasted[0].mean[2:4] = w, h  # a predicted size at or below zero: not a box; under a pixel: a box
+        rows = tracker._format_output()
+        assert (rows[:, 7] == -1).sum() == len(coasted) - 1 + shown and (coasted[0].track_id in rows[:, 4]) == shown
+        assert rows.dtype == np.float32 and rows.shape[1] == 8
+
+
+@pytest.mark.parametrize(("aspect", "h", "shown"), [(-1.0, 5.0, False), (0.0, 5.0, False), (1.0, 0.0, False),
+                                                    (1.0, 0.5, True), (0.1, 5.0, True)])
+def test_bytetrack_coasted_tracks_with_a_collapsed_size_are_not_output(make_tracker, aspect, h, shown):
+    tracker = _a_pool(make_tracker("bytetrack_tfps_coast.yaml", coast_min_hit_rate=0.0))
+    coasted = [t for t in tracker.lost_stracks if tracker.frame_id - t.end_frame <= 1]
+    assert coasted and (tracker._format_output()[:, 7] == -1).sum() == len(coasted)
+    coasted[0].mean[2:4] = aspect, h  # ByteTrack's state: centre, aspect w / h, height
     rows = tracker._format_output()
-    assert (rows[:, 7] == -1).sum() == len(coasted) - 1 and coasted[0].track_id not in rows[:, 4]
-    assert rows.dtype == np.float32 and rows.shape[1] == 8
+    assert (rows[:, 7] == -1).sum() == len(coasted) - 1 + shown and (coasted[0].track_id in rows[:, 4]) == shown
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -239,6 +253,15 @@ def test_retention_in_unobserved_mode_damps_only_marked_tracks_and_floors_pavb()
     assert np.array_equal(r[:, 2:], [[1 - 2 / 10, 1 - 2 / 4], [0.0, 0.0], [0.0, 1 - 2 / 20]])
     always = AKKFKalmanFilter(aamd=True, aamd_mode="always", pavb=False, alpha=0.5, beta=10.0)
     assert np.array_equal(always.retention(mean)[:, 0], 1 - 0.5 * area / (area + 10.0))
+
+
+def test_update_of_float32_states_is_the_float64_update():
+    kf = AKKFKalmanFilter(size_noise=0.3)
+    mean = np.array([[50.3, 40.7, 10.3, 8.9, 1, 0, 0, 0]], np.float32)
+    cov = np.diag([4.0, 4, 2, 2, 1, 1, 1, 1])[None]
+    z = np.array([[52.1, 41.3, 11.7, 8.2]])
+    got, want = kf.multi_update(mean, cov, z), kf.multi_update(mean.astype(np.float64), cov, z)
+    assert got[0].dtype == np.float64 and all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
 
 
 @pytest.mark.parametrize("dmne", [False, True])
@@ -288,11 +311,14 @@ def test_boxmot_split_rows_are_botsort_s_split(dtype):
 
     tracker = boxmot_tracker()
     dets = np.c_[_frames(12, 1)[0][:, :5], np.arange(10, 10 + len(_frames(12, 1)[0])) % 3 - 1].astype(dtype)
+    dets[0, 4], dets[1, 4] = tracker.track_low_thresh, tracker.track_high_thresh  # neither stage's (both > and <)
+    dets[2, 4] = np.nextafter(dets.dtype.type(tracker.track_high_thresh), dets.dtype.type(1))
     mine = tracker._split_rows(dets)
     full, first, _, second = BotSort._split_detections(tracker, dets, None)
     for a, b in zip(mine, (full, first, second), strict=True):
         assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b)
-    assert len(mine[1]) and len(mine[2])
+    staged = set(mine[1][:, 6]) | set(mine[2][:, 6])
+    assert len(mine[1]) and len(mine[2]) and 2 in mine[1][:, 6] and not {0, 1} & staged
     for other in (dets[:, :5], np.c_[dets, np.zeros(len(dets))], dets.astype(np.int64)):
         assert tracker._split_rows(other) is None
     half = dets.copy()
@@ -340,17 +366,31 @@ def test_boxmot_detection_template_is_built_once_and_follows_the_allocator(monke
     assert all(t.history_observations.maxlen == 7 for t in tracker.active_tracks if t.start_frame == 5)
 
 
-def test_boxmot_detections_use_the_given_template_or_build_one():
+def test_boxmot_detections_use_the_given_template():
     from akkf_plugin.integrations.boxmot_tracker import _Detections, _strack_template
 
     tracker = boxmot_tracker()
     rows = np.c_[_frames(4, 1)[0][:, :6], np.arange(len(_frames(4, 1)[0]))].astype(np.float32)
     template = _strack_template(tracker.id_allocator, 9, rows[0])
-    given = _Detections(rows, None, 3, template)
+    given = _Detections(rows, template)
     assert given._template is template and given[1].history_observations.maxlen == 9
-    own = _Detections(rows, tracker.id_allocator, 3)
-    assert own[0].id_allocator is tracker.id_allocator and own[1].history_observations.maxlen == 3
-    assert own.xywh.dtype == np.float32 and np.array_equal(own.xywh[:, 2], rows[:, 2] - rows[:, 0])
+    assert given[0].id_allocator is tracker.id_allocator and given[1].xywh.tolist() == given.xywh[1].tolist()
+    assert given.xywh.dtype == np.float32 and np.array_equal(given.xywh[:, 2], rows[:, 2] - rows[:, 0])
+
+
+def test_boxmot_kernel_takes_botsort_s_split_only_with_embeddings(monkeypatch):
+    from boxmot.trackers.box.botsort.tracker import BotSort
+
+    calls, split = [], BotSort._split_detections
+    monkeypatch.setattr(BotSort, "_split_detections", lambda self, *a: calls.append(1) or split(self, *a))
+    tracker = boxmot_tracker()
+    frame = _frames(6, 1)[0]
+    tracker.update(frame)
+    dets = np.c_[frame, np.zeros(len(frame))][:, :6]
+    tracker._track_detections(dets, None, masks=np.ones((len(dets), 4, 4), bool))
+    assert calls == []  # rows split directly, masks or not (BotSort's kernel does not read them)
+    tracker._track_detections(dets, None, embs=np.ones((len(dets), 4), np.float32))
+    assert calls == [1]
 
 
 @pytest.mark.parametrize("classes", [[3], [0, 2], [5, 2**40]])

@@ -631,7 +631,7 @@ def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
     own, for an index, a negative index and a slice; the dense cost with score fusion reads the rows' scores."""
     from boxmot.trackers.box.botsort.tracker import BotSort
 
-    from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort, _Detections
+    from akkf_plugin.integrations.boxmot_tracker import AKKFBotSort, _Detections, _strack_template
 
     dets, _ = swarm(50, 8, seed=6)
     tracker = boxmot_tracker()
@@ -646,7 +646,7 @@ def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
     assert isinstance(built, _Detections) and len(built) > 30
     assert sum(d is not None for d in built._objects) < len(built) / 3  # the matched ones were read from the rows
     rows = np.c_[dets[0][:, :5], np.arange(len(dets[0])) % 2, np.arange(len(dets[0]))].astype(np.float32)
-    lazy, theirs = _Detections(rows, tracker.id_allocator, tracker.max_obs), \
+    lazy, theirs = _Detections(rows, _strack_template(tracker.id_allocator, tracker.max_obs, rows[0])), \
         BotSort._create_detections(tracker, rows, None)
     assert lazy._objects[1] is None and lazy[1] is lazy[1] and lazy[-1] is lazy[len(rows) - 1]
     assert lazy[2:4] == [lazy[2], lazy[3]] and len(lazy[::2]) == (len(rows) + 1) // 2
@@ -659,7 +659,7 @@ def test_boxmot_detections_are_built_when_read_and_kept(monkeypatch):
     pool, costs = _boxmot_pool(tracker), {}
     for fuse in (True, False):
         tracker.fuse_first_associate = fuse
-        fresh = _Detections(rows, tracker.id_allocator, tracker.max_obs)
+        fresh = _Detections(rows, _strack_template(tracker.id_allocator, tracker.max_obs, rows[0]))
         costs[fuse] = tracker._first_association_cost(pool, fresh)
         assert sum(d is not None for d in fresh._objects) == 0  # boxes and scores came from the rows: no object built
         want = BotSort._first_association_cost(tracker, pool, list(fresh))

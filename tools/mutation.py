@@ -94,6 +94,11 @@ IN_PLACE = "the same values written into a new array instead of the operand's ow
 NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
 ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
 XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
+TEMPLATE = ("a detection template's box, score, class and index are replaced in every detection built from it, so "
+            "the row and values it is built from do not matter")
+ONE_RHO = "with DMNE off noise_scale is 1 for every state, and R times 1 is R"
+NO_MASKS = "BotSort's kernel (_track_detections) does not read masks"
+UNUSED_ARG = "a BoxMOT stage argument that AKKFBotSort._first_association does not read"
 UNCONFIRMED_ONLY = ("of the three stages only the unconfirmed one reaches this path (the others' detections are rows, "
                     "or carry features): its tracks are all Tracked, so nothing is re-found, it passes activated as "
                     "refind, and without the states they are stacked from the tracks, the same values")
@@ -194,10 +199,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFKalmanFilterǁupdate", "np.asarray(measurement, )[None], conf)", UPDATE_CASTS),
     ("xǁAKKFKalmanFilterǁinitiate", "wh = np.r_[measurement[2:5], measurement[2:4]]", FOUR_COLS),
     ("xǁAKKFKalmanFilterǁinitiate", "wh = np.r_[measurement[2:4], measurement[2:5]]", FOUR_COLS),
-    ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), None) if unobserved is None else "
-     "unobserved)", MASK_DTYPE),
-    ("xǁAKKFKalmanFilterǁretention", "damping = damping * (np.zeros(len(mean), ) if unobserved is None else "
-     "unobserved)", MASK_DTYPE),
     ("x_lost_buffers", "tracks_xywh: np.ndarray, lost: np.ndarray, iou_buffer: float, iou_buffer_lost: float, "
      "reach: float = 1.0", "the one caller (_pool_terms) always passes reach, so the default is never read"),
     ("x_lost_buffers", "if reach <= 0 or len(lost) < 2 and not lost.any():",
@@ -267,12 +268,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "activated_stracks, None)", "unconfirmed tracks are in the Tracked state, so nothing is appended to refind"),
     ("xǁAKKFBotSortǁ_second_association", "self._apply_matches(matches, remaining, detections_second, "
      "activated_stracks, None)", LOW_STAGE_TRACKED),
-    ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:4] for t in ts], dtype=None) for ts in (tracked, "
-     "lost_pool))", STATES_F64),
-    ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:4] for t in ts], ) for ts in (tracked, lost_pool))",
-     STATES_F64),
-    ("xǁAKKFBotSortǁ_merge_pools", "a, b = (np.asarray([t.mean[:5] for t in ts], dtype=np.float64) for ts in "
-     "(tracked, lost_pool))", "only the centres and sizes (columns 0-3) are read, so a fifth column changes nothing"),
     ("xǁAKKFBotSortǁ_merge_pools", "if len(a) / len(b) <= 4096:", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "if len(a) * len(b) < 4096:", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "if len(a) * len(b) <= 4097:", SPEED),
@@ -281,7 +276,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     # issue 29, the BoxMOT side's batches and lazily built detections
     (_FORMAT, "rows[:, :4] = _xyxy(np.asarray([t.mean[:5] for t in tracks]))", XYXY_4),
     (_FORMAT, "return self.format_output_rows(rows, )", "format_output_rows' default dtype is float32, the one passed"),
-    ("xǁAKKFBotSortǁ_boxes_of", "return _xyxy(np.asarray([t.mean[:5] for t in tracks])).astype(np.float32)", XYXY_4),
     ("xǁAKKFBotSortǁ_output_tracks", "tracks, coasted = select_output_tracks(self.active_tracks if (shown) or True "
      "else [], self.lost_stracks,", "shown=False comes with TFPS on, where select_output_tracks shows activated "
      "tracks only, so no birth row follows either way"),
@@ -312,9 +306,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_merge_pools", "if self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "if not self._plain_boxes(tracked) or self._plain_boxes(lost_pool):", SPEED),
     # integrations/ultralytics_trackers.py
-    ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(None, "_built", ()):', CACHE),
-    ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(self, "XX_builtXX", ()):', CACHE),
-    ("xǁPipelineHooksǁ_detection_boxes", 'for built, boxes in getattr(self, "_BUILT", ()):', CACHE),
     ("xǁPipelineHooksǁ_detection_boxes", "d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64)"
      ".reshape(-2, 4)", NEG_DIM),
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], dtype=None).reshape(-1, 8)[:, "
@@ -331,9 +322,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      NEG_DIM),
     ("xǁPipelineHooksǁ_cost", "if not tracks and not detections:",
      ONE_SIDE_EMPTY),
-    ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=None):", SAME_LENGTH),
-    ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), ):", SAME_LENGTH),
-    ("xǁAKKFǁupdate", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=False):", SAME_LENGTH),
     ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(None, detections, u_track, u_detection, "
      "activated, refind)", NO_OP_HOOK),
     ("xǁAKKFǁupdate", "u_track, u_detection = self._post_first_association(pool, None, u_track, u_detection, "
@@ -352,18 +340,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "Ultralytics' default dup_thresh is 0.15, the value passed"),
     ("xǁAKKFǁinit_track", "if bboxes.shape[1] != 5 or (self.args.with_reid or self.encoder is not None and img is "
      "not None):", "Ultralytics builds an encoder only with with_reid on"),
-    ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=None):",
-     SAME_LENGTH),
-    ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], ):",
-     SAME_LENGTH),
-    ("xǁAKKFǁinit_track", "for box, score, c, idx in zip(tlwh[1:], conf[1:], cls[1:], bboxes[1:, 4], strict=False):",
-     SAME_LENGTH),
-    ("xǁAKKFǁinit_track", "boxes = tlwh.astype(None)", "astype(None) is astype(float64)"),
-    ("xǁAKKFǁinit_track", 'self._built = [*getattr(None, "_built", ())[-1:], (tracks, boxes)]', CACHE),
-    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "XX_builtXX", ())[-1:], (tracks, boxes)]', CACHE),
-    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "_BUILT", ())[-1:], (tracks, boxes)]', CACHE),
-    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "_built", ())[+1:], (tracks, boxes)]', CACHE),
-    ("xǁAKKFǁinit_track", 'self._built = [*getattr(self, "_built", ())[-2:], (tracks, boxes)]', CACHE),
     ("xǁAKKFǁ_apply_matches", "batch = None", SPEED),
     ("xǁAKKFǁ_apply_matches", "batch = self._predicted_batch(None)", SPEED),
     ("xǁAKKFǁ_apply_matches", "if len(matches) <= 2:", SPEED),
@@ -387,12 +363,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      SAME_LENGTH),
     ("xǁAKKFǁ_merge_pools", "if len(self.removed_stracks) >= removed_buffer:",
      "trimming a list of exactly removed_buffer entries to its last removed_buffer entries changes nothing"),
-    ("xǁAKKFǁ_pre_first_associate", 'if getattr(None, "method", None) is not None and img is not None:', WARPED),
-    ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "XXmethodXX", None) is not None and img is not None:',
-     WARPED),
-    ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "METHOD", None) is not None and img is not None:', WARPED),
-    ("xǁAKKFǁ_pre_first_associate", 'if getattr(self.gmc, "method", ) is not None and img is not None:',
-     "Ultralytics' GMC always has a method attribute, so the default is never read"),
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
      "len(rows[0]))", NEG_DIM),
     ("xǁPipelineHooksǁ_second_association", "self._apply_matches(matches, remaining, detections_second, activated, "
@@ -438,6 +408,41 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "dup_thresh)", TIE),
     ("xǁAKKFǁ_merge_pools", "duplicate = (1 - bbox_ioa(_corners(a[r]), _corners(b[c]), iou=True)[ri, ci]) <= "
      "dup_thresh", TIE),
+    # this session's hot paths (issue 29)
+    ("xǁAKKFKalmanFilterǁmulti_update", "rho = self.noise_scale(mean, measurement) if (self.dmne) or True else None",
+     ONE_RHO),
+    ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, strict=None):", SAME_LENGTH),
+    ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, ):", SAME_LENGTH),
+    ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, strict=False):", SAME_LENGTH),
+    ("xǁAKKFǁ_detection_template", "template = self._template = vars(AKKFTrack(bboxes[0], None, cls[0])).copy()",
+     TEMPLATE),
+    ("xǁAKKFǁ_detection_template", "template = self._template = vars(AKKFTrack(bboxes[0], conf[0], None)).copy()",
+     TEMPLATE),
+    ("xǁAKKFǁ_frame_detections", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=None):",
+     SAME_LENGTH),
+    ("xǁAKKFǁ_frame_detections", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), ):", SAME_LENGTH),
+    ("xǁAKKFǁ_frame_detections", "for track, i in zip(tracks, np.flatnonzero(mask).tolist(), strict=False):",
+     SAME_LENGTH),
+    ("xǁAKKFǁ_frame_detections", "self._oriented = None", FALSY_NONE),
+    ("xǁPipelineHooksǁ_format_output", "size = mean[len(shown):, 2:5]", FOUR_COLS),
+    ("xǁPipelineHooksǁ_format_output", "coasted = [t for t, keep in zip(coasted, box.tolist(), strict=None) if keep]",
+     SAME_LENGTH),
+    ("xǁPipelineHooksǁ_format_output", "coasted = [t for t, keep in zip(coasted, box.tolist(), ) if keep]",
+     SAME_LENGTH),
+    ("xǁPipelineHooksǁ_format_output", "coasted = [t for t, keep in zip(coasted, box.tolist(), strict=False) if keep]",
+     SAME_LENGTH),
+    ("xǁAKKFBotSortǁ_track_detections", "return super()._track_detections(dets, img, embs, None)", NO_MASKS),
+    ("xǁAKKFBotSortǁ_track_detections", "return super()._track_detections(dets, img, embs, )", NO_MASKS),
+    ("xǁAKKFBotSortǁ_track_detections", "_, u_track, u_detection = self._first_association(dets, None, "
+     "active_tracks, unconfirmed, img,", UNUSED_ARG),
+    ("xǁAKKFBotSortǁ_track_detections", "_, u_track, u_detection = self._first_association(dets, dets_first, "
+     "None, unconfirmed, img,", UNUSED_ARG),
+    ("xǁAKKFBotSortǁ_track_detections", "self._second_association(dets_second, activated, lost, None, u_track, "
+     "strack_pool)", LOW_STAGE_TRACKED),
+    ("xǁAKKFBotSortǁ_update_arrays", "if len(class_ids) and (class_ids != class_ids[0]).all():", SPEED),
+    ("xǁAKKFBotSortǁ_update_arrays", "if len(rows) and (rows[:, 6] != rows[0, 6]).all():", SPEED),
+    ("xǁAKKFBotSortǁ_update_arrays", "if len(rows) and (rows[:, 6] == rows[0, 7]).all():",
+     "the shortcut is taken only when every class code is one value, and then decodes row 0's: the same rows"),
 ]
 
 

@@ -89,16 +89,16 @@ class _Detections(Sequence):
 
     ``rows`` are the float32 rows ``x1, y1, x2, y2, conf, cls, det_ind``; ``xywh`` their centre boxes (BoxMOT's
     ``xyxy2xywh`` arithmetic for all rows at once, float32 as per row). Object ``k`` is the ``STrack`` of row ``k`` as
-    BoxMOT's constructor builds it: the attributes of one the constructor built (``template``: :func:`_strack_template`
-    unless given) with its own box, score, class, index, class histogram and history and feature deques; once built it
+    BoxMOT's constructor builds it: the attributes of one the constructor built (``template``: :func:`_strack_template`)
+    with its own box, score, class, index, class histogram and history and feature deques; once built it
     is kept, so every reader sees one object.
     """
 
-    def __init__(self, rows: np.ndarray, id_allocator: Any, max_obs: int, template: dict | None = None) -> None:
+    def __init__(self, rows: np.ndarray, template: dict) -> None:
         corners = rows[:, :4]
         self.rows = rows
         self.xywh = np.concatenate(((corners[:, :2] + corners[:, 2:]) / 2, corners[:, 2:] - corners[:, :2]), axis=1)
-        self._template = _strack_template(id_allocator, max_obs, rows[0]) if template is None else template
+        self._template = template
         self._hist_len = self._template["history_observations"].maxlen
         self._feat_len = self._template["features"].maxlen
         self._objects: list[STrack | None] = [None] * len(rows)
@@ -418,7 +418,7 @@ class AKKFBotSort(BotSort):
         joined by id (:func:`_join`), without BoxMOT's detection batches (their rows are the same); otherwise, or for
         rows BoxMOT's batch would refuse, BotSort's own method.
         """
-        rows = self._split_rows(dets) if embs is None and masks is None else None
+        rows = self._split_rows(dets) if embs is None else None  # (BotSort's kernel does not read masks)
         if rows is None:
             return super()._track_detections(dets, img, embs, masks)
         dets, dets_first, dets_second = rows
@@ -438,22 +438,20 @@ class AKKFBotSort(BotSort):
     def _split_rows(self, dets: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """BotSort's ``_split_detections`` of (N, 6) rows: all, first-stage and low-score rows with their indices.
 
-        The rows BoxMOT's detection batch reconstructs (``as_indexed_detections``: box, score, the class as int32,
-        the row index; in the rows' dtype): first stage ``conf > track_high_thresh``, low-score
+        The rows BoxMOT's detection batch reconstructs (``as_indexed_detections``: box, score, class, the row index;
+        in the rows' dtype): first stage ``conf > track_high_thresh``, low-score
         ``track_low_thresh < conf < track_high_thresh``. None where BotSort's own split runs: embeddings, oriented
         boxes, other layouts, class ids that are not integers (BoxMOT's batch refuses them).
         """
         dets = np.asarray(dets)
-        if (self.use_embeddings or self.is_obb or _STRACK_BOX_OVERRIDES or dets.ndim != 2 or dets.shape[1] != 6
-                or dets.dtype.kind != "f"):
+        if self.use_embeddings or self.is_obb or dets.ndim != 2 or dets.shape[1] != 6 or dets.dtype.kind != "f":
             return None
         cls = dets[:, 5]
         if not np.equal(cls, np.floor(cls)).all():
             return None
         indexed = np.empty((len(dets), 7), dtype=dets.dtype)
-        indexed[:, :5] = dets[:, :5]
-        indexed[:, 5] = cls.astype(np.int32)
-        indexed[:, 6] = np.arange(len(dets))
+        indexed[:, :6] = dets  # the class codes are int32-safe (BaseTracker's kernel codes): the batch's int32 cast
+        indexed[:, 6] = np.arange(len(dets))  # changes none
         conf = indexed[:, 4]
         first = conf > self.track_high_thresh
         second = (conf > self.track_low_thresh) & (conf < self.track_high_thresh)
@@ -554,7 +552,7 @@ class AKKFBotSort(BotSort):
             return [STrack(det, id_allocator=self.id_allocator, max_obs=self.max_obs, is_obb=self.is_obb)
                     for det in dets_second]
         rows = np.asarray(dets_second, dtype=np.float32)
-        return _Detections(rows, self.id_allocator, self.max_obs, self._detection_template(rows[0]))
+        return _Detections(rows, self._detection_template(rows[0]))
 
     def _handle_unconfirmed_tracks(self, u_detection, detections, activated_stracks, removed_stracks, unconfirmed):
         """BotSort's stage of the one-frame tracks against the unmatched detections, matches updated at once."""
@@ -663,7 +661,7 @@ class AKKFBotSort(BotSort):
         if self.use_embeddings or self.is_obb or not len(dets_first) or _STRACK_BOX_OVERRIDES:
             return super()._create_detections(dets_first, features_high)
         rows = np.asarray(dets_first, dtype=np.float32)
-        return _Detections(rows, self.id_allocator, self.max_obs, self._detection_template(rows[0]))
+        return _Detections(rows, self._detection_template(rows[0]))
 
     def _detection_template(self, row: np.ndarray) -> dict:
         """:func:`_strack_template` of this tracker's id allocator and ``max_obs``, built once (again on a change)."""

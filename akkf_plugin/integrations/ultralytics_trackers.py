@@ -263,16 +263,17 @@ class PipelineHooks:
         if self._plain_iou:
             return super().get_dists(tracks, detections)
         dists = self._cost(tracks, detections)
-        reid = getattr(self.args, "with_reid", False) and getattr(self, "encoder", None) is not None
-        far = dists > (1 - getattr(self, "proximity_thresh", 0.0)) if reid else None
-        if self.args.fuse_score and dists.size:  # Ultralytics' fuse_score: 1 - (1 - cost) * score, per column
-            dists = 1 - (1 - dists) * self._detection_scores(detections)
-        if reid:
+        if getattr(self.args, "with_reid", False) and getattr(self, "encoder", None) is not None:
+            far = dists > (1 - getattr(self, "proximity_thresh", 0.0))
             emb = matching.embedding_distance(tracks, detections) / 2.0
             emb[emb > (1 - self.appearance_thresh)] = 1.0
             emb[far] = 1.0
-            dists = np.minimum(dists, emb)
-        return dists
+            return np.minimum(self._fused(dists, detections), emb)
+        return self._fused(dists, detections)
+
+    def _fused(self, dists: np.ndarray, detections: list) -> np.ndarray:
+        """With ``fuse_score``, Ultralytics' ``fuse_score`` of a cost: ``1 - (1 - cost) * score``, per column."""
+        return 1 - (1 - dists) * self._detection_scores(detections) if self.args.fuse_score else dists
 
     def _first_association(self, strack_pool, detections, activated, refind):
         """First stage; sparse (grid-gated) for large pools, tracked-first with ``lost_cascade``.
@@ -435,9 +436,8 @@ class AKKF(PipelineHooks, BOTSORT):
         ReID (what ``model.track`` passes) the same split and the same objects come from the rows' array in one pass:
         no per-part ``Boxes``. ``results_high`` is then built only for Ultralytics' own GMC, which reads it.
         """
-        data = getattr(results, "data", None)
-        if (hasattr(results, "xywhr") or not isinstance(data, np.ndarray) or data.ndim != 2 or data.shape[1] < 6
-                or getattr(self.args, "with_reid", False)
+        data = results.data  # Boxes: x1, y1, x2, y2, (track id,) score, class
+        if (hasattr(results, "xywhr") or not isinstance(data, np.ndarray) or self.args.with_reid
                 or type(self)._split_detections is not PipelineHooks._split_detections
                 or type(self).init_track is not AKKF.init_track):  # a subclass's own steps run
             results_high, results_low, mask_high, mask_low = self._split_detections(results)
@@ -468,10 +468,9 @@ class AKKF(PipelineHooks, BOTSORT):
             bboxes = np.empty((len(rows), 5))  # parse_bboxes of the part: its float64 centre boxes and indices
             bboxes[:, :2] = (corners[:, :2] + corners[:, 2:]) / 2  # Boxes.xywh's centre, in the rows' dtype
             bboxes[:, 2:4] = wh[rows]
-            bboxes[:, 4] = rows
-            parts.append(self._bulk_tracks(bboxes, conf[rows], cls[rows], rows.tolist()))
-        gmc = getattr(self, "gmc", None)
-        results_high = results[mask_high] if getattr(gmc, "method", None) is not None else None
+            bboxes[:, 4] = rows  # in the frame's detections
+            parts.append(self._bulk_tracks(bboxes, conf[rows], cls[rows], frame_rows=True))
+        results_high = results[mask_high] if self.gmc.method is not None else None
         return results_high, *parts
 
     def init_track(self, results, img: np.ndarray | None = None) -> list:
@@ -486,22 +485,20 @@ class AKKF(PipelineHooks, BOTSORT):
             return super().init_track(results, img)
         return self._bulk_tracks(bboxes, results.conf, results.cls)
 
-    def _bulk_tracks(self, bboxes: np.ndarray, conf: Any, cls: Any, index: list | None = None) -> list:
+    def _bulk_tracks(self, bboxes: np.ndarray, conf: Any, cls: Any, frame_rows: bool = False) -> list:
         """:class:`AKKFTrack` objects of (M, 5) rows ``xc, yc, w, h, idx`` (float64), their scores and classes.
 
         A constructor per row costs more than the maths: each object copies the attributes of one that ``BOTrack``'s
         constructor built (:meth:`_detection_template`) and takes its own box, score, class and index, computed for all
-        rows at once with ``BOTrack``'s arithmetic (the same values). ``index``: each one's ``idx`` (row in the frame's
-        detections), and ``next_id`` the tracker's id allocator; without it ``idx`` is the rows' last column. Returns
-        :class:`BuiltDetections`.
+        rows at once with ``BOTrack``'s arithmetic (the same values). ``idx`` is the rows' last column as BOTrack keeps
+        it (a float); with ``frame_rows`` it is the row in the frame's detections as ``update`` sets it (an int), and
+        ``next_id`` the tracker's id allocator. Returns :class:`BuiltDetections`.
         """
         if not len(bboxes):
             return []
-        template = self._detection_template(bboxes, conf, cls)
-        if index is None:
-            index = bboxes[:, 4]
-        else:
-            template = {**template, "next_id": self._ids.__next__}
+        template, index = self._detection_template(bboxes, conf, cls), bboxes[:, 4]
+        if frame_rows:
+            template, index = {**template, "next_id": self._ids.__next__}, index.astype(int).tolist()
         tlwh = np.empty((len(bboxes), 4), dtype=np.float32)  # STrack's _tlwh of every row (xywh2ltwh, float32)
         tlwh[:, :2] = bboxes[:, :2] - bboxes[:, 2:4] / 2
         tlwh[:, 2:] = bboxes[:, 2:4]
@@ -585,7 +582,6 @@ class AKKF(PipelineHooks, BOTSORT):
 
         As Ultralytics' BoT-SORT, the scale velocity of tracks that are not in the Tracked state is zeroed first.
         """
-        self._pool_lost = None
         if not tracks:
             return
 
@@ -614,7 +610,7 @@ class AKKF(PipelineHooks, BOTSORT):
         flow finds its corners on the drones over a clear sky and moves every track with the swarm
         (docs/results_swarm_video.md).
         """
-        if self.camera_motion is None and getattr(getattr(self, "gmc", None), "method", None) is None:
+        if self.camera_motion is None and self.gmc.method is None:
             return  # no camera motion to compensate (gmc_method: none)
         if self.camera_motion is not None:
             if img is not None:  # Ultralytics' BGR frame, as its own GMC reads it
@@ -624,8 +620,8 @@ class AKKF(PipelineHooks, BOTSORT):
                     self._predicted = None  # the warp replaced the states
             return
         super()._pre_first_associate(strack_pool, unconfirmed, img, results_high)
-        if getattr(self.gmc, "method", None) is not None and img is not None:
-            self._predicted = None  # the warp replaced the states
+        if img is not None:  # Ultralytics' GMC ran (gmc_method set): the warp replaced the states
+            self._predicted = None
 
     def _track_boxes(self, tracks: list) -> np.ndarray:
         """Centre boxes (N, 4) of tracks, from the predicted batch when ``tracks`` is that pool."""
