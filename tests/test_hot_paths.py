@@ -319,7 +319,7 @@ def test_boxmot_split_rows_are_botsort_s_split(dtype):
         assert a.dtype == b.dtype and a.shape == b.shape and np.array_equal(a, b)
     staged = set(mine[1][:, 6]) | set(mine[2][:, 6])
     assert len(mine[1]) and len(mine[2]) and 2 in mine[1][:, 6] and not {0, 1} & staged
-    for other in (dets[:, :5], np.c_[dets, np.zeros(len(dets))], dets.astype(np.int64)):
+    for other in (dets[:, :5], np.c_[dets, np.zeros(len(dets))], dets.astype(np.int64), dets[0]):
         assert tracker._split_rows(other) is None
     half = dets.copy()
     half[0, 5] = 0.5

@@ -381,10 +381,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "sparse stage runs, which finds the same matches as the stock one"),
     ("xǁPipelineHooksǁ_format_output", "tracks = None", "without the track list the per-track rows are built, the "
      "same values as the vectorised ones: only the speed changes"),
-    ("xǁPipelineHooksǁget_dists", 'far = dists >= (1 - getattr(self, "proximity_thresh", 0.0))', TIE),
+    ("xǁPipelineHooksǁget_dists", "far = dists >= (1 - self.proximity_thresh)", TIE),
     ("xǁPipelineHooksǁget_dists", "emb[emb >= (1 - self.appearance_thresh)] = 1.0", TIE),
-    ("xǁPipelineHooksǁget_dists", 'far = dists > (1 - getattr(self, "proximity_thresh", 1.0))',
-     "the default only applies to ByteTrack, which has no ReID, so `far` is never used there"),
     ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", False) or getattr(self, "encoder", None) is not '
      'None:', "BoT-SORT builds an encoder only with with_reid on; ByteTrack has none"),
     ("xǁPipelineHooksǁget_dists", 'if getattr(self.args, "with_reid", None) and getattr(self, "encoder", None) is not '
@@ -411,6 +409,8 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     # this session's hot paths (issue 29)
     ("xǁAKKFKalmanFilterǁmulti_update", "rho = self.noise_scale(mean, measurement) if (self.dmne) or True else None",
      ONE_RHO),
+    ("xǁAKKFKalmanFilterǁmulti_update", "mean = np.asarray(mean, dtype=None)", PROMOTED),
+    ("xǁAKKFKalmanFilterǁmulti_update", "mean = np.asarray(mean, )", PROMOTED),
     ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, strict=None):", SAME_LENGTH),
     ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, ):", SAME_LENGTH),
     ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, strict=False):", SAME_LENGTH),

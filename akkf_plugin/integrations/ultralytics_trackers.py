@@ -264,7 +264,7 @@ class PipelineHooks:
             return super().get_dists(tracks, detections)
         dists = self._cost(tracks, detections)
         if getattr(self.args, "with_reid", False) and getattr(self, "encoder", None) is not None:
-            far = dists > (1 - getattr(self, "proximity_thresh", 0.0))
+            far = dists > (1 - self.proximity_thresh)  # (BoT-SORT's: only it has an encoder)
             emb = matching.embedding_distance(tracks, detections) / 2.0
             emb[emb > (1 - self.appearance_thresh)] = 1.0
             emb[far] = 1.0
