@@ -81,9 +81,9 @@ class AKKFKalmanFilter:
         self._std_weight_position = STD_WEIGHT_POSITION
         self._std_weight_velocity = STD_WEIGHT_VELOCITY
         # Q's standard deviations per unit of w, h, w, h (position), then w, h, w, h (velocity): see _process_noise
-        self._process_weights = np.repeat([STD_WEIGHT_POSITION, STD_WEIGHT_VELOCITY], 4)
+        self._process_weights = np.repeat([self._std_weight_position, self._std_weight_velocity], 4)
         # R's standard deviations per unit of w, h (centre), then w, h (size): see _measurement_noise
-        self._measurement_weights = np.repeat([STD_WEIGHT_POSITION, p.size_noise], 2)
+        self._measurement_weights = np.repeat([self._std_weight_position, p.size_noise], 2)
 
     def __repr__(self) -> str:
         return f"AKKFKalmanFilter({self.params})"

@@ -306,8 +306,7 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_merge_pools", "if self._plain_boxes(tracked) or not self._plain_boxes(lost_pool):", SPEED),
     ("xǁAKKFBotSortǁ_merge_pools", "if not self._plain_boxes(tracked) or self._plain_boxes(lost_pool):", SPEED),
     # integrations/ultralytics_trackers.py
-    ("xǁPipelineHooksǁ_detection_boxes", "d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64)"
-     ".reshape(-2, 4)", NEG_DIM),
+    ("x__centre_boxes", "xywh = np.array(tlwh, dtype=np.float64).reshape(-2, 4)", NEG_DIM),
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], dtype=None).reshape(-1, 8)[:, "
      ":4].copy()", STATES_F64),
     ("xǁPipelineHooksǁ_track_boxes", "return np.asarray([t.mean for t in tracks], ).reshape(-1, 8)[:, :4].copy()",

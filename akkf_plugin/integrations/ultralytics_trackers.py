@@ -99,6 +99,16 @@ class BuiltDetections(list):
     __slots__ = ("boxes", "scores")
 
 
+def _centre_boxes(tlwh: Any) -> np.ndarray:
+    """``BOTrack``'s measurement (its ``tlwh_to_xywh``, in float64) of K detections' ``_tlwh``: (K, 4) ``xc, yc, w, h``.
+
+    ``tlwh`` is a (K, 4) array or a list of K boxes.
+    """
+    xywh = np.array(tlwh, dtype=np.float64).reshape(-1, 4)
+    xywh[:, :2] += xywh[:, 2:] / 2
+    return xywh
+
+
 def _corners(xywh: np.ndarray) -> np.ndarray:
     """``BOTrack.xyxy`` of (K, 4) centre boxes, its arithmetic for all rows at once, as float32 (``iou_distance``)."""
     top_left = xywh[:, :2] - xywh[:, 2:] / 2
@@ -231,9 +241,7 @@ class PipelineHooks:
             return boxes if rows is None else np.take(boxes, rows, axis=0)
         if rows is not None:
             detections = [detections[j] for j in rows.tolist()]
-        d_xywh = np.asarray([d._tlwh for d in detections], dtype=np.float64).reshape(-1, 4)
-        d_xywh[:, :2] += d_xywh[:, 2:] / 2
-        return d_xywh
+        return _centre_boxes([d._tlwh for d in detections])
 
     @staticmethod
     def _detection_scores(detections: list) -> np.ndarray:
@@ -508,9 +516,7 @@ class AKKF(PipelineHooks, BOTSORT):
             attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, i
             track.__dict__ = attrs
             tracks.append(track)
-        tracks.boxes = np.empty((len(bboxes), 4))  # _detection_boxes' float64 centre boxes of the _tlwh
-        tracks.boxes[:, 2:] = tlwh[:, 2:]
-        tracks.boxes[:, :2] = tlwh[:, :2] + tracks.boxes[:, 2:] / 2
+        tracks.boxes = _centre_boxes(tlwh)
         tracks.scores = conf if isinstance(conf, np.ndarray) else None
         return tracks
 
