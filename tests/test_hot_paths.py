@@ -146,6 +146,48 @@ def test_built_detections_are_read_from_their_arrays(make_tracker):
     assert isinstance(got, np.ndarray) and got.tolist() == [np.float32(0.9), np.float32(0.25)]
 
 
+def test_built_detections_become_objects_only_when_read(make_tracker):
+    tracker = make_tracker("akkf.yaml")
+    _, high, low = tracker._frame_detections(to_boxes(ROWS), None, None)
+    assert high._objects == [None] * 5 and len(high) == 5  # nothing built yet
+    first = high[1]
+    assert high[1] is first and high[-4] is first and high[0:2][1] is first  # built once, one object per row
+    assert high._objects[0] is high[0] and high._objects[2:] == [None] * 3
+    with pytest.raises(IndexError):
+        high[5]
+    assert [t.idx for t in high + low] == HIGH + LOW and [t.idx for t in [] + low] == LOW  # + as of lists
+    assert high + [] == list(high) and isinstance(low + low, list)
+
+
+def test_matches_read_unbuilt_detections_from_the_arrays_and_built_ones_from_the_objects(make_tracker):
+    captured = []
+    tracker = make_tracker("akkf.yaml")
+    frame_detections = tracker._frame_detections
+    tracker._frame_detections = lambda *a: captured.append(frame_detections(*a)) or captured[-1]
+    rows = ROWS[[0, 2, 9]]
+    for k in range(3):
+        tracker.update(to_boxes(rows + [k, k, k, k, 0, 0]))
+    high = captured[-1][1]
+    assert high._objects == [None] * 3  # every detection matched: none became an object
+    track_of = {t.idx: t for t in tracker.tracked_stracks}
+    assert [track_of[i].score for i in range(3)] == rows[:, 4].astype(np.float32).tolist()
+    assert [type(track_of[i].score) for i in range(3)] == [np.float32] * 3 and track_of[1].cls == np.float32(1)
+    values = high.values(np.array([2, 0]))
+    assert [v.tolist() if isinstance(v, np.ndarray) else v for v in values] == [
+        [np.float32(0.6), np.float32(0.9)], [0.0, 0.0], [2, 0]]
+    high[2].score = np.float32(0.3)  # a reader changed a built detection: its attributes count
+    assert high.values(np.array([2, 0])) is None and high.values(np.array([0, 1])) is not None
+
+    def changed_before_its_match(*args):
+        results_high, high, low = frame_detections(*args)
+        high[0].score = np.float32(0.5)
+        return results_high, high, low
+
+    tracker._frame_detections = changed_before_its_match
+    tracker.update(to_boxes(rows + [3, 3, 3, 3, 0, 0]))
+    assert {t.idx: t.score for t in tracker.tracked_stracks}[0] == np.float32(0.5)
+
+
 def _a_pool(tracker, frames: int = 6):
     """A tracker after a few frames of three targets, one of them missed in the last frame (a lost track)."""
     rows = ROWS[[0, 2, 9]].copy()

@@ -15,6 +15,7 @@ summary inside the ``akkf`` commands.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import cv2
@@ -89,14 +90,60 @@ class AKKFTrack(BOTrack):
         return np.array((left + w / 2, top + h / 2, w, h))
 
 
-class BuiltDetections(list):
-    """A stage's detections that :meth:`AKKF.init_track` built in bulk, with two of their values as arrays.
+class BuiltDetections(Sequence):
+    """A stage's M detections (:class:`AKKFTrack`) from :meth:`AKKF._bulk_tracks`, each object built when first read.
 
-    ``boxes`` (M, 4): their centre boxes as :meth:`PipelineHooks._detection_boxes` forms them from ``_tlwh``;
-    ``scores`` (M,): their ``score`` values (None where the scores were not a NumPy array). Read-only: built once.
+    Issue 29: most detections of a frame are matched, and a matched detection is read only for its box, score, class
+    and index, which :meth:`AKKF._apply_matches` takes from the arrays here; the objects are built for the detections a
+    stage reads as objects (the unconfirmed stage, births, Ultralytics' own steps). Object ``k`` is the one BOTrack's
+    constructor gives row ``k``: the ``template`` attributes with its own ``_tlwh`` (float32), score, class and index;
+    once built it is kept, so every reader sees one object.
+
+    ``boxes`` (M, 4): the centre boxes as :meth:`PipelineHooks._detection_boxes` forms them from ``_tlwh``;
+    ``scores`` (M,): the ``score`` values (None where the scores were not a NumPy array). Read-only.
     """
 
-    __slots__ = ("boxes", "scores")
+    __slots__ = ("_classes", "_index", "_objects", "_scores", "_template", "_tlwh", "boxes", "scores")
+
+    def __init__(self, tlwh: np.ndarray, scores: Any, classes: Any, index: list, template: dict) -> None:
+        self._tlwh, self._scores, self._classes, self._index, self._template = tlwh, scores, classes, index, template
+        self._objects: list[AKKFTrack | None] = [None] * len(tlwh)
+        self.boxes = _centre_boxes(tlwh)
+        self.scores = scores if isinstance(scores, np.ndarray) else None
+
+    def __len__(self) -> int:
+        return len(self._objects)
+
+    def __getitem__(self, k):
+        if isinstance(k, slice):
+            return [self[i] for i in range(*k.indices(len(self)))]
+        track = self._objects[k]
+        if track is None:
+            track, attrs = AKKFTrack.__new__(AKKFTrack), self._template.copy()
+            attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = (
+                self._tlwh[k], self._scores[k], self._classes[k], self._index[k])
+            track.__dict__ = attrs
+            self._objects[k] = track
+        return track
+
+    def __add__(self, other: Any) -> list:
+        """A list of these detections, then ``other``'s (as ``+`` of the list ``init_track`` returns in Ultralytics)."""
+        return [*self, *other]
+
+    def __radd__(self, other: Any) -> list:
+        return [*other, *self]
+
+    def values(self, cols: np.ndarray) -> tuple | None:
+        """``(scores, classes, indices)`` of the detections ``cols`` (K,) from the arrays; None once any is built.
+
+        A built detection is an object its readers may change: then its own attributes are read.
+        """
+        built = self._objects
+        picked = cols.tolist()
+        if any(built[j] is not None for j in picked):
+            return None
+        return tuple(v[cols] if isinstance(v, np.ndarray) else [v[j] for j in picked]
+                     for v in (self._scores, self._classes, self._index))
 
 
 def _centre_boxes(tlwh: Any) -> np.ndarray:
@@ -493,14 +540,14 @@ class AKKF(PipelineHooks, BOTSORT):
             return super().init_track(results, img)
         return self._bulk_tracks(bboxes, results.conf, results.cls)
 
-    def _bulk_tracks(self, bboxes: np.ndarray, conf: Any, cls: Any, frame_rows: bool = False) -> list:
-        """:class:`AKKFTrack` objects of (M, 5) rows ``xc, yc, w, h, idx`` (float64), their scores and classes.
+    def _bulk_tracks(self, bboxes: np.ndarray, conf: Any, cls: Any, frame_rows: bool = False) -> BuiltDetections:
+        """:class:`AKKFTrack` detections of (M, 5) rows ``xc, yc, w, h, idx`` (float64), their scores and classes.
 
         A constructor per row costs more than the maths: each object copies the attributes of one that ``BOTrack``'s
         constructor built (:meth:`_detection_template`) and takes its own box, score, class and index, computed for all
-        rows at once with ``BOTrack``'s arithmetic (the same values). ``idx`` is the rows' last column as BOTrack keeps
-        it (a float); with ``frame_rows`` it is the row in the frame's detections as ``update`` sets it (an int), and
-        ``next_id`` the tracker's id allocator. Returns :class:`BuiltDetections`.
+        rows at once with ``BOTrack``'s arithmetic (the same values), when it is first read (:class:`BuiltDetections`).
+        ``idx`` is the rows' last column as BOTrack keeps it (a float); with ``frame_rows`` it is the row in the
+        frame's detections as ``update`` sets it (an int), and ``next_id`` the tracker's id allocator.
         """
         if not len(bboxes):
             return []
@@ -510,15 +557,7 @@ class AKKF(PipelineHooks, BOTSORT):
         tlwh = np.empty((len(bboxes), 4), dtype=np.float32)  # STrack's _tlwh of every row (xywh2ltwh, float32)
         tlwh[:, :2] = bboxes[:, :2] - bboxes[:, 2:4] / 2
         tlwh[:, 2:] = bboxes[:, 2:4]
-        tracks, new = BuiltDetections(), AKKFTrack.__new__
-        for box, score, c, i in zip(tlwh, conf, cls, index, strict=True):
-            track, attrs = new(AKKFTrack), template.copy()
-            attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = box, score, c, i
-            track.__dict__ = attrs
-            tracks.append(track)
-        tracks.boxes = _centre_boxes(tlwh)
-        tracks.scores = conf if isinstance(conf, np.ndarray) else None
-        return tracks
+        return BuiltDetections(tlwh, conf, cls, index, template)
 
     def _detection_template(self, bboxes: np.ndarray, conf: Any, cls: Any) -> dict:
         """The attributes of a detection as ``BOTrack``'s constructor sets them, built once from the first row.
@@ -542,16 +581,22 @@ class AKKF(PipelineHooks, BOTSORT):
         if len(matches) < 2:
             return super()._apply_matches(matches, pool, detections, activated, refind)
         rows, cols = (np.asarray(matches, dtype=np.intp).reshape(-1, 2)[:, k] for k in (0, 1))
-        tracks, dets = [pool[i] for i in rows.tolist()], [detections[j] for j in cols.tolist()]
+        tracks = [pool[i] for i in rows.tolist()]
         z = self._detection_boxes(detections, cols)  # BOTrack's measurement (tlwh -> xc, yc, w, h)
-        if self._plain_detections(dets):
-            if batch is not None:  # the states, gathered from the prediction's arrays
-                states = np.take(batch[0], rows, axis=0), np.take(batch[1], rows, axis=0)
-            else:
-                states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
-            return self._apply_plain_matches(tracks, dets, z, activated, refind, *states)
-        update_matched(self.kalman_filter, tracks, z,
-                       lambda k: self._apply_match(tracks[k], dets[k], activated, refind))
+        values = None  # the detections' scores, classes and indices
+        if isinstance(detections, BuiltDetections) and not getattr(self.args, "with_reid", False):
+            values = detections.values(cols)  # (plain detections: no feature, no angle)
+        if values is None:
+            dets = [detections[j] for j in cols.tolist()]
+            if not self._plain_detections(dets):
+                return update_matched(self.kalman_filter, tracks, z,
+                                      lambda k: self._apply_match(tracks[k], dets[k], activated, refind))
+            values = tuple([getattr(d, name) for d in dets] for name in ("score", "cls", "idx"))
+        if batch is not None:  # the states, gathered from the prediction's arrays
+            states = np.take(batch[0], rows, axis=0), np.take(batch[1], rows, axis=0)
+        else:
+            states = np.asarray([t.mean for t in tracks]), np.asarray([t.covariance for t in tracks])
+        self._apply_plain_matches(tracks, values, z, activated, refind, *states)
 
     def _plain_detections(self, dets: list) -> bool:
         """Whether this frame's detections (and so the tracks they started) carry no appearance feature or angle.
@@ -561,18 +606,18 @@ class AKKF(PipelineHooks, BOTSORT):
         """
         return not getattr(self.args, "with_reid", False) and type(dets[0]) is AKKFTrack and dets[0].angle is None
 
-    def _apply_plain_matches(self, tracks: list, dets: list, z: np.ndarray, activated: list, refind: list,
+    def _apply_plain_matches(self, tracks: list, values: tuple, z: np.ndarray, activated: list, refind: list,
                              mean: np.ndarray, cov: np.ndarray) -> None:
         """``BOTrack.update`` (tracked) / ``re_activate`` (lost) of K plain tracks, the filter step stacked.
 
-        ``mean`` (K, 8) and ``cov`` (K, 8, 8) are the tracks' states. The bookkeeping of those two methods for tracks
-        without features or angles, in one loop: state Tracked and activated, this frame's
-        id, the detection's score, class and index; the tracklet length grows by one on an update and restarts at 0
-        on a re-activation.
+        ``values`` are the K matched detections' scores, classes and indices, ``mean`` (K, 8) and ``cov`` (K, 8, 8)
+        the tracks' states. The bookkeeping of those two methods for tracks without features or angles, in one loop:
+        state Tracked and activated, this frame's id, the detection's score, class and index; the tracklet length grows
+        by one on an update and restarts at 0 on a re-activation.
         """
         mean, cov = self.kalman_filter.multi_update(mean, cov, z)
         frame_id, tracked = self.frame_id, TrackState.Tracked
-        for track, det, m, c in zip(tracks, dets, mean, cov, strict=True):
+        for track, score, cls, idx, m, c in zip(tracks, *values, mean, cov, strict=True):
             if track.state == tracked:
                 track.tracklet_len += 1
                 activated.append(track)
@@ -581,7 +626,7 @@ class AKKF(PipelineHooks, BOTSORT):
                 refind.append(track)
             track.mean, track.covariance = m, c
             track.state, track.is_activated, track.frame_id = tracked, True, frame_id
-            track.score, track.cls, track.idx = det.score, det.cls, det.idx
+            track.score, track.cls, track.idx = score, cls, idx
 
     def multi_predict(self, tracks: list) -> None:
         """Predict all tracks with this tracker's filter, one vectorized call with a per-track ``F_k``.
