@@ -447,3 +447,28 @@ def test_boxmot_class_codes_of_one_and_many_classes_are_boxmot_s(classes):
         a, b = fast.update(frame), stock.update(frame)
         assert np.array_equal(a, b), f"frame {k + 1}"
     assert set(a[:, 6].tolist()) <= set(map(float, classes)) and len(a)
+
+
+def test_boxmot_boxes_of_tracks_outside_the_batch_are_their_current_boxes():
+    from boxmot.trackers.box.botsort.track import STrack
+
+    tracker = boxmot_tracker()
+    for frame in _frames(12, 8):
+        tracker.update(frame)
+    tracks = [t for t in tracker.active_tracks if t.is_activated][::2]
+    assert len(tracks) > 3 and tracker._predicted_batch(tracks) is None
+    dets = tracker._create_detections(_frames(12, 9)[-1][:4], None)
+    got, _ = tracker._boxes(tracks, dets)
+    want = np.array([t._current_aabb_xywh() for t in tracks])
+    assert got.dtype == np.float64 and got.shape == want.shape and np.array_equal(got, want)
+    got[0, 0] += 5  # the boxes are a new array, not the states
+    assert tracks[0].mean[0] == want[0, 0]
+
+    class Shifted(STrack):  # a track whose box is not its state's: its own method
+        def _current_aabb_xywh(self):
+            return self.mean[:4] + 1.0
+
+    tracks[1].__class__ = Shifted
+    got, _ = tracker._boxes(tracks, dets)
+    assert np.array_equal(got[1], want[1] + 1.0) and np.array_equal(got[0], want[0])
+    assert tracker._boxes([], dets)[0].shape == (0, 4)

@@ -673,12 +673,14 @@ class AKKFBotSort(BotSort):
     def _boxes(self, tracks, dets) -> tuple[np.ndarray, np.ndarray]:
         """Centre boxes ``xc, yc, w, h`` of tracks (N, 4) and detections (M, 4), each ``_current_aabb_xywh``.
 
-        The tracks' from the predicted batch when they are that pool, the detections' from :meth:`_create_detections`'
-        bulk conversion when they are its list (the same values).
+        The tracks' from the predicted batch when they are that pool, else from their stacked states (plain tracks), the
+        detections' from :meth:`_create_detections`' bulk conversion when they are its list (the same values).
         """
         batch = self._predicted_batch(tracks)
         if batch is not None:
             t_xywh = batch[0][:, :4].copy()
+        elif tracks and self._plain_boxes(tracks):  # _current_aabb_xywh of a state: its box columns 0-3
+            t_xywh = _states(tracks)[:, :4]
         else:
             t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64).reshape(-1, 4)
         if isinstance(dets, _Detections):
