@@ -173,6 +173,7 @@ def test_matches_read_unbuilt_detections_from_the_arrays_and_built_ones_from_the
     assert [track_of[i].score for i in range(3)] == rows[:, 4].astype(np.float32).tolist()
     assert [type(track_of[i].score) for i in range(3)] == [np.float32] * 3 and track_of[1].cls == np.float32(1)
     values = high.values(np.array([2, 0]))
+    assert [type(v) for v in values] == [np.ndarray, np.ndarray, list]  # an array is taken at once
     assert [v.tolist() if isinstance(v, np.ndarray) else v for v in values] == [
         [np.float32(0.6), np.float32(0.9)], [0.0, 0.0], [2, 0]]
     high[2].score = np.float32(0.3)  # a reader changed a built detection: its attributes count
@@ -449,12 +450,21 @@ def test_boxmot_class_codes_of_one_and_many_classes_are_boxmot_s(classes):
     assert set(a[:, 6].tolist()) <= set(map(float, classes)) and len(a)
 
 
-def test_boxmot_boxes_of_tracks_outside_the_batch_are_their_current_boxes():
+def test_boxmot_boxes_of_tracks_outside_the_batch_are_their_current_boxes(monkeypatch):
     from boxmot.trackers.box.botsort.track import STrack
+
+    import akkf_plugin.integrations.boxmot_tracker as module
 
     tracker = boxmot_tracker()
     for frame in _frames(12, 8):
         tracker.update(frame)
+    pool = [*tracker.active_tracks, *tracker.lost_stracks]
+    tracker._multi_predict(pool)
+    with monkeypatch.context() as mp:  # the predicted pool's boxes are the batch's, not stacked again
+        mp.setattr(module, "_states", lambda tracks: pytest.fail("stacked the states"))
+        got, _ = tracker._boxes(pool, tracker._create_detections(_frames(12, 9)[-1][:4], None))
+    assert np.array_equal(got, tracker._predicted[1][:, :4]) and got.base is not tracker._predicted[1]
+    tracker._predicted = None
     tracks = [t for t in tracker.active_tracks if t.is_activated][::2]
     assert len(tracks) > 3 and tracker._predicted_batch(tracks) is None
     dets = tracker._create_detections(_frames(12, 9)[-1][:4], None)
@@ -466,9 +476,38 @@ def test_boxmot_boxes_of_tracks_outside_the_batch_are_their_current_boxes():
 
     class Shifted(STrack):  # a track whose box is not its state's: its own method
         def _current_aabb_xywh(self):
-            return self.mean[:4] + 1.0
+            return (self.mean[:4] + 1.0).astype(np.float32)
 
     tracks[1].__class__ = Shifted
     got, _ = tracker._boxes(tracks, dets)
-    assert np.array_equal(got[1], want[1] + 1.0) and np.array_equal(got[0], want[0])
+    assert got.dtype == np.float64 and np.array_equal(got[0], want[0])
+    assert np.array_equal(got[1], (want[1] + 1.0).astype(np.float32))
     assert tracker._boxes([], dets)[0].shape == (0, 4)
+
+
+def test_oriented_boxes_take_ultralytics_update_so_the_angle_follows_the_detections(make_tracker):
+    from ultralytics.engine.results import OBB
+
+    tracker = make_tracker("akkf.yaml", gmc_method="none")
+    for k in range(4):  # three rotated targets, their angles turning each frame
+        angles = np.array([0.1, 0.5, 1.0]) + 0.05 * k
+        rows = np.c_[[100.0, 200, 300] + np.full(3, 2.0 * k), [100.0, 150, 200], [30.0] * 3, [12.0] * 3, angles,
+                     [0.9] * 3, [0] * 3]
+        out = tracker.update(OBB(rows.astype(np.float32), (512, 640)), None)
+    assert len(out) == 3 and len(tracker.tracked_stracks) == 3
+    got = {t.idx: t.angle for t in tracker.tracked_stracks}
+    assert [got[i] for i in range(3)] == angles.astype(np.float32).tolist()
+    np.testing.assert_allclose(out[np.argsort(out[:, -1]), 4], angles, rtol=1e-6)
+
+
+def test_reid_without_an_encoder_tracks_as_without_reid(make_tracker):
+    """ReID on but no encoder: the detections carry no feature, and Ultralytics' per-track update of their matches
+    (the ReID path) gives the tracks the stacked update gives without ReID."""
+    from test_swarm_scale import pool_state
+
+    plain, reid = make_tracker("akkf.yaml", gmc_method="none"), make_tracker("akkf.yaml", gmc_method="none")
+    reid.args.with_reid, reid.encoder = True, None
+    for k, frame in enumerate(_frames(30, 12)):
+        a, b = plain.update(to_boxes(frame)), reid.update(to_boxes(frame))
+        assert np.array_equal(a, b) and pool_state(plain) == pool_state(reid), f"frame {k + 1}"
+    assert len(plain.tracked_stracks) > 10

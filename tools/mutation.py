@@ -71,6 +71,9 @@ TIE = "differs only when a cost equals the threshold exactly; with continuous bo
 SPEED = ("selects the faster of two paths that give the same tracks bit for bit (the twin tests run both): only the "
          "speed changes")
 CACHE = "a cache of this frame's boxes: on a miss they are computed again from the tracks, the same values"
+REID_NO_FEATURE = ("detections built in bulk carry no appearance feature (init_track builds them so only without an "
+                   "encoder or a frame), and Ultralytics' per-track update of their matches gives the tracks the "
+                   "stacked update gives (test_reid_without_an_encoder_tracks_as_without_reid): only the speed changes")
 SAME_LENGTH = "the sequences are built from the same rows, so they have the same length and zip never truncates"
 STATES_F64 = "the trackers' Kalman states are float64 (their filters' initiate makes them so), so the cast is a no-op"
 F32_IOU = ("the IoU of the same boxes in float64 instead of Ultralytics' float32 differs in the last bits only; no "
@@ -355,11 +358,16 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      'dets[0].angle is None', HAS_KEY),
     ("xǁAKKFǁ_plain_detections", 'return not getattr(self.args, "with_reid", True) and type(dets[0]) is AKKFTrack '
      'and dets[0].angle is None', HAS_KEY),
-    ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, strict=None):",
+    ("xǁAKKFǁ_apply_plain_matches", "for track, score, cls, idx, m, c in zip(tracks, *values, mean, cov, "
+     "strict=None):", SAME_LENGTH),
+    ("xǁAKKFǁ_apply_plain_matches", "for track, score, cls, idx, m, c in zip(tracks, *values, mean, cov, ):",
      SAME_LENGTH),
-    ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, ):", SAME_LENGTH),
-    ("xǁAKKFǁ_apply_plain_matches", "for track, det, m, c in zip(tracks, dets, mean, cov, strict=False):",
-     SAME_LENGTH),
+    ("xǁAKKFǁ_apply_plain_matches", "for track, score, cls, idx, m, c in zip(tracks, *values, mean, cov, "
+     "strict=False):", SAME_LENGTH),
+    *(("xǁAKKFǁ_apply_matches", f"if isinstance(detections, BuiltDetections) and not getattr({args}):",
+       REID_NO_FEATURE) for args in ('None, "with_reid", False', 'self.args, "with_reid", None',
+                                     'self.args, "with_reid", ', 'self.args, "XXwith_reidXX", False',
+                                     'self.args, "WITH_REID", False', 'self.args, "with_reid", True')),
     ("xǁAKKFǁ_merge_pools", "if len(self.removed_stracks) >= removed_buffer:",
      "trimming a list of exactly removed_buffer entries to its last removed_buffer entries changes nothing"),
     ("xǁPipelineHooksǁ_format_output", "return np.asarray(rows, dtype=np.float32).reshape(-2, 8 if not rows else "
