@@ -7,6 +7,7 @@ too.
 
 from __future__ import annotations
 
+import sys
 from types import MethodType
 
 import numpy as np
@@ -511,3 +512,109 @@ def test_reid_without_an_encoder_tracks_as_without_reid(make_tracker):
         a, b = plain.update(to_boxes(frame)), reid.update(to_boxes(frame))
         assert np.array_equal(a, b) and pool_state(plain) == pool_state(reid), f"frame {k + 1}"
     assert len(plain.tracked_stracks) > 10
+
+
+def _row_cases() -> list[tuple[object, bool]]:
+    """Rows for BoxMOT's parse (``(rows, is_obb)``): valid float rows first (the array path), then every kind of bad."""
+    good = np.array([[10, 10, 20, 22, 0.9, 0], [40, 40, 51, 49, 0.0, 3], [7.5, 1, 8, 2.25, 1.0, -0.0]])
+    obb = np.array([[15, 16, 10, 12, 0.3, 0.9, 0], [45, 45, 11, 9, -1.0, 0.2, 2]])
+    valid = [(good, False), (good.astype(np.float32), False), (np.zeros((0, 6), np.float32), False),
+             (np.zeros((0, 6)), False), (obb, True), (obb.astype(np.float32), True),
+             (np.c_[good[:, :5], [2.0**53, 1, 0]], False), (good.astype(np.int64), False)]  # ints: BoxMOT's path
+
+    def bad(row: int, col: int, value: float, rows: np.ndarray = good) -> np.ndarray:
+        out = rows.copy()
+        out[row, col] = value
+        return out
+
+    invalid = [(bad(1, 0, np.nan), False), (bad(2, 3, np.inf), False), (bad(0, 4, np.nan), False),
+               (bad(0, 4, 1.0000001), False), (bad(1, 4, -0.01), False), (bad(0, 5, 1.5), False),
+               (bad(1, 5, -1.0), False), (bad(2, 5, 2.0**53 + 2), False), (bad(0, 5, np.inf), False),
+               (bad(0, 5, np.nan), False), (bad(0, 2, 10.0), False), (bad(1, 3, 39.0), False),
+               (bad(2, 2, 1e39), False), (bad(0, 2, 0.0, obb), True), (bad(1, 3, -1.0, obb), True),
+               (bad(0, 6, 0.5, obb), True), (good.astype(bool), False),
+               (good[:, :5], False), (good, True), (obb, False), (good.tolist(), False), (good[:, None], False),
+               (good.view(type("Rows", (np.ndarray,), {})), False)]
+    return [(rows, obb_, True) for rows, obb_ in valid] + [(rows, obb_, False) for rows, obb_ in invalid]
+
+
+@pytest.mark.parametrize(("rows", "is_obb", "valid"), _row_cases())
+def test_boxmot_parse_of_akkf_rows_is_boxmot_s_parse(rows, is_obb, valid):
+    import boxmot.trackers.base as base
+
+    import akkf_plugin.integrations.boxmot_tracker as module
+
+    host = base.parse_numpy_detection_rows.__wrapped__
+    assert (module._parsed_rows(rows, is_obb) is not None) == (valid and isinstance(rows, np.ndarray)
+                                                               and rows.dtype.kind == "f")
+    token = module._OWN_ROWS.set(rows)
+    try:
+        try:
+            want = host(rows, is_obb=is_obb)
+        except (TypeError, ValueError) as e:
+            assert not valid
+            with pytest.raises(type(e)) as got:
+                base.parse_numpy_detection_rows(rows, is_obb=is_obb)
+            assert str(got.value) == str(e)
+            return
+        assert valid
+        got = base.parse_numpy_detection_rows(rows, is_obb=is_obb)
+    finally:
+        module._OWN_ROWS.reset(token)
+    assert type(got) is type(want)
+    for name in ("geometry", "scores", "class_ids"):
+        a, b = getattr(got, name), getattr(want, name)
+        assert a.dtype == b.dtype and a.shape == b.shape and a.flags.c_contiguous and np.array_equal(a, b)
+        assert np.array_equal(np.signbit(a), np.signbit(b))
+
+
+def test_akkf_update_parses_its_own_rows_at_once_and_other_trackers_rows_at_boxmot(monkeypatch):
+    import boxmot.trackers.base as base
+
+    import akkf_plugin.integrations.boxmot_tracker as module
+
+    seen = []
+
+    def spy(rows, is_obb):
+        out = parsed(rows, is_obb)
+        seen.append((rows, out is not None))
+        return out
+
+    parsed = module._parsed_rows
+    monkeypatch.setattr(module, "_parsed_rows", spy)
+    frames = _frames(12, 6)
+    fast, stock = boxmot_tracker(), boxmot_tracker()
+    fast_out = [fast.update(frame) for frame in frames]
+    assert [r for r, _ in seen] == frames and all(ok for _, ok in seen)
+    assert module._OWN_ROWS.get() is None
+    monkeypatch.setattr(module, "_parsed_rows", lambda rows, is_obb: None)  # every row to BoxMOT's own parse
+    stock_out = [stock.update(frame) for frame in frames]
+    assert all(a.dtype == b.dtype and np.array_equal(a, b) for a, b in zip(fast_out, stock_out, strict=True))
+    assert len(fast_out[-1]) > 5
+    monkeypatch.setattr(module, "_parsed_rows", spy)
+    seen.clear()
+    boxmot_tracker("botsort", use_embeddings=False).update(frames[0])  # another tracker's rows: BoxMOT's parse, untouched
+    assert seen == []
+    before = [(t.id, t.mean.tolist()) for t in fast.active_tracks]
+    bad = frames[0].copy()
+    bad[1, 4] = 1.5
+    with pytest.raises(ValueError, match=r"Detection scores must be in the inclusive range \[0, 1\]"):
+        fast.update(bad)
+    assert seen[-1][1] is False and module._OWN_ROWS.get() is None
+    assert [(t.id, t.mean.tolist()) for t in fast.active_tracks] == before  # rejected before any state changed
+
+
+def test_row_parser_wrap_is_idempotent_and_skips_a_boxmot_without_the_parser():
+    import boxmot.trackers.base as base
+    from boxmot.trackers.common import input as host_input
+
+    import akkf_plugin.integrations.boxmot_tracker as module
+
+    wrapped = base.parse_numpy_detection_rows
+    assert wrapped.__wrapped__ is host_input.parse_numpy_detection_rows
+    assert getattr(wrapped, module._PARSER_MARK) is host_input.parse_numpy_detection_rows
+    module._wrap_row_parser(base)
+    assert base.parse_numpy_detection_rows is wrapped
+    bare = type(sys)("bare")
+    module._wrap_row_parser(bare)
+    assert not hasattr(bare, "parse_numpy_detection_rows")

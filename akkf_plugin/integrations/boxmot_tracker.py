@@ -22,14 +22,16 @@ from __future__ import annotations
 import sys
 from collections import deque
 from collections.abc import Sequence
+from contextvars import ContextVar
 from typing import Any
 
+import boxmot.trackers.base as boxmot_base
 import numpy as np
 from boxmot.motion.kalman_filters.xywh import KalmanFilterXYWH
 from boxmot.structures import GeometryKind
 from boxmot.trackers.box.botsort.track import STrack, TrackState
 from boxmot.trackers.box.botsort.tracker import BotSort
-from boxmot.trackers.common.input import frame_image_size
+from boxmot.trackers.common.input import NumPyDetectionRows, frame_image_size
 from boxmot.trackers.common.tracking.lifecycle import (
     remove_duplicate_stracks,
     track_duration,
@@ -60,6 +62,66 @@ _STRACK_BOX_OVERRIDES = [name for name in ("output_box", "box", "bbox") if hasat
 OBB_BOX = np.array([0, 1, 2, 3, 5, 6, 7, 8])
 OBB_ANGLE = np.array([4, 9])
 _THETA_VELOCITY_DAMPING = 0.8  # BoxMOT's KalmanFilterXYWH.update damps the OBB angle velocity by this after a step
+
+
+# BoxMOT's BaseTracker.update parses NumPy rows with parse_numpy_detection_rows, which checks the class column one row
+# at a time in Python: a sixth of AKKF's update at 90 targets, a fifth at 300 (issue 29). AKKFBotSort.update marks the
+# rows it is given (a context variable: threads and nested trackers keep their own); for those, the wrapper below
+# returns the same parse from array checks when every check passes. Other calls, other trackers' rows and rows that
+# fail any check (BoxMOT's function then raises its own error) go to BoxMOT's function.
+_OWN_ROWS: ContextVar = ContextVar("akkf_plugin_boxmot_rows", default=None)
+_PARSER_MARK = "_akkf_plugin_original"
+_MAX_EXACT_CLASS = 2.0**53  # BoxMOT's limit for class ids in float rows (the float64 integers)
+
+
+def _parsed_rows(detections: Any, is_obb: bool) -> NumPyDetectionRows | None:
+    """``parse_numpy_detection_rows(detections, is_obb=...)`` of float32 / float64 rows that pass all its checks.
+
+    Its checks: an (N, 6) (or (N, 7) oriented) plain array; finite values; scores in [0, 1]; class ids integral, at
+    least 0 and at most 2**53; geometry finite in float32 with ``x2 > x1``, ``y2 > y1`` (oriented: ``w, h > 0``). Its
+    result: the float32 geometry and scores, the int64 class ids. None when any check fails or the dtype is another.
+    """
+    if (type(detections) is not np.ndarray or detections.dtype not in (np.float32, np.float64)
+            or detections.ndim != 2 or detections.shape[1] != (7 if is_obb else 6)):
+        return None
+    raw_scores, classes = detections[:, -2], detections[:, -1]
+    with np.errstate(over="ignore", invalid="ignore"):  # float64 beyond float32 becomes inf: not finite below
+        geometry = np.ascontiguousarray(detections[:, :-2], dtype=np.float32)
+        scores = np.ascontiguousarray(raw_scores, dtype=np.float32)
+    if is_obb:
+        sized = (geometry[:, 2:4] > 0).all()
+    else:
+        sized = (geometry[:, 2] > geometry[:, 0]).all() and (geometry[:, 3] > geometry[:, 1]).all()
+    valid = (sized and np.isfinite(geometry).all() and (raw_scores >= 0).all() and (raw_scores <= 1).all()
+             and (classes >= 0).all() and (classes <= _MAX_EXACT_CLASS).all() and (np.trunc(classes) == classes).all())
+    if not valid:  # NaN fails every comparison; inf fails the class bound or isfinite
+        return None
+    return NumPyDetectionRows(geometry=geometry, scores=scores, class_ids=classes.astype(np.int64))
+
+
+def _wrap_row_parser(module: Any) -> None:
+    """Make ``module.parse_numpy_detection_rows`` parse rows marked by :meth:`AKKFBotSort.update` at once.
+
+    Idempotent; every other call is BoxMOT's function unchanged. A BoxMOT without that name keeps its own path.
+    """
+    original = getattr(module, "parse_numpy_detection_rows", None)
+    if original is None or hasattr(original, _PARSER_MARK):
+        return
+
+    def parse_numpy_detection_rows(detections: Any, *, is_obb: bool) -> NumPyDetectionRows:
+        """BoxMOT's row parse; AKKF's valid float rows by array checks (:func:`_parsed_rows`), the same result."""
+        if _OWN_ROWS.get() is detections:
+            rows = _parsed_rows(detections, is_obb)
+            if rows is not None:
+                return rows
+        return original(detections, is_obb=is_obb)
+
+    setattr(parse_numpy_detection_rows, _PARSER_MARK, original)
+    parse_numpy_detection_rows.__wrapped__ = original
+    module.parse_numpy_detection_rows = parse_numpy_detection_rows
+
+
+_wrap_row_parser(boxmot_base)
 
 
 def _xyxy(xywh: np.ndarray) -> np.ndarray:
@@ -826,6 +888,17 @@ class AKKFBotSort(BotSort):
             return tracks, coasted, boxes
         keep = np.flatnonzero((boxes[:, 2] > boxes[:, 0]) & (boxes[:, 3] > boxes[:, 1]))
         return tracks, [coasted[k] for k in keep.tolist()], boxes[keep]
+
+    def update(self, detections, frame=None, *, timestamp_s=None):
+        """BoxMOT's ``BaseTracker.update``, its NumPy rows parsed by array checks (:func:`_parsed_rows`).
+
+        The same checks, errors and result as BoxMOT's per-row parse; nothing else differs.
+        """
+        token = _OWN_ROWS.set(detections)
+        try:
+            return super().update(detections, frame, timestamp_s=timestamp_s)
+        finally:
+            _OWN_ROWS.reset(token)
 
     def _update_arrays(self, **kwargs) -> Any:
         """BoxMOT's ``BaseTracker._update_arrays`` for NumPy rows in and out, without re-validating this kernel's rows.
