@@ -517,7 +517,7 @@ def test_reid_without_an_encoder_tracks_as_without_reid(make_tracker):
 def _row_cases() -> list[tuple[object, bool]]:
     """Rows for BoxMOT's parse (``(rows, is_obb)``): valid float rows first (the array path), then every kind of bad."""
     good = np.array([[10, 10, 20, 22, 0.9, 0], [40, 40, 51, 49, 0.0, 3], [7.5, 1, 8, 2.25, 1.0, -0.0]])
-    obb = np.array([[15, 16, 10, 12, 0.3, 0.9, 0], [45, 45, 11, 9, -1.0, 0.2, 2]])
+    obb = np.array([[15, 16, 10, 12, 0.3, 0.9, 0], [45, 45, 0.5, 0.25, -1.0, 0.2, 2]])  # boxes under a pixel
     valid = [(good, False), (good.astype(np.float32), False), (np.zeros((0, 6), np.float32), False),
              (np.zeros((0, 6)), False), (obb, True), (obb.astype(np.float32), True),
              (np.c_[good[:, :5], [2.0**53, 1, 0]], False), (good.astype(np.int64), False)]  # ints: BoxMOT's path
@@ -530,7 +530,8 @@ def _row_cases() -> list[tuple[object, bool]]:
     invalid = [(bad(1, 0, np.nan), False), (bad(2, 3, np.inf), False), (bad(0, 4, np.nan), False),
                (bad(0, 4, 1.0000001), False), (bad(1, 4, -0.01), False), (bad(0, 5, 1.5), False),
                (bad(1, 5, -1.0), False), (bad(2, 5, 2.0**53 + 2), False), (bad(0, 5, np.inf), False),
-               (bad(0, 5, np.nan), False), (bad(0, 2, 10.0), False), (bad(1, 3, 39.0), False),
+               (bad(0, 5, np.nan), False), (bad(0, 2, 10.0), False), (bad(1, 3, 40.0), False),
+               (bad(1, 3, 39.0), False), (bad(0, 2, 9.0), False),
                (bad(2, 2, 1e39), False), (bad(0, 2, 0.0, obb), True), (bad(1, 3, -1.0, obb), True),
                (bad(0, 6, 0.5, obb), True), (good.astype(bool), False),
                (good[:, :5], False), (good, True), (obb, False), (good.tolist(), False), (good[:, None], False),
@@ -538,6 +539,7 @@ def _row_cases() -> list[tuple[object, bool]]:
     return [(rows, obb_, True) for rows, obb_ in valid] + [(rows, obb_, False) for rows, obb_ in invalid]
 
 
+@pytest.mark.filterwarnings("error")  # neither parse warns (a float32 overflow is an error, not a warning)
 @pytest.mark.parametrize(("rows", "is_obb", "valid"), _row_cases())
 def test_boxmot_parse_of_akkf_rows_is_boxmot_s_parse(rows, is_obb, valid):
     import boxmot.trackers.base as base
@@ -618,3 +620,31 @@ def test_row_parser_wrap_is_idempotent_and_skips_a_boxmot_without_the_parser():
     bare = type(sys)("bare")
     module._wrap_row_parser(bare)
     assert not hasattr(bare, "parse_numpy_detection_rows")
+
+
+def test_row_parser_wrap_parses_marked_valid_rows_and_passes_every_other_call_through():
+    import akkf_plugin.integrations.boxmot_tracker as module
+
+    calls = []
+
+    def host(detections, *, is_obb):
+        calls.append((detections, is_obb))
+        return "host"
+
+    fake = type(sys)("fake")
+    fake.parse_numpy_detection_rows = host
+    module._wrap_row_parser(fake)
+    wrapped = fake.parse_numpy_detection_rows
+    assert wrapped is not host and wrapped.__wrapped__ is host and getattr(wrapped, module._PARSER_MARK) is host
+    module._wrap_row_parser(fake)  # idempotent
+    assert fake.parse_numpy_detection_rows is wrapped
+    rows = np.array([[10, 10, 20, 22, 0.9, 0]])
+    assert wrapped(rows, is_obb=False) == "host" and calls == [(rows, False)]  # not marked: BoxMOT's
+    token = module._OWN_ROWS.set(rows)
+    try:
+        got = wrapped(rows, is_obb=False)
+        assert np.array_equal(got.geometry, rows[:, :4]) and got.class_ids.tolist() == [0] and len(calls) == 1
+        assert wrapped(rows.copy(), is_obb=False) == "host" and len(calls) == 2  # another array than the marked
+        assert wrapped(rows, is_obb=True) == "host" and calls[-1] == (rows, True)  # fails a check: BoxMOT's
+    finally:
+        module._OWN_ROWS.reset(token)

@@ -105,7 +105,12 @@ UNUSED_ARG = "a BoxMOT stage argument that AKKFBotSort._first_association does n
 UNCONFIRMED_ONLY = ("of the three stages only the unconfirmed one reaches this path (the others' detections are rows, "
                     "or carry features): its tracks are all Tracked, so nothing is re-found, it passes activated as "
                     "refind, and without the states they are stacked from the tracks, the same values")
+NO_VARIABLE_DT = ("AKKF rejects variable_dt (supports_variable_dt = False), and BaseTracker.update reads timestamp_s "
+                  "only with variable_dt")
 EQUIVALENT: list[tuple[str, str, str]] = [
+    # boxmot_tracker.py: AKKFBotSort.update marks its rows for the array parse and passes the rest to BoxMOT
+    ("xǁAKKFBotSortǁupdate", "return super().update(detections, frame, timestamp_s=None)", NO_VARIABLE_DT),
+    ("xǁAKKFBotSortǁupdate", "return super().update(detections, frame, )", NO_VARIABLE_DT),
     # kalman.py: the pool prediction both hosts share
     ("x_predict_pool", "untracked = np.fromiter((t.state != tracked_state for t in tracks), bool, )", COUNT_HINT),
     ("x_predict_pool", "mean[untracked, 6:9] = 0.0", "the state has 8 columns, so 6:9 is 6:8"),

@@ -85,7 +85,7 @@ def _parsed_rows(detections: Any, is_obb: bool) -> NumPyDetectionRows | None:
             or detections.ndim != 2 or detections.shape[1] != (7 if is_obb else 6)):
         return None
     raw_scores, classes = detections[:, -2], detections[:, -1]
-    with np.errstate(over="ignore", invalid="ignore"):  # float64 beyond float32 becomes inf: not finite below
+    with np.errstate(over="ignore"):  # float64 beyond float32 becomes inf (not finite below), without a warning
         geometry = np.ascontiguousarray(detections[:, :-2], dtype=np.float32)
         scores = np.ascontiguousarray(raw_scores, dtype=np.float32)
     if is_obb:
