@@ -571,8 +571,6 @@ def test_boxmot_parse_of_akkf_rows_is_boxmot_s_parse(rows, is_obb, valid):
 
 
 def test_akkf_update_parses_its_own_rows_at_once_and_other_trackers_rows_at_boxmot(monkeypatch):
-    import boxmot.trackers.base as base
-
     import akkf_plugin.integrations.boxmot_tracker as module
 
     seen = []
@@ -595,7 +593,7 @@ def test_akkf_update_parses_its_own_rows_at_once_and_other_trackers_rows_at_boxm
     assert len(fast_out[-1]) > 5
     monkeypatch.setattr(module, "_parsed_rows", spy)
     seen.clear()
-    boxmot_tracker("botsort", use_embeddings=False).update(frames[0])  # another tracker's rows: BoxMOT's parse, untouched
+    boxmot_tracker("botsort", use_embeddings=False).update(frames[0])  # another tracker's rows: BoxMOT's parse
     assert seen == []
     before = [(t.id, t.mean.tolist()) for t in fast.active_tracks]
     bad = frames[0].copy()
@@ -648,3 +646,27 @@ def test_row_parser_wrap_parses_marked_valid_rows_and_passes_every_other_call_th
         assert wrapped(rows, is_obb=True) == "host" and calls[-1] == (rows, True)  # fails a check: BoxMOT's
     finally:
         module._OWN_ROWS.reset(token)
+
+
+def test_bulk_updates_take_plain_tracks_with_plain_featureless_detections_only():
+    """The stacked bookkeeping (``_apply_plain_matches``) is for plain ``STrack`` detections without a feature;
+    a detection with an appearance feature or of another track class takes BoxMOT's per-track steps."""
+    from boxmot.trackers.box.botsort.track import STrack
+
+    tracker = boxmot_tracker()
+    rows = np.array([[10, 10, 20, 22, 0.9, 0], [40, 40, 51, 49, 0.8, 1], [70, 12, 80, 21, 0.85, 0]], np.float32)
+    for _ in range(3):
+        tracker.update(rows, np.zeros((128, 128, 3), np.uint8))
+    tracks = list(tracker.active_tracks)
+    assert len(tracks) == 3 and all(type(t) is STrack for t in tracks)
+    dets = [STrack(np.r_[r, k], id_allocator=tracker.id_allocator, max_obs=tracker.max_obs) for k, r in enumerate(rows)]
+    assert all(d.curr_feat is None for d in dets) and tracker._bulk_updates(tracks, dets) is True
+    featured = STrack(np.r_[rows[0], 0], id_allocator=tracker.id_allocator, max_obs=tracker.max_obs,
+                      feat=np.ones(8, np.float32))
+    assert featured.curr_feat is not None and tracker._bulk_updates(tracks, [featured, *dets[1:]]) is False
+
+    class Other(STrack):
+        pass
+
+    other = Other(np.r_[rows[2], 2], id_allocator=tracker.id_allocator, max_obs=tracker.max_obs)
+    assert tracker._bulk_updates(tracks, [*dets[:2], other]) is False

@@ -284,8 +284,10 @@ def test_dmne_off_noise_scale_is_1_of_the_states_leading_shape():
     box = np.array([10.0, 20.0, 8.0, 6.0])
     state = np.r_[box * [1, 1, 1, 2], np.zeros(4)]  # predicted aspect 2/3 of the measured one: rho > 1 with DMNE
     assert kf.noise_scale(state, box) == 1.0 and np.shape(kf.noise_scale(state, box)) == ()
-    many = np.broadcast_to(state, (2, 3, 8))
-    np.testing.assert_array_equal(kf.noise_scale(many, np.broadcast_to(box, (2, 3, 4))), np.ones((2, 3)))
+    for lead in ((5,), (2, 3)):  # strict: a scalar 1 does not pass for an array of ones
+        many = np.broadcast_to(state, (*lead, 8))
+        rho = kf.noise_scale(many, np.broadcast_to(box, (*lead, 4)))
+        np.testing.assert_array_equal(rho, np.ones(lead), strict=True)
     assert AKKFKalmanFilter(dmne=True, kappa=1.0).noise_scale(state, box) > 1.0
 
 

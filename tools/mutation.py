@@ -70,7 +70,6 @@ DISTINCT_KEYS = "the sort keys row * M + col are distinct (one per pair), so eve
 TIE = "differs only when a cost equals the threshold exactly; with continuous boxes and features such ties do not occur"
 SPEED = ("selects the faster of two paths that give the same tracks bit for bit (the twin tests run both): only the "
          "speed changes")
-CACHE = "a cache of this frame's boxes: on a miss they are computed again from the tracks, the same values"
 REID_NO_FEATURE = ("detections built in bulk carry no appearance feature (init_track builds them so only without an "
                    "encoder or a frame), and Ultralytics' per-track update of their matches gives the tracks the "
                    "stacked update gives (test_reid_without_an_encoder_tracks_as_without_reid): only the speed changes")
@@ -79,8 +78,6 @@ STATES_F64 = "the trackers' Kalman states are float64 (their filters' initiate m
 F32_IOU = ("the IoU of the same boxes in float64 instead of Ultralytics' float32 differs in the last bits only; no "
            "duplicate decision lies that close to 1 - dup_thresh")
 HAS_KEY = "the tracker's args always carry this key (a validated config key), so the default is never read"
-WARPED = ("dropping the batch after the warp only saves a check: multi_gmc gives every warped track new state arrays, "
-          "which _predicted_batch's check of the first and last track sees")
 LABEL = "the stage name is a label: run_association_stage does not read it"
 NO_OP_HOOK = ("Ultralytics 8.4's BYTETracker._post_first_association returns u_track and u_detection unchanged; "
               "neither BOT-SORT nor these trackers override it")
@@ -96,7 +93,6 @@ FALSY_NONE = "None and False are both false"
 IN_PLACE = "the same values written into a new array instead of the operand's own (which nothing reads again)"
 NEAREST_PATHS = "the dense distances and the k-d tree give the same nearest distance: only the speed changes"
 ONE_STATE_ONES = "for a single state np.ones of the empty shape is the 0-d 1.0, the same factor"
-XYXY_4 = "_xyxy reads only the columns 0-3 of the state, so a fifth one changes nothing"
 TEMPLATE = ("a detection template's box, score, class and index are replaced in every detection built from it, so "
             "the row and values it is built from do not matter")
 ONE_RHO = "with DMNE off noise_scale is 1 for every state, and R times 1 is R"
@@ -188,10 +184,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      "rows and cols are the two halves of the same pairs, so they have the same length"),
     ("x_drop_duplicates", "for p, q in zip(rows[duplicate].tolist(), cols[duplicate].tolist(), strict=False):",
      "rows and cols are the two halves of the same pairs, so they have the same length"),
-    ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:5] + b_xywh[:, 2:4].max(axis=0)) / 2, b_xywh)",
-     FOUR_COLS),
-    ("x_overlapping_pairs", "return candidate_pairs(a_xywh, (a_xywh[:, 2:4] + b_xywh[:, 2:5].max(axis=0)) / 2, b_xywh)",
-     FOUR_COLS),
     # pipeline.py
     ("x_hit_rate", "return (track.akkf_hits_before + track.akkf_run) / max(2, frame_id - track.start_frame + 1)",
      "a lost track was born at least one frame before, so frame_id - start_frame + 1 is at least 2"),
@@ -226,8 +218,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      ONE_STATE_ONES),
     # integrations/boxmot_tracker.py
     (_PREPARE, "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
-     "dtype=None)", KERNEL_F32),
-    (_PREPARE, "confirmed = self.format_outputs([t for t in self.active_tracks if t.is_activated], "
      ")", "format_outputs' default dtype is float32, the one passed"),
     (_FORMAT, "return super().format_outputs(tracks, dtype=None)", KERNEL_F32),
     (_FORMAT, "return super().format_outputs(tracks, )", KERNEL_F32),
@@ -260,10 +250,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      STATES_F64),
     ("xǁAKKFBotSortǁ_boxes", "t_xywh = np.asarray([t._current_aabb_xywh() for t in tracks], dtype=np.float64)"
      ".reshape(-2, 4)", NEG_DIM),
-    ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=None)"
-     ".reshape(-1, 4)", PROMOTED),
-    ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], ).reshape(-1, 4)",
-     PROMOTED),
     ("xǁAKKFBotSortǁ_boxes", "return t_xywh, np.asarray([d._current_aabb_xywh() for d in dets], dtype=np.float64)"
      ".reshape(-2, 4)", NEG_DIM),
     ("xǁAKKFBotSortǁ_first_association", "None, self._first_association_cost, self.match_thresh, strack_pool, "
@@ -282,7 +268,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
     ("xǁAKKFBotSortǁ_merge_pools", "self.active_tracks, self.lost_stracks = drop_duplicates(tracked, lost_pool, rows, "
      "cols, cost <= dup_thresh,", TIE),
     # issue 29, the BoxMOT side's batches and lazily built detections
-    (_FORMAT, "rows[:, :4] = _xyxy(np.asarray([t.mean[:5] for t in tracks]))", XYXY_4),
     (_FORMAT, "return self.format_output_rows(rows, )", "format_output_rows' default dtype is float32, the one passed"),
     ("xǁAKKFBotSortǁ_output_tracks", "tracks, coasted = select_output_tracks(self.active_tracks if (shown) or True "
      "else [], self.lost_stracks,", "shown=False comes with TFPS on, where select_output_tracks shows activated "
@@ -345,8 +330,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      REFIND_UNREAD),
     ("xǁAKKFǁ_merge_pools", "pool, lost_pool = remove_duplicate_stracks(pool, lost_pool, )",
      "Ultralytics' default dup_thresh is 0.15, the value passed"),
-    ("xǁAKKFǁinit_track", "if bboxes.shape[1] != 5 or (self.args.with_reid or self.encoder is not None and img is "
-     "not None):", "Ultralytics builds an encoder only with with_reid on"),
     ("xǁAKKFǁ_apply_matches", "batch = None", SPEED),
     ("xǁAKKFǁ_apply_matches", "batch = self._predicted_batch(None)", SPEED),
     ("xǁAKKFǁ_apply_matches", "if len(matches) <= 2:", SPEED),
@@ -423,9 +406,6 @@ EQUIVALENT: list[tuple[str, str, str]] = [
      ONE_RHO),
     ("xǁAKKFKalmanFilterǁmulti_update", "mean = np.asarray(mean, dtype=None)", PROMOTED),
     ("xǁAKKFKalmanFilterǁmulti_update", "mean = np.asarray(mean, )", PROMOTED),
-    ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, strict=None):", SAME_LENGTH),
-    ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, ):", SAME_LENGTH),
-    ("xǁAKKFǁ_bulk_tracks", "for box, score, c, i in zip(tlwh, conf, cls, index, strict=False):", SAME_LENGTH),
     ("xǁAKKFǁ_detection_template", "template = self._template = vars(AKKFTrack(bboxes[0], None, cls[0])).copy()",
      TEMPLATE),
     ("xǁAKKFǁ_detection_template", "template = self._template = vars(AKKFTrack(bboxes[0], conf[0], None)).copy()",
