@@ -49,6 +49,7 @@ from ..association import (
 from ..config import AKKFConfig, ByteTrackHooksConfig, ConfigError, FilterParams
 from ..kalman import AKKFKalmanFilter, predict_pool, predicted_states, update_matched
 from ..pipeline import select_output_tracks
+from .lazy import LazyObjects
 
 __all__ = ("AKKFBotSort", "BoxMOTAKKFFilter", "BoxMOTAKKFOBBFilter")
 
@@ -143,7 +144,7 @@ def _pair_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return wh / ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]) + (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1]) - wh)
 
 
-class _Detections(Sequence):
+class _Detections(LazyObjects):
     """A stage's detection rows (first or low-score) as BotSort's ``STrack`` objects, each built when first read.
 
     Issue 29: most detections of a frame are matched, and a matched detection is only read for its box, score, class
@@ -157,29 +158,21 @@ class _Detections(Sequence):
     """
 
     def __init__(self, rows: np.ndarray, template: dict) -> None:
+        super().__init__(len(rows))
         corners = rows[:, :4]
         self.rows = rows
         self.xywh = np.concatenate(((corners[:, :2] + corners[:, 2:]) / 2, corners[:, 2:] - corners[:, :2]), axis=1)
         self._template = template
         self._hist_len = self._template["history_observations"].maxlen
         self._feat_len = self._template["features"].maxlen
-        self._objects: list[STrack | None] = [None] * len(rows)
 
-    def __len__(self) -> int:
-        return len(self._objects)
-
-    def __getitem__(self, k):
-        if isinstance(k, slice):
-            return [self[i] for i in range(*k.indices(len(self)))]
-        det = self._objects[k]
-        if det is None:
-            det, attrs = STrack.__new__(STrack), self._template.copy()
-            row = self.rows[k]
-            attrs["xywh"], attrs["conf"], attrs["cls"], attrs["det_ind"] = self.xywh[k], row[4], row[5], row[6]
-            attrs["cls_hist"], attrs["history_observations"] = [[row[5], row[4]]], deque(maxlen=self._hist_len)
-            attrs["features"] = deque(maxlen=self._feat_len)
-            det.__dict__ = attrs
-            self._objects[k] = det
+    def _build(self, k: int) -> STrack:
+        det, attrs = STrack.__new__(STrack), self._template.copy()
+        row = self.rows[k]
+        attrs["xywh"], attrs["conf"], attrs["cls"], attrs["det_ind"] = self.xywh[k], row[4], row[5], row[6]
+        attrs["cls_hist"], attrs["history_observations"] = [[row[5], row[4]]], deque(maxlen=self._hist_len)
+        attrs["features"] = deque(maxlen=self._feat_len)
+        det.__dict__ = attrs
         return det
 
 

@@ -15,7 +15,6 @@ summary inside the ``akkf`` commands.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import cv2
@@ -47,6 +46,7 @@ from ..console import WarningTally
 from ..detectors.thermal.motion import PhaseCorrelationMotion
 from ..kalman import AKKFKalmanFilter, predict_pool, predicted_states, update_matched
 from ..pipeline import select_output_tracks
+from .lazy import LazyObjects
 
 __all__ = ("AKKF", "AKKFTrack", "BoTSORTHooks", "ByteTrackHooks")
 
@@ -90,7 +90,7 @@ class AKKFTrack(BOTrack):
         return np.array((left + w / 2, top + h / 2, w, h))
 
 
-class BuiltDetections(Sequence):
+class BuiltDetections(LazyObjects):
     """A stage's M detections (:class:`AKKFTrack`) from :meth:`AKKF._bulk_tracks`, each object built when first read.
 
     Issue 29: most detections of a frame are matched, and a matched detection is read only for its box, score, class
@@ -103,27 +103,19 @@ class BuiltDetections(Sequence):
     ``scores`` (M,): the ``score`` values (None where the scores were not a NumPy array). Read-only.
     """
 
-    __slots__ = ("_classes", "_index", "_objects", "_scores", "_template", "_tlwh", "boxes", "scores")
+    __slots__ = ("_classes", "_index", "_scores", "_template", "_tlwh", "boxes", "scores")
 
     def __init__(self, tlwh: np.ndarray, scores: Any, classes: Any, index: list, template: dict) -> None:
+        super().__init__(len(tlwh))
         self._tlwh, self._scores, self._classes, self._index, self._template = tlwh, scores, classes, index, template
-        self._objects: list[AKKFTrack | None] = [None] * len(tlwh)
         self.boxes = _centre_boxes(tlwh)
         self.scores = scores if isinstance(scores, np.ndarray) else None
 
-    def __len__(self) -> int:
-        return len(self._objects)
-
-    def __getitem__(self, k):
-        if isinstance(k, slice):
-            return [self[i] for i in range(*k.indices(len(self)))]
-        track = self._objects[k]
-        if track is None:
-            track, attrs = AKKFTrack.__new__(AKKFTrack), self._template.copy()
-            attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = (
-                self._tlwh[k], self._scores[k], self._classes[k], self._index[k])
-            track.__dict__ = attrs
-            self._objects[k] = track
+    def _build(self, k: int) -> AKKFTrack:
+        track, attrs = AKKFTrack.__new__(AKKFTrack), self._template.copy()
+        attrs["_tlwh"], attrs["score"], attrs["cls"], attrs["idx"] = (
+            self._tlwh[k], self._scores[k], self._classes[k], self._index[k])
+        track.__dict__ = attrs
         return track
 
     def __add__(self, other: Any) -> list:
