@@ -8,8 +8,9 @@
 
 What is mutated and which tests run is configured once, in ``[tool.mutmut]`` of ``pyproject.toml``: the AKKF
 filter (``kalman.py``), the output decision (``pipeline.py``), the association costs (``association.py``), config
-validation (``config.py``) and the two integrations' tracker classes; the fast tests that exercise them (the
-``slow`` subprocess tests are left out, and mutmut runs only the tests that reach a mutated function).
+validation (``config.py``), the two integrations' tracker classes and their lazy detections (``lazy.py``); the fast
+tests that exercise them (the ``slow`` subprocess tests are left out, and mutmut runs only the tests that reach a
+mutated function).
 
 Score = killed / (all - equivalent), over every mutant mutmut made, "no tests" mutants counted as not killed. An
 equivalent mutant changes the code but not what it computes; each is listed in :data:`EQUIVALENT` with the function,
