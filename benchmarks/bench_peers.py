@@ -13,11 +13,15 @@ within minutes (on the 2-core VM by up to 40 %), and a slow spell then lands on 
 (cProfile, the top functions by own time), to see what per-track Python work remains on the hot path, and how much
 of BoxMOT ``akkf``'s ``update()`` is BoxMOT's own ``BaseTracker.update`` around the tracker's kernel.
 
+``--stages N [N ...]``: for those sizes, the wall time of each stage of one ``update()`` on both sides (us per frame,
+without the profiler): the methods each side's frame calls in its order (:data:`STAGES`), timed by a wrapper on the
+tracker instance (a few tenths of a microsecond each), and the rest of ``update()`` around them.
+
 The run's output is written into docs/speed.md between its ``<!-- peers -->`` markers (not with ``--no-docs``), and
 the README's small table of the compiled peers is cut from it.
 
 Run: ``python benchmarks/bench_peers.py [--sizes 5 20 50 90 300 1000] [--frames 60] [--passes 5] [--profile 5 50]
-[--no-docs]``.
+[--stages 5 50 1000] [--no-docs]``.
 """
 
 from __future__ import annotations
@@ -44,6 +48,17 @@ from akkf_plugin.runner import build_tracker, to_boxes
 
 WARMUP = 10
 COLUMNS = ("UL akkf.yaml", "UL botsort", "BoxMOT akkf", "BoxMOT botsort", "BoxMOT C++ botsort", "BoxMOT C++ bytetrack")
+# The stages of one update(), in the order each side's frame calls them: akkf_plugin's AKKF.update (Ultralytics) and
+# AKKFBotSort._track_detections (BoxMOT's kernel; BoxMOT's BaseTracker.update around it is the rest of its update()).
+STAGES = {
+    "UL akkf.yaml": ("_frame_detections", "_split_tracked", "multi_predict", "_pre_first_associate",
+                     "_first_association", "_post_first_association", "_second_association",
+                     "_unconfirmed_association", "_init_new_tracks", "_remove_stale_lost", "_merge_pools",
+                     "_format_output"),
+    "BoxMOT akkf": ("_split_rows", "_create_detections", "_separate_tracks", "_first_association",
+                    "_second_association", "_handle_unconfirmed_tracks", "_initialize_new_tracks",
+                    "_update_track_states", "_prepare_output"),
+}
 
 
 def _boxmot(name: str, backend: str = "python"):
@@ -127,6 +142,56 @@ def boxmot_split(factory, frames, shape) -> tuple[float, float]:
     return 1e3 * float(np.median(outer)), 1e3 * float(np.median(inner[WARMUP:]))
 
 
+def stage_times(column: str, factory, kind: str, frames, shape) -> dict[str, float]:
+    """Mean us per timed frame of each of ``STAGES[column]`` in one tracker's run, and of the whole ``update()``.
+
+    Each stage is wrapped on the tracker instance (its class is untouched); ``"rest"`` is ``update()`` less the
+    stages: the frame's own lines, and for BoxMOT its ``BaseTracker.update`` around the kernel.
+    """
+    tracker, spent = factory(), {}
+
+    def timed(name: str, method):
+        def run(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
+        return run
+
+    img = np.zeros((*shape, 3), np.uint8)
+    inputs = [to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames
+    for k, x in enumerate(inputs):
+        if k == WARMUP:
+            for name in STAGES[column]:  # wrapped after the untimed frames: they are not counted
+                setattr(tracker, name, timed(name, getattr(tracker, name)))
+        t0 = time.perf_counter()
+        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+        if k >= WARMUP:
+            spent["update()"] = spent.get("update()", 0.0) + time.perf_counter() - t0
+    frames_timed = len(inputs) - WARMUP
+    out = {name: 1e6 * spent.get(name, 0.0) / frames_timed for name in (*STAGES[column], "update()")}
+    out["rest"] = out["update()"] - sum(out[name] for name in STAGES[column])
+    return out
+
+
+def stage_table(n: int, cols: dict, frames, shape) -> str:
+    """The stages of both sides at ``n`` targets as a Markdown table: us per frame and share of ``update()``."""
+    lines = [f"stages at {n} targets: us per frame, the mean of {len(frames) - WARMUP} frames (share of update())",
+             "| UL akkf.yaml stage | us | share | BoxMOT akkf stage | us | share |", "|---|---:|---:|---|---:|---:|"]
+    sides = []
+    for column in STAGES:
+        times = stage_times(column, *cols[column], frames, shape)
+        whole = times["update()"]
+        order = (*STAGES[column], "rest", "update()")
+        sides.append([(f"`{name}`" if name in STAGES[column] else name, f"{times[name]:.1f}",
+                       f"{100 * times[name] / whole:.0f} %") for name in order])
+    for k in range(max(len(side) for side in sides)):
+        cells = [cell for side in sides for cell in (side[k] if k < len(side) else ("", "", ""))]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def measure(args: argparse.Namespace) -> None:
     """Print the table (a row per size as soon as it is done), the notes, the provenance and the profiles."""
     start = time.time()
@@ -159,6 +224,9 @@ def measure(args: argparse.Namespace) -> None:
               f"{kernel:.3f} ms and BoxMOT's BaseTracker.update around it {whole - kernel:.3f} ms")
         for c in ("UL akkf.yaml", "BoxMOT akkf"):
             print(f"\nprofile: {c} at {n} targets ({args.frames} frames)\n" + profile(*cols[c], frames, shape))
+    for n in args.stages:
+        frames, shape = scenes.get(n) or swarm_scene(n, args.frames + WARMUP, seed=n)
+        print("\n" + stage_table(n, cols, frames, shape))
 
 
 def main() -> None:
@@ -167,6 +235,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=60, help="timed frames per pass (10 more run first, untimed)")
     ap.add_argument("--passes", type=int, default=5)
     ap.add_argument("--profile", type=int, nargs="*", default=[], help="sizes to profile")
+    ap.add_argument("--stages", type=int, nargs="*", default=[], help="sizes to time stage by stage")
     ap.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md and the README")
     args = ap.parse_args()
     if record_run("peers", "bench_peers.py", measure, args):
