@@ -120,6 +120,14 @@ def table_rows(text: str) -> list[list[str]]:
     return rows
 
 
+def first_table(text: str) -> str:
+    """The lines of the first markdown table in ``text`` (its first run of lines that start with ``|``)."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    return "\n".join(lines[start:end])
+
+
 def _table(header: list[str], rows: list[list[str]], right_from: int = 1) -> str:
     align = ["---" if i < right_from else "---:" for i in range(len(header))]
     return "\n".join("| " + " | ".join(r) + " |" for r in (header, align, *rows))
@@ -179,7 +187,7 @@ def peers_summary(page: Path = DOCS / "speed.md") -> str:
     """README table: :data:`PEERS_COLUMNS` of ``bench_peers.py``'s table, from its block in ``page``."""
     block = read_block("peers", page)
     generated = block.split("\n", 1)[0]
-    header, *rows = table_rows(block)
+    header, *rows = table_rows(first_table(block))  # the sizes' table (the stage tables follow it)
     picked = [[dict(zip(header, row, strict=True))[c] for c in PEERS_COLUMNS] for row in rows]
     return (f"{generated.rstrip(':')}. Ms per `update()`, each tracker's best pass (the median of its frames), on the "
             "same seeded swarm detections, GMC and ReID "
