@@ -15,7 +15,8 @@ of BoxMOT ``akkf``'s ``update()`` is BoxMOT's own ``BaseTracker.update`` around 
 
 ``--stages N [N ...]``: for those sizes, the wall time of each stage of one ``update()`` on both sides (us per frame,
 without the profiler): the methods each side's frame calls in its order (:data:`STAGES`), timed by a wrapper on the
-tracker instance (a few tenths of a microsecond each), and the rest of ``update()`` around them.
+tracker instance (a few tenths of a microsecond each), and the rest of ``update()`` around them; the mean over the
+timed frames of the pass (of ``--passes``) whose ``update()`` total was least, for the same reason as above.
 
 The run's output is written into docs/speed.md between its ``<!-- peers -->`` markers (not with ``--no-docs``), and
 the README's small table of the compiled peers is cut from it.
@@ -175,13 +176,18 @@ def stage_times(column: str, factory, kind: str, frames, shape) -> dict[str, flo
     return out
 
 
-def stage_table(n: int, cols: dict, frames, shape) -> str:
-    """The stages of both sides at ``n`` targets as a Markdown table: us per frame and share of ``update()``."""
-    lines = [f"stages at {n} targets: us per frame, the mean of {len(frames) - WARMUP} frames (share of update())",
+def stage_table(n: int, cols: dict, frames, shape, passes: int) -> str:
+    """The stages of both sides at ``n`` targets as a Markdown table: us per frame and share of ``update()``.
+
+    Each side's stages are those of its quickest of ``passes`` passes (the least ``update()`` total).
+    """
+    lines = [f"stages at {n} targets: us per frame, the mean of {len(frames) - WARMUP} frames of the quickest of "
+             f"{passes} passes (share of update())",
              "| UL akkf.yaml stage | us | share | BoxMOT akkf stage | us | share |", "|---|---:|---:|---|---:|---:|"]
     sides = []
     for column in STAGES:
-        times = stage_times(column, *cols[column], frames, shape)
+        times = min((stage_times(column, *cols[column], frames, shape) for _ in range(passes)),
+                    key=lambda t: t["update()"])
         whole = times["update()"]
         order = (*STAGES[column], "rest", "update()")
         sides.append([(f"`{name}`" if name in STAGES[column] else name, f"{times[name]:.1f}",
@@ -226,7 +232,7 @@ def measure(args: argparse.Namespace) -> None:
             print(f"\nprofile: {c} at {n} targets ({args.frames} frames)\n" + profile(*cols[c], frames, shape))
     for n in args.stages:
         frames, shape = scenes.get(n) or swarm_scene(n, args.frames + WARMUP, seed=n)
-        print("\n" + stage_table(n, cols, frames, shape))
+        print("\n" + stage_table(n, cols, frames, shape, args.passes))
 
 
 def main() -> None:
