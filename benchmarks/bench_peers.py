@@ -91,11 +91,15 @@ def makers() -> tuple[dict, list[str]]:
     return cols, notes
 
 
+def _inputs(kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> tuple[list, np.ndarray]:
+    """``frames`` as a tracker of ``kind`` takes them (Ultralytics: ``Boxes``; BoxMOT: the rows) and a blank image."""
+    return ([to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames), np.zeros((*shape, 3), np.uint8)
+
+
 def run_one(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[float]:
     """Seconds per update of a fresh tracker over ``frames`` (the first WARMUP untimed)."""
     tracker = factory()
-    img = np.zeros((*shape, 3), np.uint8)
-    inputs = [to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames
+    inputs, img = _inputs(kind, frames, shape)
     gc.collect()
     out = []
     for k, x in enumerate(inputs):
@@ -109,8 +113,7 @@ def run_one(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]
 def profile(factory, kind: str, frames, shape, top: int = 12) -> str:
     """cProfile of the timed frames of one tracker: the ``top`` functions by own time."""
     tracker = factory()
-    img = np.zeros((*shape, 3), np.uint8)
-    inputs = [to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames
+    inputs, img = _inputs(kind, frames, shape)
     for x in inputs[:WARMUP]:
         tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
     prof = cProfile.Profile()
@@ -160,8 +163,7 @@ def stage_times(column: str, factory, kind: str, frames, shape) -> dict[str, flo
                 spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
         return run
 
-    img = np.zeros((*shape, 3), np.uint8)
-    inputs = [to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames
+    inputs, img = _inputs(kind, frames, shape)
     for k, x in enumerate(inputs):
         if k == WARMUP:
             for name in STAGES[column]:  # wrapped after the untimed frames: they are not counted

@@ -30,7 +30,6 @@ os.environ.setdefault("YOLO_OFFLINE", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import numpy as np
-import yaml
 from _report import provenance, record_run
 from bench_peers import WARMUP, makers, run_one
 from bench_tracker import swarm_scene
@@ -38,7 +37,6 @@ from bench_tracker import swarm_scene
 from akkf_plugin.association import linear_assignment, lost_buffers, match_cost
 from akkf_plugin.config import AKKFConfig
 from akkf_plugin.kalman import AKKFKalmanFilter
-from akkf_plugin.packaged import packaged_config
 
 TRACKED, LOST = 1, 2
 
@@ -152,16 +150,10 @@ class ArrayFrame:
         return out.astype(np.float32)
 
 
-def akkf_config() -> AKKFConfig:
-    """``trackers_cfg/akkf.yaml`` as the Ultralytics side validates it."""
-    with open(packaged_config("akkf.yaml")) as fh:
-        return AKKFConfig.from_mapping(yaml.safe_load(fh), source="akkf.yaml")
-
-
 def measure(args: argparse.Namespace) -> None:
     start = time.time()
     cols, notes = makers()
-    config = akkf_config()
+    config = cols["UL akkf.yaml"][0]().config  # akkf.yaml as the Ultralytics side validates it
     peers = {k: cols[k] for k in ("UL akkf.yaml", "BoxMOT C++ botsort") if k in cols}
     print(f"ms per update(), the best of {args.passes} passes' medians of {args.frames} frames; swarm detections "
           "(6-16 px, 10 % misses), GMC and ReID off; rows: output rows per frame")
