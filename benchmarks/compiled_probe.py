@@ -1,0 +1,241 @@
+"""Would a compiled kernel from PyPI put AKKF below BoxMOT's C++ BoT-SORT at 5-20 targets? A probe with numba.
+
+Issue 29 allows "a compiled kernel from a package on PyPI with wheels for the common platforms". numba is one (no
+compiler at install; it compiles at run time). This script measures what it would buy before anything depends on it:
+three kernels (:func:`_predict`, :func:`_update`, :func:`_buffered_iou`) replace the NumPy forms of the steps whose
+time is NumPy's cost per call on a few rows, while everything AKKF-specific stays the package's own code:
+
+- the prediction's ``x = F x``, ``P = F P F^T + Q`` for ``F = [[I, I], [0, diag(r)]]``, with ``r``
+  (:meth:`~akkf_plugin.kalman.AKKFKalmanFilter.retention`: AAMD, PAVB) and ``Q`` (``_process_noise``) computed by
+  the package's filter;
+- the update's ``S = P[:n, :n] + diag(rho R)``, ``K^T = S^-1 P[:n, :]``, ``x + (z - H x) K^T``, ``P - P H^T K^T``, with
+  ``rho R`` (DMNE, NSA) from the package's filter;
+- the buffered IoU of the dense cost (:func:`akkf_plugin.association.buffered_iou`), its buffers (lost tracks' reach)
+  still :func:`~akkf_plugin.association.lost_buffers`'.
+
+They are swapped in for the class and module attributes the trackers call, in two places: under the hosts' trackers as
+they are (Ultralytics ``akkf.yaml`` and BoxMOT ``akkf``, their objects kept) and under ``engine_floor.py``'s array-only
+frame (no host objects). Every run first checks that each tracker's output rows are bit for bit the same with and
+without the kernels on every frame of each scene (it stops otherwise), then times both, beside BoxMOT's C++ BoT-SORT,
+on ``bench_peers.py``'s scenes: ms per ``update()``, the best of ``--passes`` passes' medians, the order alternating.
+It also reports numba's import time and the kernels' compile time on first call (no cache: what a process without one
+pays on its first frames).
+
+It is a measurement, not a code path of the package: nothing in ``akkf_plugin`` imports numba. Without numba
+installed (``pip install numba``) it says so and stops.
+
+Run: ``python benchmarks/compiled_probe.py [--sizes 5 20 50 90] [--frames 200] [--passes 5] [--no-docs]``; the output
+is written into docs/speed.md between its ``<!-- compiled -->`` markers (not with ``--no-docs``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("YOLO_OFFLINE", "1")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import numpy as np
+from _report import provenance, record_run
+from bench_peers import WARMUP, _inputs, makers, run_one
+from bench_tracker import swarm_scene
+from engine_floor import ArrayFrame
+
+from akkf_plugin import association
+from akkf_plugin.kalman import AKKFKalmanFilter
+
+HOSTS = ("UL akkf.yaml", "BoxMOT akkf")
+
+
+# The kernels, plain Python until Kernels compiles them with numba.njit (a call, not a decorator).
+def _predict(mean, cov, r, q):
+    """``F x`` and ``F P F^T + diag(q)`` per row, ``F = [[I, I], [0, diag(r)]]``."""
+    k, d = mean.shape
+    n = d // 2
+    new_mean, new_cov, fp = np.empty_like(mean), np.empty_like(cov), np.empty((d, d))
+    for t in range(k):
+        for i in range(n):
+            new_mean[t, i] = mean[t, i] + mean[t, i + n]
+            new_mean[t, i + n] = mean[t, i + n] * r[t, i]
+        for i in range(n):  # F P: position rows += velocity rows, velocity rows *= r
+            for j in range(d):
+                fp[i, j] = cov[t, i, j] + cov[t, i + n, j]
+                fp[i + n, j] = cov[t, i + n, j] * r[t, i]
+        for i in range(d):  # (F P) F^T: the same on the columns
+            for j in range(n):
+                new_cov[t, i, j] = fp[i, j] + fp[i, j + n]
+                new_cov[t, i, j + n] = fp[i, j + n] * r[t, j]
+        for i in range(d):
+            new_cov[t, i, i] += q[t, i]
+    return new_mean, new_cov
+
+
+def _update(mean, cov, z, noise):
+    """``K^T = S^-1 P[:n, :]`` with ``S = P[:n, :n] + diag(noise)``; ``x + (z - H x) K^T``, ``P - P H^T K^T``."""
+    k, d = mean.shape
+    n = z.shape[1]
+    new_mean, new_cov = np.empty_like(mean), np.empty_like(cov)
+    s, rhs = np.empty((n, n)), np.empty((n, d))
+    for t in range(k):
+        for i in range(n):
+            for j in range(n):
+                s[i, j] = cov[t, i, j]
+            s[i, i] += noise[t, i]
+            for j in range(d):
+                rhs[i, j] = cov[t, i, j]
+        gain_t = np.linalg.solve(s, rhs)
+        for j in range(d):
+            acc = 0.0
+            for i in range(n):
+                acc += (z[t, i] - mean[t, i]) * gain_t[i, j]
+            new_mean[t, j] = mean[t, j] + acc
+        for i in range(d):
+            for j in range(d):
+                acc = 0.0
+                for m in range(n):
+                    acc += cov[t, i, m] * gain_t[m, j]
+                new_cov[t, i, j] = cov[t, i, j] - acc
+    return new_mean, new_cov
+
+
+def _buffered_iou(t, det, half):
+    """IoU of boxes whose half sides are ``half * (w, h)``; ``half`` per track, or one for all."""
+    n, m = t.shape[0], det.shape[0]
+    out = np.empty((n, m))
+    for i in range(n):
+        h = half[i] if half.shape[0] > 1 else half[0]
+        tw, th = t[i, 2] * h, t[i, 3] * h
+        for j in range(m):
+            dw, dh = det[j, 2] * h, det[j, 3] * h
+            ox = min(t[i, 0] + tw, det[j, 0] + dw) - max(t[i, 0] - tw, det[j, 0] - dw)
+            oy = min(t[i, 1] + th, det[j, 1] + dh) - max(t[i, 1] - th, det[j, 1] - dh)
+            inter = max(ox, 0.0) * max(oy, 0.0)
+            out[i, j] = inter / max(4.0 * (tw * th + dw * dh) - inter, 1e-12)
+    return out
+
+
+class Kernels:
+    """The compiled kernels and :meth:`swapped`, which puts them under every tracker for a ``with`` block."""
+
+    def __init__(self) -> None:
+        t0 = time.perf_counter()
+        import numba
+
+        self.import_s = time.perf_counter() - t0
+        self.version = numba.__version__
+        predict, update, biou = (numba.njit(cache=False)(f) for f in (_predict, _update, _buffered_iou))
+        k, eye = 3, np.tile(np.eye(8), (3, 1, 1))  # first calls, timed: each compiles for float64 arrays
+        self.compile_s = {}
+        for name, fn, args in (("predict", predict, (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 8)))),
+                               ("update", update, (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 4)))),
+                               ("buffered IoU", biou, (np.ones((k, 4)), np.ones((2, 4)), np.ones(k)))):
+            t0 = time.perf_counter()
+            fn(*args)
+            self.compile_s[name] = time.perf_counter() - t0
+        own = (AKKFKalmanFilter.multi_predict, AKKFKalmanFilter.multi_update, association.buffered_iou)
+
+        def multi_predict(kf, mean, covariance, unobserved=None):  # r and Q are the package's filter's
+            mean, covariance = np.asarray(mean, dtype=np.float64), np.asarray(covariance, dtype=np.float64)
+            return predict(mean, covariance, kf.retention(mean, unobserved), kf._process_noise(mean))
+
+        def multi_update(kf, mean, covariance, measurement, confidence=None):  # rho R is the package's filter's
+            mean, covariance = np.asarray(mean, dtype=np.float64), np.asarray(covariance, dtype=np.float64)
+            measurement = np.asarray(measurement, dtype=np.float64)
+            rho = kf.noise_scale(mean, measurement) if kf.dmne else None
+            if confidence is not None:
+                nsa = np.maximum(1.0 - np.asarray(confidence, dtype=np.float64), 0.05)
+                rho = nsa if rho is None else rho * nsa
+            return update(mean, covariance, measurement, kf._scaled_noise(mean, rho))
+
+        def buffered_iou(tracks_xywh, dets_xywh, buffer=0.0):
+            t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
+            d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
+            return biou(t, d, 0.5 + np.reshape(np.asarray(buffer, dtype=np.float64), -1))
+
+        self._own, self._compiled = own, (multi_predict, multi_update, buffered_iou)
+
+    @contextlib.contextmanager
+    def swapped(self):
+        """The kernels in place of the NumPy forms (class and module attributes) inside the block."""
+        self._set(self._compiled)
+        try:
+            yield
+        finally:
+            self._set(self._own)
+
+    @staticmethod
+    def _set(fns) -> None:
+        AKKFKalmanFilter.multi_predict, AKKFKalmanFilter.multi_update, association.buffered_iou = fns
+
+
+def _outputs(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[np.ndarray]:
+    tracker = factory()
+    inputs, img = _inputs(kind, frames, shape)
+    return [np.asarray(tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)) for x in inputs]
+
+
+def same_rows(kernels: Kernels, factory, kind: str, frames, shape) -> bool:
+    """Whether a fresh tracker outputs bit for bit the same rows on every frame with and without the kernels."""
+    plain = _outputs(factory, kind, frames, shape)
+    with kernels.swapped():
+        compiled = _outputs(factory, kind, frames, shape)
+    return all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(plain, compiled, strict=True))
+
+
+def measure(args: argparse.Namespace) -> None:
+    start = time.time()
+    try:
+        kernels = Kernels()
+    except ImportError:
+        raise SystemExit("compiled_probe.py needs numba (pip install numba); akkf-plugin itself does not") from None
+    cols, notes = makers()
+    config = cols["UL akkf.yaml"][0]().config  # akkf.yaml as the Ultralytics side validates it
+    trackers = {k: cols[k] for k in HOSTS}
+    trackers["array frame"] = (lambda: ArrayFrame(config), "rows")
+    cpp = cols.get("BoxMOT C++ botsort")
+    compile_s = ", ".join(f"{k} {v:.2f} s" for k, v in kernels.compile_s.items())
+    print(f"numba {kernels.version}: import {kernels.import_s:.2f} s; compile on first call (no cache): {compile_s}")
+    print(f"ms per update(), the best of {args.passes} passes' medians of {args.frames} frames; swarm detections "
+          "(6-16 px, 10 % misses), GMC and ReID off; '+ nb': with the kernels (rows bit for bit the same, checked)")
+    names = [n for k in trackers for n in (k, f"{k} + nb")]
+    print("| targets | " + " | ".join(names) + " | BoxMOT C++ botsort | UL + nb / C++ | BoxMOT + nb / C++ | "
+          "array + nb / C++ |")
+    print("|---:" * (len(names) + 5) + "|", flush=True)
+    for n in args.sizes:
+        frames, shape = swarm_scene(n, args.frames + WARMUP, seed=n)
+        for k, (factory, kind) in trackers.items():
+            if not same_rows(kernels, factory, kind, frames, shape):
+                raise SystemExit(f"{k} at {n} targets: the rows with the kernels differ from the rows without them")
+        times: dict[str, list[float]] = {k: [] for k in [*names, *(["cpp"] if cpp else [])]}
+        for p in range(args.passes):
+            for k in (list(times) if p % 2 == 0 else list(times)[::-1]):
+                base = k.removesuffix(" + nb")
+                factory, kind = cpp if k == "cpp" else trackers[base]
+                with kernels.swapped() if k != base else contextlib.nullcontext():
+                    times[k].append(float(np.median(run_one(factory, kind, frames, shape))))
+        ms = {k: 1e3 * min(v) for k, v in times.items()}
+        c = ms.get("cpp")
+        ratios = [f"{ms[f'{k} + nb'] / c:.2f}x" if c else "-" for k in trackers]
+        print(f"| {n} | " + " | ".join(f"{ms[k]:.3f}" for k in names) + (f" | {c:.3f} | " if c else " | - | ")
+              + " | ".join(ratios) + " |", flush=True)
+    for note in notes:
+        print(f"note: {note}")
+    print(provenance(time.time() - start))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90])
+    ap.add_argument("--frames", type=int, default=200, help="timed frames per pass (10 more run first, untimed)")
+    ap.add_argument("--passes", type=int, default=5)
+    ap.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md")
+    record_run("compiled", "compiled_probe.py", measure, ap.parse_args())
+
+
+if __name__ == "__main__":
+    main()
