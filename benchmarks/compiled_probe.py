@@ -44,7 +44,7 @@ import numpy as np
 from _report import provenance, record_run
 from bench_peers import WARMUP, _inputs, makers, run_one
 from bench_tracker import swarm_scene
-from engine_floor import ArrayFrame
+from engine_floor import ArrayFrame, small_swarm_args
 
 from akkf_plugin import association
 from akkf_plugin.kalman import AKKFKalmanFilter
@@ -229,12 +229,7 @@ def measure(args: argparse.Namespace) -> None:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90])
-    ap.add_argument("--frames", type=int, default=200, help="timed frames per pass (10 more run first, untimed)")
-    ap.add_argument("--passes", type=int, default=5)
-    ap.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md")
-    record_run("compiled", "compiled_probe.py", measure, ap.parse_args())
+    record_run("compiled", "compiled_probe.py", measure, small_swarm_args(__doc__.splitlines()[0]).parse_args())
 
 
 if __name__ == "__main__":

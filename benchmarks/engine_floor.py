@@ -191,13 +191,18 @@ def output_rows(name: str, peer, config: AKKFConfig, frames, shape) -> float:
     return float(np.mean([len(tracker.update(to_boxes(f, shape))) for f in frames]))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def small_swarm_args(description: str) -> argparse.ArgumentParser:
+    """The options of this script and of ``compiled_probe.py``: the small-swarm sizes, frames, passes, ``--no-docs``."""
+    ap = argparse.ArgumentParser(description=description)
     ap.add_argument("--sizes", type=int, nargs="+", default=[5, 20, 50, 90])
     ap.add_argument("--frames", type=int, default=200, help="timed frames per pass (10 more run first, untimed)")
     ap.add_argument("--passes", type=int, default=5)
     ap.add_argument("--no-docs", action="store_true", help="only print: leave docs/speed.md")
-    record_run("floor", "engine_floor.py", measure, ap.parse_args())
+    return ap
+
+
+def main() -> None:
+    record_run("floor", "engine_floor.py", measure, small_swarm_args(__doc__.splitlines()[0]).parse_args())
 
 
 if __name__ == "__main__":
