@@ -15,11 +15,13 @@ time is NumPy's cost per call on a few rows, while everything AKKF-specific stay
 
 They are swapped in for the class and module attributes the trackers call, in two places: under the hosts' trackers as
 they are (Ultralytics ``akkf.yaml`` and BoxMOT ``akkf``, their objects kept) and under ``engine_floor.py``'s array-only
-frame (no host objects). Every run first checks that each tracker's output rows are bit for bit the same with and
-without the kernels on every frame of each scene (it stops otherwise), then times both, beside BoxMOT's C++ BoT-SORT,
-on ``bench_peers.py``'s scenes: ms per ``update()``, the best of ``--passes`` passes' medians, the order alternating.
-It also reports numba's import time and the kernels' compile time on first call (no cache: what a process without one
-pays on its first frames).
+frame (no host objects). Every run first checks, for each tracker and scene, that the output rows and the float64
+states of every track it keeps are bit for bit the same with and without the kernels on every frame, and that the
+tracker called each kernel; it stops otherwise. Then it times both, beside BoxMOT's C++ BoT-SORT, on
+``bench_peers.py``'s scenes: ms per ``update()``, the best of ``--passes`` passes' medians, the order alternating. It
+also reports numba's import time, each kernel's first call (no cache, so its compile included: what a process without
+one pays on its first frames) and, at the end, numba's compile time over every argument layout the trackers passed
+(each layout compiles once: contiguous or strided, writable or read-only arrays).
 
 It is a measurement, not a code path of the package: nothing in ``akkf_plugin`` imports numba. Without numba
 installed (``pip install numba``) it says so and stops.
@@ -35,6 +37,7 @@ import contextlib
 import os
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
 os.environ.setdefault("YOLO_OFFLINE", "1")
@@ -129,21 +132,26 @@ class Kernels:
         self.import_s = time.perf_counter() - t0
         self.version = numba.__version__
         predict, update, biou = (numba.njit(cache=False)(f) for f in (_predict, _update, _buffered_iou))
-        k, eye = 3, np.tile(np.eye(8), (3, 1, 1))  # first calls, timed: each compiles for float64 arrays
-        self.compile_s = {}
-        for name, fn, args in (("predict", predict, (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 8)))),
-                               ("update", update, (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 4)))),
-                               ("buffered IoU", biou, (np.ones((k, 4)), np.ones((2, 4)), np.ones(k)))):
+        self.dispatchers = {"predict": predict, "update": update, "buffered IoU": biou}
+        self.calls: Counter = Counter()  # wrapper calls by kernel name, read by same_rows
+        k, eye = 3, np.tile(np.eye(8), (3, 1, 1))  # first calls, timed: each compiles for contiguous float64 arrays
+        self.first_s = {}
+        for name, args in (("predict", (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 8)))),
+                           ("update", (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 4)))),
+                           ("buffered IoU", (np.ones((k, 4)), np.ones((2, 4)), np.ones(k)))):
             t0 = time.perf_counter()
-            fn(*args)
-            self.compile_s[name] = time.perf_counter() - t0
+            self.dispatchers[name](*args)
+            self.first_s[name] = time.perf_counter() - t0
         own = (AKKFKalmanFilter.multi_predict, AKKFKalmanFilter.multi_update, association.buffered_iou)
+        calls = self.calls
 
         def multi_predict(kf, mean, covariance, unobserved=None):  # r and Q are the package's filter's
+            calls["predict"] += 1
             mean, covariance = np.asarray(mean, dtype=np.float64), np.asarray(covariance, dtype=np.float64)
             return predict(mean, covariance, kf.retention(mean, unobserved), kf._process_noise(mean))
 
         def multi_update(kf, mean, covariance, measurement, confidence=None):  # rho R is the package's filter's
+            calls["update"] += 1
             mean, covariance = np.asarray(mean, dtype=np.float64), np.asarray(covariance, dtype=np.float64)
             measurement = np.asarray(measurement, dtype=np.float64)
             rho = kf.noise_scale(mean, measurement) if kf.dmne else None
@@ -153,6 +161,7 @@ class Kernels:
             return update(mean, covariance, measurement, kf._scaled_noise(mean, rho))
 
         def buffered_iou(tracks_xywh, dets_xywh, buffer=0.0):
+            calls["buffered IoU"] += 1
             t = np.asarray(tracks_xywh, dtype=np.float64).reshape(-1, 4)
             d = np.asarray(dets_xywh, dtype=np.float64).reshape(-1, 4)
             return biou(t, d, 0.5 + np.reshape(np.asarray(buffer, dtype=np.float64), -1))
@@ -168,23 +177,52 @@ class Kernels:
         finally:
             self._set(self._own)
 
+    def compiled(self) -> str:
+        """Each kernel's argument layouts compiled so far and numba's compile time over all of them."""
+        seconds = {name: sum(c.metadata["timers"]["compiler_lock"] for c in fn.overloads.values())
+                   for name, fn in self.dispatchers.items()}
+        return ", ".join(f"{name} {len(fn.signatures)} layouts, {seconds[name]:.2f} s"
+                         for name, fn in self.dispatchers.items())
+
     @staticmethod
     def _set(fns) -> None:
         AKKFKalmanFilter.multi_predict, AKKFKalmanFilter.multi_update, association.buffered_iou = fns
 
 
-def _outputs(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[np.ndarray]:
+def _states(tracker) -> bytes:
+    """The float64 means and covariances of every track a tracker keeps, as bytes (the array frame: its arrays)."""
+    if isinstance(tracker, ArrayFrame):
+        return tracker.mean.tobytes() + tracker.cov.tobytes()
+    pools = ("tracked_stracks", "lost_stracks") if hasattr(tracker, "tracked_stracks") else ("active_tracks",
+                                                                                             "lost_stracks")
+    return b"".join(np.asarray(t.mean).tobytes() + np.asarray(t.covariance).tobytes()
+                    for pool in pools for t in getattr(tracker, pool))
+
+
+def _frames_out(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[tuple[bytes, bytes]]:
+    """A fresh tracker's output rows and its tracks' states after each frame, as bytes (-0.0 differs from 0.0)."""
     tracker = factory()
     inputs, img = _inputs(kind, frames, shape)
-    return [np.asarray(tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)) for x in inputs]
+    out = []
+    for x in inputs:
+        rows = np.asarray(tracker.update(x) if kind == "ultralytics" else tracker.update(x, img))
+        out.append((str(rows.shape).encode() + rows.tobytes(), _states(tracker)))
+    return out
 
 
 def same_rows(kernels: Kernels, factory, kind: str, frames, shape) -> bool:
-    """Whether a fresh tracker outputs bit for bit the same rows on every frame with and without the kernels."""
-    plain = _outputs(factory, kind, frames, shape)
+    """Whether a fresh tracker gives bit for bit the same rows and track states on every frame with the kernels.
+
+    Raises when the trackers did not call each kernel (a call site the swap misses would make the check empty).
+    """
+    plain = _frames_out(factory, kind, frames, shape)
+    kernels.calls.clear()
     with kernels.swapped():
-        compiled = _outputs(factory, kind, frames, shape)
-    return all(a.shape == b.shape and np.array_equal(a, b) for a, b in zip(plain, compiled, strict=True))
+        compiled = _frames_out(factory, kind, frames, shape)
+    missed = [name for name in kernels.dispatchers if not kernels.calls[name]]
+    if missed:
+        raise SystemExit(f"the tracker never called the kernels {missed}: the swap missed their call sites")
+    return plain == compiled
 
 
 def measure(args: argparse.Namespace) -> None:
@@ -198,10 +236,11 @@ def measure(args: argparse.Namespace) -> None:
     trackers = {k: cols[k] for k in HOSTS}
     trackers["array frame"] = (lambda: ArrayFrame(config), "rows")
     cpp = cols.get("BoxMOT C++ botsort")
-    compile_s = ", ".join(f"{k} {v:.2f} s" for k, v in kernels.compile_s.items())
-    print(f"numba {kernels.version}: import {kernels.import_s:.2f} s; compile on first call (no cache): {compile_s}")
+    first = ", ".join(f"{k} {v:.2f} s" for k, v in kernels.first_s.items())
+    print(f"numba {kernels.version}: import {kernels.import_s:.2f} s; first call (no cache), compile included: {first}")
     print(f"ms per update(), the best of {args.passes} passes' medians of {args.frames} frames; swarm detections "
-          "(6-16 px, 10 % misses), GMC and ReID off; '+ nb': with the kernels (rows bit for bit the same, checked)")
+          "(6-16 px, 10 % misses), GMC and ReID off; '+ nb': with the kernels (output rows and float64 track states "
+          "bit for bit the same on every frame, checked)")
     names = [n for k in trackers for n in (k, f"{k} + nb")]
     print("| targets | " + " | ".join(names) + " | BoxMOT C++ botsort | UL + nb / C++ | BoxMOT + nb / C++ | "
           "array + nb / C++ |")
@@ -223,6 +262,7 @@ def measure(args: argparse.Namespace) -> None:
         ratios = [f"{ms[f'{k} + nb'] / c:.2f}x" if c else "-" for k in trackers]
         print(f"| {n} | " + " | ".join(f"{ms[k]:.3f}" for k in names) + (f" | {c:.3f} | " if c else " | - | ")
               + " | ".join(ratios) + " |", flush=True)
+    print(f"compiled by the end (each argument layout the trackers passed; numba's compile time): {kernels.compiled()}")
     for note in notes:
         print(f"note: {note}")
     print(provenance(time.time() - start))
