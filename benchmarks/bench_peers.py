@@ -91,20 +91,26 @@ def makers() -> tuple[dict, list[str]]:
     return cols, notes
 
 
-def _inputs(kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> tuple[list, np.ndarray]:
-    """``frames`` as a tracker of ``kind`` takes them (Ultralytics: ``Boxes``; BoxMOT: the rows) and a blank image."""
-    return ([to_boxes(f, shape) for f in frames] if kind == "ultralytics" else frames), np.zeros((*shape, 3), np.uint8)
+def _inputs(kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[tuple]:
+    """Each frame's ``update()`` arguments for a tracker of ``kind``: Ultralytics ``(Boxes,)``; BoxMOT ``(rows, img)``.
+
+    The image is one blank frame, shared.
+    """
+    if kind == "ultralytics":
+        return [(to_boxes(f, shape),) for f in frames]
+    img = np.zeros((*shape, 3), np.uint8)
+    return [(f, img) for f in frames]
 
 
 def run_one(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[float]:
     """Seconds per update of a fresh tracker over ``frames`` (the first WARMUP untimed)."""
     tracker = factory()
-    inputs, img = _inputs(kind, frames, shape)
+    inputs = _inputs(kind, frames, shape)
     gc.collect()
     out = []
     for k, x in enumerate(inputs):
         t0 = time.perf_counter()
-        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+        tracker.update(*x)
         if k >= WARMUP:
             out.append(time.perf_counter() - t0)
     return out
@@ -113,13 +119,13 @@ def run_one(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]
 def profile(factory, kind: str, frames, shape, top: int = 12) -> str:
     """cProfile of the timed frames of one tracker: the ``top`` functions by own time."""
     tracker = factory()
-    inputs, img = _inputs(kind, frames, shape)
+    inputs = _inputs(kind, frames, shape)
     for x in inputs[:WARMUP]:
-        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+        tracker.update(*x)
     prof = cProfile.Profile()
     prof.enable()
     for x in inputs[WARMUP:]:
-        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+        tracker.update(*x)
     prof.disable()
     buf = io.StringIO()
     pstats.Stats(prof, stream=buf).sort_stats("tottime").print_stats(top)
@@ -163,13 +169,13 @@ def stage_times(column: str, factory, kind: str, frames, shape) -> dict[str, flo
                 spent[name] = spent.get(name, 0.0) + time.perf_counter() - t0
         return run
 
-    inputs, img = _inputs(kind, frames, shape)
+    inputs = _inputs(kind, frames, shape)
     for k, x in enumerate(inputs):
         if k == WARMUP:
             for name in STAGES[column]:  # wrapped after the untimed frames: they are not counted
                 setattr(tracker, name, timed(name, getattr(tracker, name)))
         t0 = time.perf_counter()
-        tracker.update(x) if kind == "ultralytics" else tracker.update(x, img)
+        tracker.update(*x)
         if k >= WARMUP:
             spent["update()"] = spent.get("update()", 0.0) + time.perf_counter() - t0
     frames_timed = len(inputs) - WARMUP

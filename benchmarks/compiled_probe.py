@@ -133,7 +133,7 @@ class Kernels:
         self.version = numba.__version__
         predict, update, biou = (numba.njit(cache=False)(f) for f in (_predict, _update, _buffered_iou))
         self.dispatchers = {"predict": predict, "update": update, "buffered IoU": biou}
-        self.calls: Counter = Counter()  # wrapper calls by kernel name, read by same_rows
+        self.calls: Counter = Counter()  # wrapper calls by kernel name, read by same_frames
         k, eye = 3, np.tile(np.eye(8), (3, 1, 1))  # first calls, timed: each compiles for contiguous float64 arrays
         self.first_s = {}
         for name, args in (("predict", (np.ones((k, 8)), eye, np.ones((k, 4)), np.ones((k, 8)))),
@@ -202,15 +202,15 @@ def _states(tracker) -> bytes:
 def _frames_out(factory, kind: str, frames: list[np.ndarray], shape: tuple[int, int]) -> list[tuple[bytes, bytes]]:
     """A fresh tracker's output rows and its tracks' states after each frame, as bytes (-0.0 differs from 0.0)."""
     tracker = factory()
-    inputs, img = _inputs(kind, frames, shape)
+    inputs = _inputs(kind, frames, shape)
     out = []
     for x in inputs:
-        rows = np.asarray(tracker.update(x) if kind == "ultralytics" else tracker.update(x, img))
+        rows = np.asarray(tracker.update(*x))
         out.append((str(rows.shape).encode() + rows.tobytes(), _states(tracker)))
     return out
 
 
-def same_rows(kernels: Kernels, factory, kind: str, frames, shape) -> bool:
+def same_frames(kernels: Kernels, factory, kind: str, frames, shape) -> bool:
     """Whether a fresh tracker gives bit for bit the same rows and track states on every frame with the kernels.
 
     Raises when the trackers did not call each kernel (a call site the swap misses would make the check empty).
@@ -248,8 +248,8 @@ def measure(args: argparse.Namespace) -> None:
     for n in args.sizes:
         frames, shape = swarm_scene(n, args.frames + WARMUP, seed=n)
         for k, (factory, kind) in trackers.items():
-            if not same_rows(kernels, factory, kind, frames, shape):
-                raise SystemExit(f"{k} at {n} targets: the rows with the kernels differ from the rows without them")
+            if not same_frames(kernels, factory, kind, frames, shape):
+                raise SystemExit(f"{k} at {n} targets: rows or track states differ with the kernels")
         times: dict[str, list[float]] = {k: [] for k in [*names, *(["cpp"] if cpp else [])]}
         for p in range(args.passes):
             for k in (list(times) if p % 2 == 0 else list(times)[::-1]):
