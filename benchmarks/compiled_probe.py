@@ -21,7 +21,9 @@ tracker called each kernel; it stops otherwise. Then it times both, beside BoxMO
 ``bench_peers.py``'s scenes: ms per ``update()``, the best of ``--passes`` passes' medians, the order alternating. It
 also reports numba's import time, each kernel's first call (no cache, so its compile included: what a process without
 one pays on its first frames) and, at the end, numba's compile time over every argument layout the trackers passed
-(each layout compiles once: contiguous or strided, writable or read-only arrays).
+(each layout compiles once: contiguous or strided, writable or read-only arrays). Last, what numba costs a new
+process before the kernels run at speed (:func:`start_cost`: its import and each layout's compile, or its read from
+numba's cache, which a first process writes), and after how many frames the table's saving per frame has paid that.
 
 It is a measurement, not a code path of the package: nothing in ``akkf_plugin`` imports numba. Without numba
 installed (``pip install numba``) it says so and stops.
@@ -35,7 +37,9 @@ from __future__ import annotations
 import argparse
 import contextlib
 import os
+import subprocess
 import sys
+import tempfile
 import time
 from collections import Counter
 from pathlib import Path
@@ -123,15 +127,19 @@ def _buffered_iou(t, det, half):
 
 
 class Kernels:
-    """The compiled kernels and :meth:`swapped`, which puts them under every tracker for a ``with`` block."""
+    """The compiled kernels and :meth:`swapped`, which puts them under every tracker for a ``with`` block.
 
-    def __init__(self) -> None:
+    With ``cache``, numba writes each compiled layout to its cache (``NUMBA_CACHE_DIR``) and a later process reads it
+    instead of compiling (:func:`start_cost`).
+    """
+
+    def __init__(self, cache: bool = False) -> None:
         t0 = time.perf_counter()
         import numba
 
         self.import_s = time.perf_counter() - t0
         self.version = numba.__version__
-        predict, update, biou = (numba.njit(cache=False)(f) for f in (_predict, _update, _buffered_iou))
+        predict, update, biou = (numba.njit(cache=cache)(f) for f in (_predict, _update, _buffered_iou))
         self.dispatchers = {"predict": predict, "update": update, "buffered IoU": biou}
         self.calls: Counter = Counter()  # wrapper calls by kernel name, read by same_frames
         k, eye = 3, np.tile(np.eye(8), (3, 1, 1))  # first calls, timed: each compiles for contiguous float64 arrays
@@ -225,6 +233,48 @@ def same_frames(kernels: Kernels, factory, kind: str, frames, shape) -> bool:
     return plain == compiled
 
 
+def first_frames_cost(sizes: list[int], frames: int = 20) -> float:
+    """Seconds numba adds to a fresh process's first frames: its import, then each layout's compile or cache read.
+
+    Run in a child process by :func:`start_cost`. Both hosts' trackers first run ``frames`` frames at each size with
+    NumPy (their imports and first calls out of the way); then, timed, numba is imported, the kernels are built with
+    its cache (:class:`Kernels`, ``cache=True``) and the same runs go with them, twice: the cost is the first time
+    less the second.
+    """
+    cols, _ = makers()
+    runs = [(cols[k], *swarm_scene(n, frames, seed=n)) for n in sizes for k in HOSTS]
+
+    def run_all() -> None:
+        for (factory, kind), scene, shape in runs:
+            tracker = factory()
+            for x in _inputs(kind, scene, shape):
+                tracker.update(*x)
+
+    run_all()
+    t0 = time.perf_counter()
+    kernels = Kernels(cache=True)
+    with kernels.swapped():
+        run_all()
+        t1 = time.perf_counter()
+        run_all()
+    return (t1 - t0) - (time.perf_counter() - t1)
+
+
+def start_cost(sizes: list[int]) -> tuple[float, float]:
+    """:func:`first_frames_cost` of a process with an empty numba cache (it compiles) and of the next (it reads it).
+
+    Each runs in its own Python process, sharing one temporary ``NUMBA_CACHE_DIR``.
+    """
+    here = str(Path(__file__).resolve().parent)
+    code = f"import compiled_probe as p; print(p.first_frames_cost({list(sizes)!r}))"
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache,
+               "PYTHONPATH": os.pathsep.join([here, *filter(None, [os.environ.get("PYTHONPATH")])])}
+        seconds = [float(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
+                                        text=True).stdout.split()[-1]) for _ in range(2)]
+    return seconds[0], seconds[1]
+
+
 def measure(args: argparse.Namespace) -> None:
     start = time.time()
     try:
@@ -245,6 +295,7 @@ def measure(args: argparse.Namespace) -> None:
     print("| targets | " + " | ".join(names) + " | BoxMOT C++ botsort | UL + nb / C++ | BoxMOT + nb / C++ | "
           "array + nb / C++ |")
     print("|---:" * (len(names) + 5) + "|", flush=True)
+    saved = {}  # ms per frame the kernels save, per size and host
     for n in args.sizes:
         frames, shape = swarm_scene(n, args.frames + WARMUP, seed=n)
         for k, (factory, kind) in trackers.items():
@@ -258,14 +309,33 @@ def measure(args: argparse.Namespace) -> None:
                 with kernels.swapped() if k != base else contextlib.nullcontext():
                     times[k].append(float(np.median(run_one(factory, kind, frames, shape))))
         ms = {k: 1e3 * min(v) for k, v in times.items()}
+        saved[n] = {k: ms[k] - ms[f"{k} + nb"] for k in HOSTS}
         c = ms.get("cpp")
         ratios = [f"{ms[f'{k} + nb'] / c:.2f}x" if c else "-" for k in trackers]
         print(f"| {n} | " + " | ".join(f"{ms[k]:.3f}" for k in names) + (f" | {c:.3f} | " if c else " | - | ")
               + " | ".join(ratios) + " |", flush=True)
     print(f"compiled by the end (each argument layout the trackers passed; numba's compile time): {kernels.compiled()}")
+    cold, warm = start_cost(args.sizes)
+    print(f"numba's cost to a new process running both hosts with the kernels at {', '.join(map(str, args.sizes))} "
+          f"targets (import, then each layout compiled or read from its cache): {cold:.2f} s with an empty cache, "
+          f"{warm:.2f} s with the cache the first wrote")
+    print("frames a process must track before the kernels have saved that cost, from the table's saving per frame "
+          "(empty cache / cache written):")
+    print("| targets | " + " | ".join(f"{k}: ms saved per frame | frames" for k in HOSTS) + " |")
+    print("|---:" * (1 + 2 * len(HOSTS)) + "|")
+    for n in args.sizes:
+        print(f"| {n} | " + " | ".join(f"{saved[n][k]:.3f} | {_break_even(saved[n][k], cold, warm)}" for k in HOSTS)
+              + " |")
     for note in notes:
         print(f"note: {note}")
     print(provenance(time.time() - start))
+
+
+def _break_even(saved_ms: float, cold: float, warm: float) -> str:
+    """The frames after which ``saved_ms`` per frame has paid ``cold`` / ``warm`` seconds ("never" without a saving)."""
+    if saved_ms <= 0:
+        return "never"
+    return f"{cold / saved_ms * 1e3:,.0f} / {warm / saved_ms * 1e3:,.0f}"
 
 
 def main() -> None:
