@@ -246,9 +246,7 @@ def first_frames_cost(sizes: list[int], frames: int = 20) -> float:
 
     def run_all() -> None:
         for (factory, kind), scene, shape in runs:
-            tracker = factory()
-            for x in _inputs(kind, scene, shape):
-                tracker.update(*x)
+            run_one(factory, kind, scene, shape)
 
     run_all()
     t0 = time.perf_counter()
@@ -269,7 +267,7 @@ def start_cost(sizes: list[int]) -> tuple[float, float]:
     code = f"import compiled_probe as p; print(p.first_frames_cost({list(sizes)!r}))"
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache,
-               "PYTHONPATH": os.pathsep.join([here, *filter(None, [os.environ.get("PYTHONPATH")])])}
+               "PYTHONPATH": os.pathsep.join(filter(None, (here, os.environ.get("PYTHONPATH"))))}
         seconds = [float(subprocess.run([sys.executable, "-c", code], env=env, check=True, capture_output=True,
                                         text=True).stdout.split()[-1]) for _ in range(2)]
     return seconds[0], seconds[1]
